@@ -1,0 +1,232 @@
+"""make-gripper: plan, prove and print a static-finger gripper for a set of flat parts.
+
+Exit codes: 0 an immobilised plan and all files written; 3 the best plan found is not
+immobilised (files still written, the summary says why); 2 bad input or usage; 1 a solver
+or geometry failure inside the tool.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from fixtures.errors import FixtureError
+from sgmo.errors import InputError, SgmoError
+from sgmo.objectset import ObjectSet, Part, load_object_set
+from sgmo.planner import PlanOptions, plan_object_set
+from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED = 0, 1, 2, 3
+
+
+def _bed(text: str) -> tuple[float, float]:
+    try:
+        w, h = (float(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--bed takes WxH in mm, e.g. 250x210, not {text!r}") from None
+    if not (0 < w < 10_000 and 0 < h < 10_000):
+        raise argparse.ArgumentTypeError(f"--bed {text!r} is not a printer bed")
+    return w, h
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (0 < value < 10_000):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive size in mm")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = _positive(text) if text.strip() not in ("0", "0.0") else 0.0
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="make-gripper",
+        description="Lay flat parts together, find the fewest static pins that hold them "
+                    "all (proved by an exact whole-set LP), and write printable STL/3MF "
+                    "files and a plan report.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("input", nargs="?", default=DEFAULT_SET,
+                   help="object-set JSON file, or the name of a built-in set (--list-sets)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default: out/<set name>/)")
+    p.add_argument("--list-sets", action="store_true", help="print the built-in sets and exit")
+    p.add_argument("--height", type=_positive, default=None,
+                   help="part height in mm for every part (default: from the input, 10 mm)")
+    p.add_argument("--pin-diameter", type=_positive, default=5.0, help="pin diameter, mm")
+    p.add_argument("--clearance", type=_non_negative, default=0.2,
+                   help="gap between a printed pin and its part, mm")
+    p.add_argument("--plate-thickness", type=_positive, default=4.0, help="plate thickness, mm")
+    p.add_argument("--margin", type=_positive, default=6.0, help="plate border, mm")
+    p.add_argument("--mount", choices=["iso9409-50"], default=None,
+                   help="add a robot flange bolt pattern at the plate centre")
+    p.add_argument("--bed", type=_bed, default=(250.0, 210.0), metavar="WxH",
+                   help="printer bed, mm; a plate that does not fit is refused")
+    p.add_argument("--no-engrave", action="store_true",
+                   help="do not engrave part outlines and ids into the plate")
+    p.add_argument("--budget", type=_positive, default=0.3,
+                   help="seconds for the arrangement search")
+    p.add_argument("--seed", type=int, default=0, help="seed of the arrangement search")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    return p
+
+
+def _load(source: str, height: float | None) -> ObjectSet:
+    path = Path(source)
+    if path.suffix.lower() == ".json" or path.exists():
+        objects = load_object_set(path)
+    elif source in builtin_set_names():
+        objects = builtin_set(source)
+    else:
+        known = ", ".join(builtin_set_names())
+        raise InputError(f"no such file or built-in set (built-in: {known})", source=source)
+    if height is None:
+        return objects
+    parts = tuple(Part(p.id, p.polygon, height) for p in objects.parts)
+    return ObjectSet(name=objects.name, parts=parts, note=objects.note)
+
+
+def _progress(enabled: bool):
+    if not enabled:
+        return None
+
+    def report(evaluated: int, best: float) -> None:
+        shown = "none yet" if best == float("inf") else f"{int(best)} fingers"
+        print(f"\rsearching arrangements: {evaluated} scored, best {shown}", end="",
+              file=sys.stderr, flush=True)
+
+    return report
+
+
+def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
+    from fixtures import FixtureOptions, build_fixture
+    from fixtures.export import write_3mf, write_stl
+    from fixtures.report import RunInfo, write_report
+
+    progress = _progress(not args.quiet and sys.stderr.isatty())
+    options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
+                          budget=args.budget, seed=args.seed)
+    plan = plan_object_set(objects, options=options, progress=progress)
+    if progress is not None:
+        print(file=sys.stderr)
+    t0 = time.monotonic()
+    fixture = build_fixture(plan, options=FixtureOptions(
+        plate_thickness=args.plate_thickness, margin=args.margin, mount=args.mount,
+        bed=args.bed, engrave=not args.no_engrave))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    staging.chmod(0o777 & ~_umask())
+    try:
+        files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
+                 "gripper.3mf", "report.svg", "report.pdf"]
+        write_stl(fixture.plate, staging / "plate.stl")
+        for pid, mesh in fixture.parts.items():
+            write_stl(mesh, staging / "objects" / f"{pid}.stl")
+        write_3mf(fixture, staging / "gripper.3mf")
+        fixture_s = time.monotonic() - t0
+        t1 = time.monotonic()
+        settings = {"pin diameter": f"{args.pin_diameter:g} mm",
+                    "clearance": f"{args.clearance:g} mm",
+                    "plate thickness": f"{args.plate_thickness:g} mm",
+                    "margin": f"{args.margin:g} mm", "mount": args.mount or "none",
+                    "bed": f"{args.bed[0]:g} x {args.bed[1]:g} mm",
+                    "print": "plate down, pins up, no supports; parts flat side down"}
+        info = RunInfo(settings, tuple(files), {"plan": plan.plan_s, "fixture": fixture_s})
+        write_report(plan, fixture, info, svg=staging / "report.svg", pdf=staging / "report.pdf")
+        report_s = time.monotonic() - t1
+        doc = plan.to_dict()
+        doc["fixture"] = fixture.to_dict()
+        doc["files"] = files
+        doc["timings"] = {"plan_s": plan.plan_s, "fixture_s": fixture_s, "report_s": report_s}
+        (staging / "plan.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+        _replace(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    say(_summary(plan, doc["timings"], out))
+    return EXIT_OK if plan.immobilized else EXIT_NOT_IMMOBILIZED
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _replace(staging: Path, out: Path) -> None:
+    """Move the finished folder into place; an existing ``out`` is swapped out first and
+    removed only once the new one stands."""
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+        old.rmdir()
+        os.replace(out, old)
+        os.replace(staging, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(staging, out)
+
+
+def _summary(plan, timings: dict[str, float], out: Path) -> str:
+    n = len(plan.objects)
+    play = max((t for t, _ in plan.play.values()), default=0.0)
+    lines = [
+        f"set           {plan.name}: {n} parts",
+        f"fingers       {len(plan.fingers)} (lower bound {plan.lower_bound}, "
+        f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
+        f"paper's Algorithm 3: {plan.paper_fingers})",
+    ]
+    if plan.immobilized:
+        lines.append(f"immobilised   yes (whole-set LP: rank {plan.rank}/{plan.dof}, "
+                     f"margin {plan.margin:.3g})")
+    else:
+        moving = [k for k, v in (plan.free_motion or {}).items() if max(map(abs, v)) > 1e-3]
+        lines.append(f"immobilised   NO: the whole-set LP finds a free motion of "
+                     f"{', '.join(moving) or 'the set'} (see report.pdf)")
+    lines += [
+        f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
+        f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance",
+        f"search        {plan.search.evaluated} arrangements scored in "
+        f"{plan.search.used_s:.2f} s; best: {plan.search.best}",
+        "timings       " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in timings.items()),
+        f"files         {out}/ (plan.json, plate.stl, objects/*.stl, gripper.3mf, report.svg, "
+        "report.pdf)",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the tool; returns the exit code (see the module docstring)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    say = (lambda text: None) if args.quiet else print
+    if args.list_sets:
+        for name in builtin_set_names():
+            print(f"{name:36s} {builtin_set(name).note}")
+        return EXIT_OK
+    try:
+        objects = _load(args.input, args.height)
+        out = args.out if args.out is not None else Path("out") / objects.name
+        return _write_all(objects, args, out, say)
+    except (InputError, FixtureError) as err:
+        # both are the user's to fix: the input, or an option the plate cannot meet
+        print(f"make-gripper: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except SgmoError as err:
+        print(f"make-gripper: error: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,69 @@
+"""The paper's Algorithm 3: complementing fingers, one body at a time.
+
+For each body, with its neighbours held fixed, fingers are added until its wrenches
+positively span R^3. A candidate whose wrench lies in the inverted cone of the body's
+current wrenches (Proposition 5; the edge generalised wrench of its edge meets the cone)
+completes closure and is preferred; among those, and otherwise, the position with the
+largest inscribed-ball quality wins. This is the paper's constructive planner: it does not
+look at the set as a whole, so it can leave the set free to move together (grasp-math.md).
+The planner uses it where no finger choice immobilises the whole set, to still place a
+sensible grasp whose failure the whole-set test then explains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import nnls
+
+from .fingers import FingerProblem
+from .immobility import check_immobility
+from .quality import inscribed_radius
+from .tolerance import LP_TOL
+
+__all__ = ["complementing_fingers"]
+
+#: Positions tried along each candidate stretch (fractions of it).
+_SAMPLES = np.linspace(0.05, 0.95, 7)
+
+#: More fingers than this on one body means its free edges cannot hold it.
+_MAX_PER_BODY = 8
+
+
+def complementing_fingers(problem: FingerProblem) -> tuple[tuple[int, float], ...]:
+    """Fingers ``(stretch index, u)`` that hold each body with its neighbours fixed, where
+    its free edges allow; bodies they cannot hold get the best try."""
+    picks: list[tuple[int, float]] = []
+    for body in range(problem.n_bodies):
+        picks += _body_fingers(problem, body)
+    return tuple(picks)
+
+
+def _body_fingers(problem: FingerProblem, body: int) -> list[tuple[int, float]]:
+    cols = slice(3 * body, 3 * body + 3)
+    own = problem.internal[:, cols]
+    wrenches = own[np.abs(own).sum(axis=1) > 0]
+    options = [(k, u) for k, s in enumerate(problem.segments) if s.body == body
+               for u in _SAMPLES]
+    if not options:
+        return []
+    rows = problem.rows(tuple(options))[:, cols]
+    picks: list[tuple[int, float]] = []
+    free = list(range(len(options)))
+    for _ in range(_MAX_PER_BODY):
+        if not free or (len(wrenches) and check_immobility(wrenches).immobilized):
+            break
+        best = max(free, key=lambda j: _score(wrenches, rows[j]))
+        free.remove(best)
+        picks.append(options[best])
+        wrenches = np.vstack([wrenches, rows[best]])
+    return picks
+
+
+def _score(wrenches: np.ndarray, w: np.ndarray) -> tuple[bool, float, float]:
+    """(in the inverted cone, inscribed-ball quality after adding ``w``, how much ``w``
+    opposes the current mean wrench). The last decides while the hull is still flat."""
+    if len(wrenches) == 0:
+        return False, 0.0, 0.0
+    in_cone = nnls(wrenches.T, -w)[1] <= LP_TOL * np.linalg.norm(w)
+    opposed = -float(w @ wrenches.mean(axis=0))
+    return bool(in_cone), max(inscribed_radius(np.vstack([wrenches, w])), 0.0), opposed

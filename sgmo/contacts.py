@@ -1,0 +1,178 @@
+"""Inter-object contacts (the paper's section III-D) and the contact graph (III-E).
+
+A contact is "body ``a`` acting on body ``b``": at each of its points a point of ``a`` may not
+cross ``b``'s boundary, whose inward normal there (into ``b``) is the matching entry of
+``normals``. grasp-math.md ("Contacts, linearised") turns each (point, normal) into one row.
+
+Types
+-----
+vertex-edge
+    A vertex of ``a`` strictly inside an edge of ``b``: one point.
+edge-edge
+    Antiparallel collinear edges that overlap: two points, the ends of the overlap.
+vertex-inner-vertex
+    A convex vertex of ``a`` at a reflex vertex of ``b``: the same point twice, with the
+    inward normals of ``b``'s two edges there.
+
+Convex vertex on convex vertex is unstable (paper, III-D) and gives no contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import networkx as nx
+import numpy as np
+
+from .geometry import Polygon, cross2
+from .tolerance import ANGLE_TOL, Tolerances
+
+__all__ = [
+    "CONTACT_TYPES",
+    "EDGE_EDGE",
+    "VERTEX_EDGE",
+    "VERTEX_INNER_VERTEX",
+    "Contact",
+    "contact_graph",
+    "find_contacts",
+    "shared_length",
+]
+
+VERTEX_EDGE = "vertex-edge"
+EDGE_EDGE = "edge-edge"
+VERTEX_INNER_VERTEX = "vertex-inner-vertex"
+CONTACT_TYPES = (VERTEX_EDGE, EDGE_EDGE, VERTEX_INNER_VERTEX)
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """One classified contact between two placed bodies.
+
+    Attributes
+    ----------
+    type : str
+        One of :data:`CONTACT_TYPES`.
+    a, b : int
+        Body indices; the normals point into ``b``.
+    points : (k, 2) float, mm
+    normals : (k, 2) float, unit, into ``b``
+    """
+
+    type: str
+    a: int
+    b: int
+    points: np.ndarray
+    normals: np.ndarray
+
+
+def find_contacts(polygons: list[Polygon], tol: Tolerances) -> list[Contact]:
+    """All contacts between placed polygons (which must not overlap).
+
+    Parameters
+    ----------
+    polygons : list of Polygon
+        Placed outlines in the plate frame, mm.
+    tol : Tolerances
+        ``tol.distance`` decides touching.
+
+    Returns
+    -------
+    list of Contact, ordered by body pair, then edge-edge, vertex-edge, vertex-inner-vertex.
+    """
+    boxes = np.array([[*p.vertices.min(axis=0), *p.vertices.max(axis=0)] for p in polygons])
+    eps = tol.distance
+    contacts: list[Contact] = []
+    for i, j in combinations(range(len(polygons)), 2):
+        if (boxes[i, :2] > boxes[j, 2:] + eps).any() or (boxes[j, :2] > boxes[i, 2:] + eps).any():
+            continue
+        contacts.extend(_pair_contacts(polygons[i], polygons[j], i, j, eps))
+    return contacts
+
+
+def _pair_contacts(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> list[Contact]:
+    along = _collinear_overlaps(p, q, eps)
+    out = [
+        Contact(EDGE_EDGE, i, j, pts, np.repeat(q.inward_normals[eq][None], 2, axis=0))
+        for (_, eq), pts in along.items()
+    ]
+    out += _vertex_on_edges(p, q, i, j, eps, set(along))
+    out += _vertex_on_edges(q, p, j, i, eps, {(eq, ep) for ep, eq in along})
+    out += _vertex_in_reflex(p, q, i, j, eps) + _vertex_in_reflex(q, p, j, i, eps)
+    return out
+
+
+def _collinear_overlaps(p: Polygon, q: Polygon, eps: float) -> dict[tuple[int, int], np.ndarray]:
+    """``{(edge of p, edge of q): (2, 2) overlap ends}`` for antiparallel collinear edges."""
+    dp = p.edge_vectors / p.edge_lengths[:, None]
+    dq = q.edge_vectors / q.edge_lengths[:, None]
+    anti = (dp @ dq.T) < -np.cos(ANGLE_TOL)
+    found = {}
+    for ep, eq in zip(*np.nonzero(anti), strict=True):
+        q0, u = q.vertices[eq], dq[eq]
+        ends = np.array(p.edge(ep)) - q0
+        if np.abs(cross2(u[None], ends)).max() > eps:
+            continue
+        t = ends @ u
+        lo, hi = max(0.0, t.min()), min(q.edge_lengths[eq], t.max())
+        if hi - lo > eps:
+            found[(int(ep), int(eq))] = q0 + np.outer([lo, hi], u)
+    return found
+
+
+def _vertex_on_edges(
+    p: Polygon, q: Polygon, i: int, j: int, eps: float, collinear: set[tuple[int, int]]
+) -> list[Contact]:
+    """Vertices of ``p`` strictly inside edges of ``q`` that no edge-edge contact explains.
+
+    ``collinear`` holds ``(edge of p, edge of q)`` pairs in edge-edge contact: a vertex of
+    ``p`` on one of their edges is an overlap end, already two rows of that contact.
+    """
+    rel = p.vertices[:, None, :] - q.vertices[None, :, :]
+    u = q.edge_vectors / q.edge_lengths[:, None]
+    t = np.einsum("vek,ek->ve", rel, u)
+    h = cross2(u[None], rel)
+    hits = (np.abs(h) <= eps) & (t > eps) & (t < q.edge_lengths[None] - eps)
+    out = []
+    n = len(p)
+    for v, e in zip(*np.nonzero(hits), strict=True):
+        if (v, e) in collinear or ((v - 1) % n, e) in collinear:
+            continue
+        out.append(Contact(VERTEX_EDGE, i, j, p.vertices[[v]], q.inward_normals[[e]]))
+    return out
+
+
+def _vertex_in_reflex(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> list[Contact]:
+    """Convex vertices of ``p`` that sit at reflex vertices of ``q``."""
+    out = []
+    for u in np.flatnonzero(q.reflex):
+        d = np.linalg.norm(p.vertices - q.vertices[u], axis=1)
+        for v in np.flatnonzero(d <= eps):
+            if p.reflex[v]:
+                continue
+            normals = q.inward_normals[[(u - 1) % len(q), u]]
+            out.append(Contact(VERTEX_INNER_VERTEX, i, j, q.vertices[[u, u]], normals))
+    return out
+
+
+def contact_graph(ids: list[str], contacts: list[Contact]) -> nx.Graph:
+    """The paper's contact graph (III-E).
+
+    Nodes are body indices with attribute ``id``; an edge joins two bodies in contact and
+    carries ``contacts`` (list of :class:`Contact`) and ``types`` (sorted set of type names).
+    """
+    graph = nx.Graph()
+    graph.add_nodes_from((k, {"id": pid}) for k, pid in enumerate(ids))
+    for c in contacts:
+        if not graph.has_edge(c.a, c.b):
+            graph.add_edge(c.a, c.b, contacts=[])
+        graph.edges[c.a, c.b]["contacts"].append(c)
+    for _, _, data in graph.edges(data=True):
+        data["types"] = sorted({c.type for c in data["contacts"]})
+    return graph
+
+
+def shared_length(p: Polygon, q: Polygon, tol: Tolerances) -> float:
+    """Total length (mm) along which edges of ``p`` and ``q`` lie flush against each other."""
+    overlaps = _collinear_overlaps(p, q, tol.distance)
+    return float(sum(np.linalg.norm(e[1] - e[0]) for e in overlaps.values()))

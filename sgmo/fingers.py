@@ -1,0 +1,392 @@
+"""The fewest fingers that immobilise the whole set, and each finger's allowed region.
+
+grasp-math.md, "Fingers along an edge": a finger anywhere on a candidate stretch is a
+non-negative pair of weights on the stretch's two end rows, so choosing stretches is a
+MILP (one binary per stretch, HiGHS through :func:`scipy.optimize.milp`) and the finger
+sits at ``u = mu2 / (mu1 + mu2)``. Every answer is re-checked by the exact whole-set test
+(:func:`sgmo.immobility.check_immobility`); a choice that fails it is cut off and the MILP
+solved again. Allowed regions are the two linear-fractional LPs of the same section.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, milp
+from scipy.sparse import csr_matrix, lil_matrix
+
+from .candidates import Segment
+from .errors import InfeasibleError, SearchLimitError, SolverError
+from .immobility import check_immobility, distinct_rows, matrix_rank
+from .lp import OPTIMAL, LinearProgram
+from .tolerance import FINGER_BIG_M, LP_TOL, REGION_WEIGHT
+from .wrenches import finger_rows
+
+__all__ = [
+    "FingerProblem",
+    "FingerSolution",
+    "allowed_interval",
+    "centre_fingers",
+    "counting_bound",
+    "minimum_fingers",
+]
+
+#: A MILP answer that fails the exact test is cut off and re-solved at most this often.
+_MAX_CUTS = 25
+
+
+@dataclass(frozen=True, eq=False)
+class FingerProblem:
+    """The rows of one arrangement and its candidate finger stretches.
+
+    Attributes
+    ----------
+    internal : (m, 3N) float
+        Inter-object contact rows.
+    segments : list of Segment
+        Where pins fit.
+    ends : (K, 2, 3N) float
+        Finger rows at the two ends of each stretch.
+    components : list of list of int
+        Bodies of each connected part of the contact graph.
+    """
+
+    internal: np.ndarray
+    segments: list[Segment]
+    ends: np.ndarray
+    components: list[list[int]]
+
+    @classmethod
+    def build(cls, internal: np.ndarray, segments: list[Segment], centroids: np.ndarray,
+              length: float, components: list[list[int]]) -> FingerProblem:
+        """Rows of every stretch end; ``centroids`` ``(N, 2)`` mm, ``length`` the torque scale."""
+        n_cols = 3 * len(centroids)
+        if segments:
+            bodies = np.repeat([s.body for s in segments], 2)
+            points = np.vstack([np.array([s.p0, s.p1]) for s in segments])
+            normals = np.repeat(np.array([s.normal for s in segments]), 2, axis=0)
+            ends = finger_rows(bodies, points, normals, centroids, length)
+            ends = ends.reshape(len(segments), 2, n_cols)
+        else:
+            ends = np.zeros((0, 2, n_cols))
+        return cls(internal, segments, ends, components)
+
+    @property
+    def n_bodies(self) -> int:
+        return self.internal.shape[1] // 3
+
+    def rows(self, picks: tuple[tuple[int, float], ...]) -> np.ndarray:
+        """Rows of fingers ``(stretch index, u)``; W is linear along a stretch."""
+        if not picks:
+            return np.zeros((0, self.internal.shape[1]))
+        k = np.array([p[0] for p in picks])
+        u = np.array([p[1] for p in picks])[:, None]
+        return (1.0 - u) * self.ends[k, 0] + u * self.ends[k, 1]
+
+    def matrix(self, picks: tuple[tuple[int, float], ...]) -> np.ndarray:
+        """The whole-set matrix: inter-object rows, then finger rows."""
+        return np.vstack([self.internal, self.rows(picks)])
+
+
+@dataclass(frozen=True)
+class FingerSolution:
+    """Chosen fingers as ``(stretch index, u)``, whether the count is a proven minimum, and
+    the best lower bound on the count for this arrangement and these candidates."""
+
+    picks: tuple[tuple[int, float], ...]
+    proven: bool
+    lower_bound: int
+
+
+def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
+    """``max(4, 3n - rank, 3n + 1 - rows)`` for the bodies' own rows (grasp-math.md,
+    "Lower bound"): fingers that any placement needs, whatever the candidates."""
+    cols = np.concatenate([np.arange(3 * b, 3 * b + 3) for b in bodies])
+    rest = np.setdiff1d(np.arange(internal.shape[1]), cols)
+    own = internal[np.all(internal[:, rest] == 0, axis=1)][:, cols] if len(internal) else \
+        np.zeros((0, len(cols)))
+    n = 3 * len(bodies)
+    return max(4, n - matrix_rank(own), n + 1 - distinct_rows(own))
+
+
+def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0
+                    ) -> FingerSolution:
+    """The fewest fingers on the candidate stretches that immobilise the whole set.
+
+    Parameters
+    ----------
+    problem : FingerProblem
+    time_limit : float, s
+        For all MILP solves together; past it the best verified answer is returned with
+        ``proven=False``.
+    seed : int
+        Seeds the random LP objectives that place fingers at generic (full-rank) positions.
+
+    Raises
+    ------
+    InfeasibleError
+        No choice of candidate fingers immobilises the set.
+    SolverError
+        HiGHS failed, or found no verified answer within the time limit.
+    """
+    if not problem.segments:
+        raise InfeasibleError("no pin fits on any free edge")
+    deadline = time.monotonic() + time_limit
+    rng = np.random.default_rng(seed)
+    model = _MilpModel(problem)
+    for _ in range(_MAX_CUTS):
+        res = milp(model.cost, constraints=model.constraints(), integrality=model.integrality,
+                   bounds=model.bounds, options={"time_limit": max(deadline - time.monotonic(),
+                                                                   0.05)})
+        if res.status == 2:
+            raise InfeasibleError("no choice of fingers on the free edges immobilises the set")
+        if res.x is None:
+            raise SolverError(f"finger MILP found no answer: {res.message}")
+        chosen = model.chosen(res.x)
+        bound = max(model.floor, math.ceil(getattr(res, "mip_dual_bound", 0.0) - LP_TOL))
+        picks, motions = _place(problem, chosen, rng)
+        if picks is not None:
+            return FingerSolution(picks, res.status == 0 and bound >= len(picks), bound)
+        model.cut(chosen)
+        for motion in motions:
+            model.block(motion)
+        if time.monotonic() > deadline:
+            break
+    raise SearchLimitError("no finger choice passed the exact test within the time and cuts")
+
+
+class _MilpModel:
+    """The finger MILP of grasp-math.md, strengthened per body.
+
+    Columns: ``lam`` (m, inter-object rows, >= 1), ``mu1, mu2`` (K, weights of each
+    stretch's end rows), ``y1, y2`` (K each, binary, ``y2 <= y1``: the first and second
+    finger on a stretch; two fingers at a stretch's ends give both its end rows, so a third
+    adds nothing), then for every body and each direction ``d`` of
+    ``{e1, e2, e3, -(e1 + e2 + e3)}`` weights that write ``d`` as a non-negative sum of the
+    body's own rows and both end rows of its chosen stretches. Equilibrium alone lets a
+    rank-deficient choice through (a middle square held only sideways); every body must be
+    held with its neighbours fixed, and its block of rows must then positively span R^3.
+    Both ends of a stretch span at least what one finger on it does, so the added rows cut
+    off no true answer. Minimise ``sum y1 + y2``.
+    """
+
+    def __init__(self, problem: FingerProblem):
+        self.problem = problem
+        m, k = len(problem.internal), len(problem.segments)
+        self.m, self.k = m, k
+        self.z0 = m + 2 * k  # y1 at z0, y2 at z0 + k
+        self.floor = counting_bound(problem.internal, list(range(problem.n_bodies)))
+        self.cuts: list[np.ndarray] = []
+        blocks = [_own_rows(problem.internal, b) for b in range(problem.n_bodies)]
+        self.copies = [(b, own) for b, own in enumerate(blocks)]
+        seg_body = np.array([sg.body for sg in problem.segments], dtype=int)
+        self.seg_body = seg_body
+        width = [len(own) + 2 * int(np.sum(seg_body == b)) for b, own in self.copies]
+        self.n = self.z0 + 2 * k + 4 * int(sum(width))
+        self.cost = np.zeros(self.n)
+        self.cost[self.z0:self.z0 + 2 * k] = 1.0
+        self.integrality = np.zeros(self.n)
+        self.integrality[self.z0:self.z0 + 2 * k] = 1.0
+        lb, ub = np.zeros(self.n), np.full(self.n, np.inf)
+        lb[:m] = 1.0
+        ub[m:self.z0] = 2.0 * FINGER_BIG_M
+        ub[self.z0:self.z0 + 2 * k] = 1.0
+        self.bounds = Bounds(lb, ub)
+        self._static = self._build()
+
+    def _build(self) -> list[LinearConstraint]:
+        p, m, k, z0 = self.problem, self.m, self.k, self.z0
+        idx = np.arange(k)
+        eq = lil_matrix((p.internal.shape[1], self.n))
+        eq[:, :m] = p.internal.T
+        eq[:, m:m + k] = p.ends[:, 0].T
+        eq[:, m + k:z0] = p.ends[:, 1].T
+        upper, lower = lil_matrix((k, self.n)), lil_matrix((k, self.n))
+        for block, scale in ((upper, FINGER_BIG_M), (lower, 1.0)):
+            block[idx, m + idx] = 1.0
+            block[idx, m + k + idx] = 1.0
+            block[idx, z0 + idx] = -scale
+            block[idx, z0 + k + idx] = -scale
+        order = lil_matrix((k, self.n))
+        order[idx, z0 + idx] = -1.0
+        order[idx, z0 + k + idx] = 1.0
+        out = [LinearConstraint(eq.tocsr(), 0.0, 0.0),
+               LinearConstraint(upper.tocsr(), -np.inf, 0.0),
+               LinearConstraint(lower.tocsr(), 0.0, np.inf),
+               LinearConstraint(order.tocsr(), -np.inf, 0.0)]
+        out += self._floors()
+        out += self._per_body()
+        return out
+
+    def _floors(self) -> list[LinearConstraint]:
+        p = self.problem
+        floors: dict[bytes, tuple[int, np.ndarray]] = {}
+        for comp in [*p.components, list(range(p.n_bodies))]:
+            mask = np.isin(self.seg_body, comp)
+            key = mask.tobytes()
+            lo = max(floors.get(key, (0, mask))[0], counting_bound(p.internal, comp))
+            floors[key] = (lo, mask)
+        # identical rows are merged: HiGHS presolve has declared such MILPs infeasible
+        return [LinearConstraint(self._z(mask.astype(float))[None], lo, np.inf)
+                for lo, mask in floors.values()]
+
+    def _per_body(self) -> list[LinearConstraint]:
+        p, z0 = self.problem, self.z0
+        directions = np.vstack([np.eye(3), -np.ones((1, 3))])
+        col = z0 + 2 * self.k
+        eq_rows, eq_rhs, link_rows = [], [], []
+        for b, own in self.copies:
+            segs = np.flatnonzero(self.seg_body == b)
+            e1 = p.ends[segs, 0][:, 3 * b:3 * b + 3]
+            e2 = p.ends[segs, 1][:, 3 * b:3 * b + 3]
+            gens = np.vstack([own, e1, e2])
+            for d in directions:
+                block = np.zeros((3, self.n))
+                block[:, col:col + len(gens)] = gens.T
+                eq_rows.append(block)
+                eq_rhs.append(d)
+                alpha = col + len(own)
+                for j, sg in enumerate(segs):
+                    row = np.zeros(self.n)
+                    row[[alpha + j, alpha + len(segs) + j]] = 1.0
+                    row[z0 + sg] = -FINGER_BIG_M
+                    link_rows.append(row)
+                col += len(gens)
+        out = [LinearConstraint(csr_matrix(np.vstack(eq_rows)), np.concatenate(eq_rhs),
+                                np.concatenate(eq_rhs))]
+        if link_rows:
+            out.append(LinearConstraint(csr_matrix(np.vstack(link_rows)), -np.inf, 0.0))
+        return out
+
+    def _z(self, weights: np.ndarray) -> np.ndarray:
+        """A row over ``y1`` and ``y2`` alike: ``weights`` counts fingers per stretch."""
+        row = np.zeros(self.n)
+        row[self.z0:self.z0 + self.k] = weights
+        row[self.z0 + self.k:self.z0 + 2 * self.k] = weights
+        return row
+
+    def constraints(self) -> list[LinearConstraint]:
+        return self._static + self.cuts
+
+    def chosen(self, x: np.ndarray) -> np.ndarray:
+        """Stretch indices of the chosen fingers, a stretch twice for two fingers."""
+        y = x[self.z0:self.z0 + 2 * self.k] > 0.5
+        return np.concatenate([np.flatnonzero(y[:self.k]), np.flatnonzero(y[self.k:])])
+
+    def block(self, motion: np.ndarray) -> None:
+        """Some finger must resist ``motion`` (a flat twist that every inter-object row
+        allows): a stretch can only if one of its end rows has ``row . motion < 0``, the
+        row being linear along it. Valid for every placement, so it cuts no true answer."""
+        blocking = (np.minimum(self.problem.ends[:, 0] @ motion,
+                               self.problem.ends[:, 1] @ motion) < -LP_TOL).astype(float)
+        if np.any(self.problem.internal @ motion < -LP_TOL):
+            return
+        self.cuts.append(LinearConstraint(self._z(blocking)[None], 1.0, np.inf))
+
+    def cut(self, chosen: np.ndarray) -> None:
+        """Exclude exactly this choice (a no-good cut on the binaries ``y1, y2``)."""
+        y = np.zeros(2 * self.k)
+        first = np.unique(chosen)
+        y[first] = 1.0
+        y[self.k + first[np.bincount(chosen)[first] > 1]] = 1.0
+        row = np.zeros(self.n)
+        row[self.z0:self.z0 + 2 * self.k] = np.where(y > 0, -1.0, 1.0)
+        self.cuts.append(LinearConstraint(row[None], 1.0 - y.sum(), np.inf))
+
+
+def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:
+    """Distinct rows of inter-object contacts on ``body``, restricted to its 3 columns:
+    what its neighbours, held fixed, do to it."""
+    block = internal[:, 3 * body:3 * body + 3]
+    block = block[np.abs(block).sum(axis=1) > 0]
+    return np.unique(block, axis=0) if len(block) else np.zeros((0, 3))
+
+
+#: Random LP vertices averaged into one generic placement, and placements tried per choice.
+_SAMPLES, _TRIES = 3, 3
+
+
+def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator
+           ) -> tuple[tuple[tuple[int, float], ...] | None, list[np.ndarray]]:
+    """Positions on the chosen stretches that pass the exact test, or ``None`` and the free
+    motions (flat twists) that the failed placements left.
+
+    Equilibrium alone may land on a rank-deficient point (four fingers at a rectangle's
+    edge midpoints balance but let it spin). The average of a few LP vertices reached by
+    random objectives lies inside the feasible weights, where positions are generic.
+    """
+    p, m, k = problem, len(problem.internal), len(chosen)
+    w1, w2 = p.ends[chosen, 0], p.ends[chosen, 1]
+    dof = p.internal.shape[1]
+    rows = np.vstack([np.hstack([p.internal.T, w1.T, w2.T]),
+                      np.hstack([np.zeros((k, m)), np.eye(k), np.eye(k)])])
+    lo = np.concatenate([np.zeros(dof), np.ones(k)])
+    hi = np.concatenate([np.zeros(dof), np.full(k, np.inf)])
+    lp = LinearProgram(rows, lo, hi, np.concatenate([np.ones(m), np.zeros(2 * k)]),
+                       np.concatenate([np.full(m, np.inf), np.full(2 * k, FINGER_BIG_M)]))
+    motions: list[np.ndarray] = []
+    for _ in range(_TRIES):
+        points = []
+        for _ in range(_SAMPLES):
+            res = lp.minimize(np.concatenate([np.zeros(m), rng.uniform(-1.0, 1.0, 2 * k)]))
+            if res.status != OPTIMAL:
+                return None, motions
+            points.append(res.x)
+        x = np.mean(points, axis=0)
+        mu1, mu2 = x[m:m + k], x[m + k:]
+        picks = tuple((int(j), float(b / (a + b))) for j, a, b in zip(chosen, mu1, mu2,
+                                                                     strict=True))
+        verdict = check_immobility(p.matrix(picks))
+        if verdict.immobilized:
+            return picks, []
+        t = verdict.free_motion.ravel()
+        motions += [t, -t] if verdict.rank < verdict.dof else [t]
+    return None, motions
+
+
+def allowed_interval(problem: FingerProblem, picks: tuple[tuple[int, float], ...], i: int
+                     ) -> tuple[float, float] | None:
+    """Range of ``u`` over which finger ``i`` may slide on its stretch, the others fixed,
+    keeping ``A^T lam = 0`` solvable with every weight positive (grasp-math.md, last
+    paragraph of "Fingers along an edge"). ``None`` when no position works.
+
+    With ``mu1 + mu2 = 1`` (homogeneity lets us fix the finger's weight) ``u = mu2`` is
+    linear; fixed rows keep weights of at least :data:`REGION_WEIGHT`.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails.
+    """
+    others = tuple(p for j, p in enumerate(picks) if j != i)
+    fixed = problem.matrix(others)
+    w = problem.ends[picks[i][0]]
+    m, dof = fixed.shape
+    rows = np.vstack([np.hstack([fixed.T, w.T]), np.concatenate([np.zeros(m), [1.0, 1.0]])])
+    rhs = np.concatenate([np.zeros(dof), [1.0]])
+    lp = LinearProgram(rows, rhs, rhs, np.concatenate([np.full(m, REGION_WEIGHT), [0.0, 0.0]]),
+                       np.concatenate([np.full(m, np.inf), [1.0, 1.0]]))
+    ends = []
+    for sign in (1.0, -1.0):
+        res = lp.minimize(np.concatenate([np.zeros(m), [0.0, sign]]))
+        if res.status != OPTIMAL:
+            return None
+        ends.append(float(res.x[-1]))
+    return ends[0], ends[1]
+
+
+def centre_fingers(problem: FingerProblem, picks: tuple[tuple[int, float], ...], *,
+                   passes: int = 2) -> tuple[tuple[int, float], ...]:
+    """Move each finger in turn to the middle of its allowed region, so that every pin
+    tolerates the largest placement error. Fingers without a region stay."""
+    picks = tuple(picks)
+    for _ in range(passes):
+        for i in range(len(picks)):
+            interval = allowed_interval(problem, picks, i)
+            if interval is not None:
+                picks = (*picks[:i], (picks[i][0], 0.5 * (interval[0] + interval[1])),
+                         *picks[i + 1:])
+    return picks

@@ -1,0 +1,114 @@
+"""Exact first-order immobility of the whole multi-body set (grasp-math.md, "Immobility").
+
+The set is immobilised iff ``K = {t : A t >= 0} = {0}``; by Stiemke's theorem iff
+``rank(A) = 3N`` and some ``lam > 0`` has ``A^T lam = 0``. One LP decides the second part.
+This module is the only source of the plan's ``immobilized`` flag.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SolverError
+from .lp import OPTIMAL, LinearProgram
+from .tolerance import LP_TOL, RANK_TOL
+
+__all__ = ["ImmobilityResult", "check_immobility", "distinct_rows", "matrix_rank"]
+
+
+@dataclass(frozen=True, eq=False)
+class ImmobilityResult:
+    """Outcome of the whole-set test.
+
+    Attributes
+    ----------
+    immobilized : bool
+        ``rank == dof`` and ``margin > 0``.
+    rank, dof : int
+        ``rank(A)`` and ``3N``.
+    margin : float
+        ``m * s*`` of the Stiemke LP: the smallest weight of a row in the best balanced
+        combination, relative to the mean weight (1 when all rows can weigh the same,
+        0 when some row cannot take part: the set can move).
+    free_motion : (N, 3) float or None
+        When not immobilised, a twist per body ``(vx, vy, w * L)`` allowed by every row,
+        scaled so that its largest entry is 1.
+    """
+
+    immobilized: bool
+    rank: int
+    dof: int
+    margin: float
+    free_motion: np.ndarray | None
+
+
+def matrix_rank(a: np.ndarray) -> int:
+    """Numerical rank with the relative threshold :data:`RANK_TOL`."""
+    if a.size == 0:
+        return 0
+    sv = np.linalg.svd(a, compute_uv=False)
+    return int(np.sum(sv > RANK_TOL * max(sv[0], 1.0)))
+
+
+def distinct_rows(a: np.ndarray) -> int:
+    """How many rows differ (a repeated row adds no constraint)."""
+    if len(a) == 0:
+        return 0
+    return len(np.unique(np.round(a / RANK_TOL) * RANK_TOL, axis=0))
+
+
+def check_immobility(a: np.ndarray) -> ImmobilityResult:
+    """The whole-set test on the ``(m, 3N)`` row matrix ``a`` (rows say ``r @ t >= 0``).
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails to solve the LP.
+    """
+    dof = a.shape[1]
+    rank = matrix_rank(a)
+    margin = _stiemke_margin(a)
+    immobilized = rank == dof and margin > LP_TOL
+    motion = None if immobilized else _free_motion(a, rank)
+    return ImmobilityResult(immobilized, rank, dof, margin, motion)
+
+
+def _stiemke_margin(a: np.ndarray) -> float:
+    """``m * max s`` s.t. ``A^T lam = 0, sum lam = 1, lam >= s``."""
+    m, dof = a.shape
+    if m == 0:
+        return 0.0
+    eq = np.zeros((dof + 1, m + 1))
+    eq[:dof, :m] = a.T
+    eq[dof, :m] = 1.0
+    floor = np.hstack([np.eye(m), -np.ones((m, 1))])  # lam_j - s >= 0
+    rows = np.vstack([eq, floor])
+    lo = np.concatenate([np.zeros(dof), [1.0], np.zeros(m)])
+    hi = np.concatenate([np.zeros(dof), [1.0], np.full(m, np.inf)])
+    lp = LinearProgram(rows, lo, hi, np.concatenate([np.zeros(m), [-np.inf]]),
+                       np.concatenate([np.full(m, np.inf), [1.0]]))
+    cost = np.zeros(m + 1)
+    cost[-1] = -1.0
+    res = lp.minimize(cost)
+    if res.status != OPTIMAL:
+        return 0.0
+    return float(max(-res.value, 0.0) * m)
+
+
+def _free_motion(a: np.ndarray, rank: int) -> np.ndarray:
+    """A nonzero twist with ``A t >= 0``: a sliding motion if the rank is short, else one
+    that breaks contact (maximise ``sum(A t)`` with ``0 <= A t <= 1``)."""
+    dof = a.shape[1]
+    if rank < dof:
+        t = np.linalg.svd(a if len(a) else np.zeros((1, dof)))[2][-1]
+    else:
+        lp = LinearProgram(a, np.zeros(len(a)), np.ones(len(a)), np.full(dof, -np.inf),
+                           np.full(dof, np.inf))
+        res = lp.minimize(-a.sum(axis=0))
+        if res.status != OPTIMAL:
+            raise SolverError(f"free-motion LP ended {res.status}")
+        t = res.x
+    t = t / np.abs(t).max()
+    return t.reshape(-1, 3)

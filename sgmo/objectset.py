@@ -1,0 +1,209 @@
+"""Object sets: the planner's input, read from JSON and validated.
+
+Input format (units converted to mm here, the only place they are)::
+
+    {"units": "mm", "name": "optional", "note": "optional", "height": 10,
+     "objects": [{"id": "tri-1", "vertices": [[0, 0], [30, 0], [15, 26]], "height": 10}]}
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError, InvalidPolygonError
+from .geometry import Polygon, clean_vertices
+from .tolerance import Tolerances
+
+__all__ = [
+    "DEFAULT_HEIGHT_MM",
+    "MAX_COORDINATE_MM",
+    "UNITS_TO_MM",
+    "ObjectSet",
+    "Part",
+    "load_object_set",
+    "parse_object_set",
+]
+
+#: Unit names accepted in the input and their size in mm.
+UNITS_TO_MM = {"mm": 1.0, "cm": 10.0, "in": 25.4}
+
+#: Part height when neither the object nor the set gives one, mm.
+DEFAULT_HEIGHT_MM = 10.0
+
+#: Coordinates and heights beyond 10 m are a unit mistake, not a part for a printed gripper.
+MAX_COORDINATE_MM = 10_000.0
+
+
+@dataclass(frozen=True)
+class Part:
+    """One prism to be held.
+
+    Attributes
+    ----------
+    id : str
+        Unique, non-empty.
+    polygon : Polygon
+        Its outline in its own frame, mm, counter-clockwise, cleaned.
+    height : float, mm
+    """
+
+    id: str
+    polygon: Polygon
+    height: float
+
+
+@dataclass(frozen=True)
+class ObjectSet:
+    """A validated set of parts; ``tol`` are its size-relative tolerances."""
+
+    name: str
+    parts: tuple[Part, ...]
+    note: str = ""
+
+    @cached_property
+    def tol(self) -> Tolerances:
+        return Tolerances.for_polygons([p.polygon.vertices for p in self.parts])
+
+    @classmethod
+    def from_vertices(
+        cls, name: str, outlines: dict[str, Any], *, height: float = DEFAULT_HEIGHT_MM
+    ) -> ObjectSet:
+        """A set from ``{id: (n, 2) vertices in mm}``, cleaned and checked.
+
+        Raises
+        ------
+        InvalidPolygonError
+            Naming the object whose outline is unusable.
+        """
+        arrays = {k: np.asarray(v, dtype=float) for k, v in outlines.items()}
+        if not arrays:
+            raise InputError("the set has no objects", source=name)
+        tol = Tolerances.for_polygons(list(arrays.values()))
+        parts = []
+        for pid, pts in arrays.items():
+            try:
+                verts = clean_vertices(pts, distance_tol=tol.distance)
+            except InvalidPolygonError as err:
+                raise InvalidPolygonError(err.problem, source=name, object_id=pid) from None
+            parts.append(Part(pid, Polygon(verts), height))
+        return cls(name=name, parts=tuple(parts))
+
+
+def load_object_set(path: str | Path) -> ObjectSet:
+    """Read and validate an object-set JSON file.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, broken JSON, or anything :func:`parse_object_set` rejects.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such file", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"cannot read the file ({err.__class__.__name__})",
+                         source=str(path)) from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as err:
+        raise InputError(f"broken JSON: {err.msg} at line {err.lineno} column {err.colno}",
+                         source=str(path)) from None
+    except ValueError as err:
+        raise InputError(str(err), source=str(path)) from None
+    return parse_object_set(data, source=str(path), default_name=path.stem)
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number this tool accepts")
+
+
+def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -> ObjectSet:
+    """Validate decoded JSON and convert it to an :class:`ObjectSet` in mm.
+
+    Raises
+    ------
+    InputError, InvalidPolygonError
+        With the source, the object id (or its index) and what is wrong.
+    """
+    if not isinstance(data, dict):
+        raise InputError("the top level must be an object with an 'objects' list", source=source)
+    units = data.get("units", "mm")
+    if units not in UNITS_TO_MM:
+        raise InputError(f"units {units!r} unknown (use one of {', '.join(UNITS_TO_MM)})",
+                         source=source)
+    scale = UNITS_TO_MM[units]
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name.strip():
+        raise InputError("'name' must be a non-empty string", source=source)
+    set_height = _length(data.get("height", DEFAULT_HEIGHT_MM / scale), scale, "height",
+                         source=source, object_id=None)
+    objects = data.get("objects")
+    if not isinstance(objects, list) or not objects:
+        raise InputError("'objects' must be a non-empty list", source=source)
+    outlines: dict[str, np.ndarray] = {}
+    heights: dict[str, float] = {}
+    for index, obj in enumerate(objects):
+        pid, verts, height = _parse_object(obj, index, scale, set_height, source=source)
+        if pid in outlines:
+            raise InputError("duplicate id", source=source, object_id=pid)
+        outlines[pid], heights[pid] = verts, height
+    parsed = ObjectSet.from_vertices(name, outlines)
+    parts = tuple(Part(p.id, p.polygon, heights[p.id]) for p in parsed.parts)
+    note = data.get("note", "")
+    return ObjectSet(name=name, parts=parts, note=note if isinstance(note, str) else "")
+
+
+def _parse_object(
+    obj: Any, index: int, scale: float, set_height: float, *, source: str
+) -> tuple[str, np.ndarray, float]:
+    label = f"#{index + 1}"
+    if not isinstance(obj, dict):
+        raise InputError("must be an object with 'id' and 'vertices'", source=source,
+                         object_id=label)
+    pid = obj.get("id")
+    if not isinstance(pid, str) or not pid.strip():
+        raise InputError("'id' must be a non-empty string", source=source, object_id=label)
+    raw = obj.get("vertices")
+    if not isinstance(raw, list) or len(raw) < 3:
+        raise InvalidPolygonError("'vertices' must be a list of at least 3 [x, y] points",
+                                  source=source, object_id=pid)
+    points = []
+    for k, vertex in enumerate(raw):
+        if (not isinstance(vertex, list) or len(vertex) != 2
+                or not all(_is_number(c) for c in vertex)):
+            raise InputError(f"vertex {k} must be [x, y] with two numbers", source=source,
+                             object_id=pid)
+        points.append([_length(c, scale, f"vertex {k}", source=source, object_id=pid,
+                               signed=True) for c in vertex])
+    height = _length(obj.get("height", set_height / scale), scale, "height", source=source,
+                     object_id=pid)
+    return pid, np.array(points), height
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _length(value: Any, scale: float, what: str, *, source: str, object_id: str | None,
+            signed: bool = False) -> float:
+    """A finite length in the input's unit, converted to mm and bounded by 10 m."""
+    if not _is_number(value) or not math.isfinite(value):
+        raise InputError(f"{what} must be a finite number, got {value!r}", source=source,
+                         object_id=object_id)
+    mm = float(value) * scale
+    if abs(mm) > MAX_COORDINATE_MM:
+        raise InputError(f"{what} {value!r} is beyond 10 m; check 'units'", source=source,
+                         object_id=object_id)
+    if not signed and mm <= 0:
+        raise InputError(f"{what} must be positive, got {value!r}", source=source,
+                         object_id=object_id)
+    return mm

@@ -1,0 +1,180 @@
+"""The plan: frozen records that serialise to plan.json (format ``sgmo-plan``, version 1).
+
+Units in the file are mm and degrees; inside the package, mm and radians. Conversion to
+degrees happens here, in :meth:`Plan.to_dict`, and nowhere else.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "PLAN_FORMAT",
+    "PLAN_VERSION",
+    "ContactRecord",
+    "FingerRecord",
+    "PlacedObject",
+    "Plan",
+    "SearchStats",
+]
+
+PLAN_FORMAT = "sgmo-plan"
+PLAN_VERSION = 1
+
+
+def _pts(a: np.ndarray) -> list[list[float]]:
+    return [[float(x), float(y)] for x, y in np.asarray(a, dtype=float).reshape(-1, 2)]
+
+
+@dataclass(frozen=True)
+class PlacedObject:
+    """A part at its planned pose. ``vertices`` (mm, counter-clockwise, plate frame) equal
+    ``R(theta) @ input + (x, y)``; ``input_vertices`` are the cleaned input outline."""
+
+    id: str
+    x: float
+    y: float
+    theta: float
+    height: float
+    vertices: tuple[tuple[float, float], ...]
+    input_vertices: tuple[tuple[float, float], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "vertices": _pts(self.vertices), "height": self.height,
+                "pose": {"x": self.x, "y": self.y, "theta_deg": math.degrees(self.theta)}}
+
+
+@dataclass(frozen=True)
+class ContactRecord:
+    """A classified inter-object contact; ``normals`` (unit) point into ``b``."""
+
+    type: str
+    a: str
+    b: str
+    points: tuple[tuple[float, float], ...]
+    normals: tuple[tuple[float, float], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": self.type, "a": self.a, "b": self.b, "points": _pts(self.points),
+                "normals": _pts(self.normals)}
+
+
+@dataclass(frozen=True)
+class FingerRecord:
+    """A finger on edge ``edge`` (placed vertex ``edge`` to ``edge + 1``) of ``object``.
+
+    ``normal`` is the edge's unit inward normal; ``region`` the segment of the edge along
+    which this finger alone may slide, the others fixed, keeping the set immobilised
+    (``None`` when the set is not immobilised).
+    """
+
+    object: str
+    edge: int
+    s: float
+    point: tuple[float, float]
+    normal: tuple[float, float]
+    region: tuple[tuple[float, float], tuple[float, float]] | None
+
+    @property
+    def region_length(self) -> float:
+        if self.region is None:
+            return 0.0
+        (x0, y0), (x1, y1) = self.region
+        return math.hypot(x1 - x0, y1 - y0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"object": self.object, "edge": self.edge, "s": self.s,
+                "point": list(self.point), "normal": list(self.normal),
+                "region": None if self.region is None else _pts(self.region),
+                "region_length_mm": self.region_length}
+
+
+@dataclass(frozen=True)
+class SearchStats:
+    """What the arrangement search did."""
+
+    candidates: int
+    evaluated: int
+    budget_s: float
+    used_s: float
+    exhausted: bool
+    best: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Everything the planner decided and proved for one object set.
+
+    ``immobilized`` comes only from :func:`sgmo.immobility.check_immobility` on the final
+    contacts and fingers. ``quality`` maps ids to the inscribed-ball radius (torque divided
+    by ``torque_length``); ``play`` maps ids to (translation mm, rotation rad) under
+    ``clearance``. ``free_motion`` maps ids to a unit twist ``(vx, vy, w * L)`` when the set
+    is not immobilised.
+    """
+
+    name: str
+    objects: tuple[PlacedObject, ...]
+    contacts: tuple[ContactRecord, ...]
+    fingers: tuple[FingerRecord, ...]
+    finger_radius: float
+    clearance: float
+    immobilized: bool
+    proven_minimal: bool
+    lower_bound: int
+    paper_fingers: int
+    rank: int
+    dof: int
+    margin: float
+    torque_length: float
+    quality: dict[str, float]
+    play: dict[str, tuple[float, float]]
+    free_motion: dict[str, tuple[float, float, float]] | None
+    search: SearchStats
+    plan_s: float
+    graph_edges: tuple[tuple[str, str, tuple[str, ...]], ...] = field(default=())
+
+    @property
+    def min_quality(self) -> float:
+        return min(self.quality.values()) if self.quality else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plan.json contract (the ``fixture`` and ``timings`` sections are added by
+        whoever builds the fixture and writes the files)."""
+        return {
+            "format": PLAN_FORMAT,
+            "version": PLAN_VERSION,
+            "units": "mm",
+            "name": self.name,
+            "objects": [o.to_dict() for o in self.objects],
+            "contacts": [c.to_dict() for c in self.contacts],
+            "contact_graph": [{"a": a, "b": b, "types": list(t)} for a, b, t in self.graph_edges],
+            "fingers": [f.to_dict() for f in self.fingers],
+            "finger_radius": self.finger_radius,
+            "immobilized": self.immobilized,
+            "proven_minimal": self.proven_minimal,
+            "lower_bound": self.lower_bound,
+            "paper_algorithm3_fingers": self.paper_fingers,
+            "verification": {"method": "whole-set Stiemke LP + rank", "rank": self.rank,
+                             "dof": self.dof, "margin": self.margin},
+            "quality": {"per_object": dict(self.quality), "min": self.min_quality,
+                        "torque_length_mm": self.torque_length},
+            "play": {"clearance_mm": self.clearance, "per_object": {
+                k: {"translation_mm": _finite(t), "rotation_deg": _finite(math.degrees(r))}
+                for k, (t, r) in self.play.items()}},
+            "free_motion": None if self.free_motion is None else {
+                k: {"vx": v[0], "vy": v[1], "w_times_L": v[2]}
+                for k, v in self.free_motion.items()},
+            "search": self.search.to_dict(),
+        }
+
+
+def _finite(value: float) -> float | None:
+    """JSON has no infinity: unbounded play is ``null``."""
+    return value if math.isfinite(value) else None

@@ -1,0 +1,279 @@
+"""The planner: arrangement search, fewest fingers, proof, regions, quality and play.
+
+``plan_object_set`` is the package's entry point: input set in, :class:`Plan` out.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from .arrangement import footprint
+from .candidates import pin_segments
+from .complement import complementing_fingers
+from .contacts import Contact, contact_graph, find_contacts
+from .errors import InfeasibleError, SearchLimitError
+from .fingers import (
+    FingerProblem,
+    FingerSolution,
+    allowed_interval,
+    centre_fingers,
+    counting_bound,
+    minimum_fingers,
+)
+from .geometry import Polygon, Pose
+from .immobility import check_immobility
+from .objectset import ObjectSet
+from .plan import ContactRecord, FingerRecord, PlacedObject, Plan, SearchStats
+from .quality import body_qualities, play
+from .search import arrangement_stream, signature
+from .tolerance import Tolerances
+from .wrenches import contact_rows
+
+__all__ = ["Evaluation", "PlanOptions", "evaluate", "finger_problem", "plan_object_set"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanOptions:
+    """Options of the planner, mm and seconds.
+
+    finger_radius : pin radius (2.5 mm: a 5 mm pin prints solidly on FDM).
+    clearance : gap between a printed pin and its edge (0.2 mm: typical FDM fit).
+    end_margin : least distance of a contact from its edge's ends (1 mm: printed corners
+        round off by about a nozzle width).
+    budget : seconds for the arrangement search (the greedy arrangement always counts).
+    proof_time : seconds the final finger MILP may take to prove its count minimal.
+    seed : seeds the search and the finger placement.
+    """
+
+    finger_radius: float = 2.5
+    clearance: float = 0.2
+    end_margin: float = 1.0
+    budget: float = 1.0
+    proof_time: float = 5.0
+    seed: int = 0
+
+    @property
+    def reach(self) -> float:
+        return self.finger_radius + self.clearance
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One arrangement, scored: its contacts, finger problem and best finger choice
+    (``solution`` is ``None`` when no finger choice immobilises it)."""
+
+    label: str
+    poses: list[Pose]
+    polygons: list[Polygon]
+    contacts: list[Contact]
+    problem: FingerProblem
+    solution: FingerSolution | None
+    footprint: float
+    quality: float
+
+    @property
+    def fingers(self) -> float:
+        return math.inf if self.solution is None else len(self.solution.picks)
+
+    def key(self) -> tuple[float, float, float]:
+        """Search order: fewest fingers, then best quality, then smallest footprint."""
+        return (self.fingers, -round(self.quality, 9), round(self.footprint, 6))
+
+
+def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOptions
+                   ) -> tuple[list[Contact], FingerProblem]:
+    """Contacts of placed polygons and the finger problem they pose (rows, candidates)."""
+    contacts = find_contacts(polygons, tol)
+    centroids = np.array([p.centroid for p in polygons])
+    internal = contact_rows(contacts, centroids, tol.length)
+    graph = contact_graph([str(k) for k in range(len(polygons))], contacts)
+    components = [sorted(c) for c in nx.connected_components(graph)]
+    segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
+                            tol=tol)
+    return contacts, FingerProblem.build(internal, segments, centroids, tol.length, components)
+
+
+def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
+             *, time_limit: float, label: str = "", stop_above: float = math.inf
+             ) -> Evaluation:
+    """Contacts, candidates and the fewest fingers for one arrangement.
+
+    ``stop_above``: skip the MILP when the counting bound already exceeds it (the search
+    cannot improve on its best); the evaluation then has no solution.
+    """
+    polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
+    contacts, problem = finger_problem(polygons, tol, options)
+    solution = None
+    if counting_bound(problem.internal, list(range(len(parts)))) <= stop_above:
+        try:
+            solution = minimum_fingers(problem, time_limit=time_limit, seed=options.seed)
+        except (InfeasibleError, SearchLimitError):
+            solution = None
+    quality = 0.0
+    if solution is not None:
+        quality = float(body_qualities(problem.matrix(solution.picks)).min())
+    return Evaluation(label, poses, polygons, contacts, problem, solution,
+                      footprint(polygons), quality)
+
+
+def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
+            progress: Callable[[int, float], None] | None) -> tuple[Evaluation, SearchStats]:
+    """Score arrangements from the seeded stream until the budget is spent."""
+    start = time.monotonic()
+    seen: set[tuple[float, ...]] = set()
+    best: Evaluation | None = None
+    generated = evaluated = 0
+    stream = arrangement_stream(parts, tol, seed=options.seed)
+    exhausted = False
+    for label, poses in _limited(stream, _MAX_CANDIDATES):
+        remaining = options.budget - (time.monotonic() - start)
+        if best is not None and remaining <= 0:
+            break
+        generated += 1
+        key = signature([p.moved(q) for p, q in zip(parts, poses, strict=True)])
+        if key in seen:
+            continue
+        seen.add(key)
+        limit = max(remaining, _MIN_MILP_S if best is None else 0.0)
+        ev = evaluate(parts, poses, tol, options, time_limit=limit, label=label,
+                      stop_above=best.fingers if best is not None else math.inf)
+        evaluated += 1
+        if best is None or ev.key() < best.key():
+            best = ev
+        if progress is not None:
+            progress(evaluated, best.fingers)
+    else:
+        exhausted = True
+    used = time.monotonic() - start
+    return best, SearchStats(generated, evaluated, options.budget, used, exhausted, best.label)
+
+
+#: The stream is cut after this many candidates (all sets here converge well before).
+_MAX_CANDIDATES = 400
+
+#: The first (greedy) candidate gets at least this long for its MILP, whatever the budget.
+_MIN_MILP_S = 2.0
+
+
+def _limited(stream: Iterator, count: int) -> Iterator:
+    for k, item in enumerate(stream):
+        if k >= count:
+            return
+        yield item
+
+
+def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None,
+                    progress: Callable[[int, float], None] | None = None) -> Plan:
+    """Arrange, grasp, prove and measure one object set.
+
+    Parameters
+    ----------
+    object_set : ObjectSet
+    options : PlanOptions, optional
+    progress : callable, optional
+        ``progress(evaluated, best_fingers)`` after each scored arrangement.
+
+    Returns
+    -------
+    Plan
+        ``immobilized`` from the whole-set test on the final contacts and fingers.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails.
+    """
+    options = options or PlanOptions()
+    start = time.monotonic()
+    tol = object_set.tol
+    parts = [p.polygon for p in object_set.parts]
+    best, stats = _search(parts, tol, options, progress)
+    solution = best.solution
+    if solution is not None and not solution.proven:
+        try:
+            solution = minimum_fingers(best.problem, time_limit=options.proof_time,
+                                       seed=options.seed)
+        except (InfeasibleError, SearchLimitError):
+            solution = best.solution
+    if solution is not None:
+        centred = centre_fingers(best.problem, solution.picks)
+        # centring keeps every finger inside its region, but the proof is redone anyway
+        ok = check_immobility(best.problem.matrix(centred)).immobilized
+        picks = centred if ok else solution.picks
+    else:
+        picks = complementing_fingers(best.problem)
+    return _assemble(object_set, best, solution, picks, options, tol, stats,
+                     time.monotonic() - start)
+
+
+def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution | None,
+              picks: tuple[tuple[int, float], ...], options: PlanOptions, tol: Tolerances,
+              stats: SearchStats, elapsed: float) -> Plan:
+    ids = [p.id for p in object_set.parts]
+    problem = best.problem
+    matrix = problem.matrix(picks)
+    verdict = check_immobility(matrix)
+    fingers = tuple(_finger_record(problem, picks, i, ids, verdict.immobilized)
+                    for i in range(len(picks)))
+    quality = body_qualities(matrix)
+    slack = play(problem.internal, problem.rows(picks), clearance=options.clearance,
+                 length=tol.length)
+    lower = solution.lower_bound if solution is not None else \
+        counting_bound(problem.internal, list(range(len(ids))))
+    graph = contact_graph(ids, best.contacts)
+    motion = None if verdict.free_motion is None else {
+        pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
+    return Plan(
+        name=object_set.name,
+        objects=tuple(_placed(part, pose, poly) for part, pose, poly in
+                      zip(object_set.parts, best.poses, best.polygons, strict=True)),
+        contacts=tuple(_contact_record(c, ids) for c in best.contacts),
+        fingers=fingers,
+        finger_radius=options.finger_radius,
+        clearance=options.clearance,
+        immobilized=verdict.immobilized,
+        proven_minimal=bool(solution is not None and solution.proven and verdict.immobilized),
+        lower_bound=int(lower),
+        paper_fingers=len(complementing_fingers(problem)),
+        rank=verdict.rank,
+        dof=verdict.dof,
+        margin=verdict.margin,
+        torque_length=tol.length,
+        quality={pid: float(q) for pid, q in zip(ids, quality, strict=True)},
+        play={pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)},
+        free_motion=motion,
+        search=stats,
+        plan_s=elapsed,
+        graph_edges=tuple((ids[a], ids[b], tuple(d["types"]))
+                          for a, b, d in sorted(graph.edges(data=True))),
+    )
+
+
+def _placed(part, pose: Pose, poly: Polygon) -> PlacedObject:
+    return PlacedObject(part.id, pose.x, pose.y, pose.theta, part.height,
+                        tuple(map(tuple, poly.vertices.tolist())),
+                        tuple(map(tuple, part.polygon.vertices.tolist())))
+
+
+def _contact_record(c: Contact, ids: list[str]) -> ContactRecord:
+    return ContactRecord(c.type, ids[c.a], ids[c.b], tuple(map(tuple, c.points.tolist())),
+                         tuple(map(tuple, c.normals.tolist())))
+
+
+def _finger_record(problem: FingerProblem, picks: tuple[tuple[int, float], ...], i: int,
+                   ids: list[str], immobilized: bool) -> FingerRecord:
+    seg = problem.segments[picks[i][0]]
+    s, point = seg.at(picks[i][1])
+    region = None
+    if immobilized:
+        interval = allowed_interval(problem, picks, i)
+        if interval is not None:
+            region = tuple(tuple(seg.at(u)[1].tolist()) for u in interval)
+    return FingerRecord(ids[seg.body], seg.edge, float(s), tuple(point.tolist()),
+                        tuple(seg.normal.tolist()), region)

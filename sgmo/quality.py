@@ -1,0 +1,86 @@
+"""Grasp quality (grasp-math.md, "Grasp quality") and play under clearance ("Play").
+
+Quality of body i: the radius of the largest origin-centred ball inside the convex hull of
+the wrenches acting on it (its block of the row matrix: unit forces, torque divided by the
+characteristic length L). Positive: the body is held with its neighbours fixed, and the
+radius is the smallest unit-force wrench it resists. 0: the origin is on the hull (a
+direction is unresisted). Negative: the origin is outside (the body is not held).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .errors import SolverError
+from .immobility import matrix_rank
+from .lp import OPTIMAL, UNBOUNDED, LinearProgram
+
+__all__ = ["body_qualities", "inscribed_radius", "play"]
+
+#: In-plane directions (radians) along which the translation play is maximised; the
+#: largest of them is within cos(pi/8) = 0.92 of the true largest translation.
+_PLAY_DIRECTIONS = np.arange(8) * np.pi / 4
+
+
+def inscribed_radius(wrenches: np.ndarray) -> float:
+    """Signed radius of the largest origin-centred ball in ``conv(wrenches)``.
+
+    ``wrenches`` is ``(k, 3)``. Fewer than four, or flat, wrenches give 0.
+    """
+    if len(wrenches) < 4 or matrix_rank(wrenches - wrenches.mean(axis=0)) < 3:
+        return 0.0
+    try:
+        hull = ConvexHull(wrenches)
+    except QhullError:
+        return 0.0
+    # scipy's facets satisfy normal . x + offset <= 0 inside, with unit normals
+    return float(np.min(-hull.equations[:, 3]))
+
+
+def body_qualities(matrix: np.ndarray) -> np.ndarray:
+    """``(N,)`` quality of each body from the ``(m, 3N)`` row matrix (contacts and fingers)."""
+    n = matrix.shape[1] // 3
+    out = np.zeros(n)
+    for b in range(n):
+        block = matrix[:, 3 * b:3 * b + 3]
+        out[b] = inscribed_radius(block[np.abs(block).sum(axis=1) > 0])
+    return out
+
+
+def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length: float
+         ) -> np.ndarray:
+    """``(N, 2)`` linearised play of each body: largest translation (mm) and rotation (rad).
+
+    Inter-object rows stay ``>= 0``; each finger row becomes ``>= -clearance`` (the pin is
+    printed that far from its edge). Twists are ``(vx, vy, w * L)`` in mm.
+
+    Returns ``inf`` entries when the set is not immobilised (the polytope is unbounded).
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
+    n = internal.shape[1] // 3
+    rows = np.vstack([internal, fingers])
+    lo = np.concatenate([np.zeros(len(internal)), np.full(len(fingers), -clearance)])
+    lp = LinearProgram(rows, lo, np.full(len(rows), np.inf), np.full(3 * n, -np.inf),
+                       np.full(3 * n, np.inf))
+    out = np.zeros((n, 2))
+    for b in range(n):
+        out[b, 0] = max(_largest(lp, b, np.array([np.cos(a), np.sin(a), 0.0]))
+                        for a in _PLAY_DIRECTIONS)
+        out[b, 1] = max(_largest(lp, b, np.array([0.0, 0.0, s])) for s in (1.0, -1.0)) / length
+    return out
+
+
+def _largest(lp: LinearProgram, body: int, direction: np.ndarray) -> float:
+    c = np.zeros(lp.n)
+    c[3 * body:3 * body + 3] = -direction
+    res = lp.minimize(c)
+    if res.status == UNBOUNDED:
+        return float("inf")
+    if res.status != OPTIMAL:
+        raise SolverError(f"play LP ended {res.status}")
+    return float(-res.value)

@@ -1,0 +1,62 @@
+"""Search for arrangements that need fewer fingers than the greedy recipe.
+
+Candidates come from one deterministic stream per seed: first the paper's greedy
+Algorithms 1-2, then randomised variants of them (another root, another stacking order,
+a near-best placement at some steps: which concavity, which side of it, which edge). Each
+is scored by the exact planner (:func:`sgmo.planner.evaluate`): fewest proven fingers, then
+quality, then footprint. The greedy result is always evaluated first, so searching never
+makes a plan worse, and a larger budget only lets more of the same stream be scored.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from .arrangement import Placement, arrange, placements, root_pair
+from .geometry import Polygon, Pose
+from .tolerance import Tolerances
+
+__all__ = ["arrangement_stream", "signature"]
+
+#: A randomised step picks among this many best-keyed placements.
+_TOP = 4
+
+
+def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int
+                       ) -> Iterator[tuple[str, list[Pose]]]:
+    """``(label, poses)`` candidates: the greedy arrangement, then randomised variants,
+    without end. The same ``seed`` gives the same stream."""
+    yield "greedy (Algorithms 1-2)", arrange(parts, tol)
+    rng = np.random.default_rng(seed)
+    n = len(parts)
+    for index in range(1, 1 << 30):
+        order = [int(k) for k in rng.permutation(n)]
+        root = root_pair(parts, tol) if rng.random() < 0.5 else (order[0], Pose(), None, None)
+        if root[2] is None and n > 1 and rng.random() < 0.5:
+            root = _random_child(parts, root[0], order, tol, rng)
+        greed = float(rng.uniform(0.3, 0.9))
+
+        def choose(cands: list[Placement], greed: float = greed) -> Placement:
+            if rng.random() < greed:
+                return cands[0]
+            return cands[int(rng.integers(len(cands)))]
+
+        yield f"variant {index}", arrange(parts, tol, order=order, choose=choose, width=_TOP,
+                                          root=root)
+
+
+def _random_child(parts: list[Polygon], root: int, order: list[int], tol: Tolerances,
+                  rng: np.random.Generator) -> tuple[int, Pose, int | None, Pose | None]:
+    child = next(k for k in order if k != root)
+    cands = placements(parts[child], [parts[root]], tol)
+    return root, Pose(), child, cands[int(rng.integers(len(cands)))].pose
+
+
+def signature(polygons: list[Polygon], digits: int = 6) -> tuple[float, ...]:
+    """A key equal for arrangements that are rigid motions of each other (up to rounding):
+    sorted distances of all vertices from the set's centroid, relative to their largest."""
+    pts = np.vstack([p.vertices for p in polygons])
+    d = np.linalg.norm(pts - pts.mean(axis=0), axis=1)
+    return tuple(np.round(np.sort(d) / d.max(), digits).tolist())

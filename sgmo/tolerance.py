@@ -1,0 +1,82 @@
+"""Numerical tolerances, named and justified in one place.
+
+All lengths are in mm. Distances are relative to the size of the object set so that the
+same set in mm or scaled by 1000 behaves identically (grasp-math.md asks for scale-free
+tests). Angles and LP quantities are dimensionless and therefore absolute.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "ANGLE_TOL",
+    "FINGER_BIG_M",
+    "LP_TOL",
+    "RANK_TOL",
+    "REGION_WEIGHT",
+    "REL_DISTANCE_TOL",
+    "Tolerances",
+]
+
+#: Two points closer than this fraction of the set size are the same point. Rigid moves in
+#: double precision leave ~1e-13 relative error, but the paper's inputs are rounded to 1e-6
+#: (e.g. 17.320508 for 10*sqrt(3)), which leaves ~1e-8 relative misfit when parts are stacked;
+#: 1e-7 sits safely between the two.
+REL_DISTANCE_TOL = 1e-7
+
+#: Two directions within this angle (radians) are parallel. Rounded inputs give angle errors
+#: near 1e-8 rad; a real design difference is far above 1e-6 rad (0.035 mm over 35 m).
+ANGLE_TOL = 1e-6
+
+#: LP optimum below this is zero. Rows are unit normals with torque scaled by 1/L, so LP
+#: values are O(1); HiGHS works to a 1e-7 feasibility tolerance, so a margin must clear it.
+LP_TOL = 1e-7
+
+#: Singular values below this fraction of the largest are zero in rank tests (well above
+#: the ~1e-13 round-off of O(1) entries, well below any geometric rank gap we meet).
+RANK_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Tolerances for one object set.
+
+    Parameters
+    ----------
+    length : float, mm
+        Characteristic length L: the largest bounding-box diagonal of a part. Torque
+        entries of wrench rows are divided by it (grasp-math.md, "Notation"). It does not
+        depend on the arrangement, so qualities of different arrangements compare.
+    size : float, mm
+        The sum of the parts' bounding-box diagonals: bounds any arrangement's extent.
+    """
+
+    length: float
+    size: float
+
+    @classmethod
+    def for_polygons(cls, polygons: list[np.ndarray]) -> Tolerances:
+        """Tolerances for polygons given as ``(n, 2)`` vertex arrays in mm."""
+        diameters = [float(np.linalg.norm(np.ptp(p, axis=0))) for p in polygons]
+        return cls(length=max(diameters), size=float(sum(diameters)))
+
+    @property
+    def distance(self) -> float:
+        """Points closer than this (mm) coincide; a gap below it is a contact."""
+        return REL_DISTANCE_TOL * self.size
+
+    @property
+    def area(self) -> float:
+        """Overlap areas below this (mm^2) are touching, not overlapping."""
+        return self.distance * self.length
+
+#: Least weight of a fixed row in the allowed-region LPs, relative to the moving finger's
+#: unit weight. The exact region asks for weights > 0; 1e-6 shrinks it by ~1e-6 of an edge.
+REGION_WEIGHT = 1e-6
+
+#: Largest weight of a finger relative to the least weight (1) of an inter-object row in the
+#: finger MILP (grasp-math.md big-M). Balanced grasps of O(1) rows need ratios near 1-10.
+FINGER_BIG_M = 1e3

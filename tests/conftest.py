@@ -1,0 +1,41 @@
+"""Shared helpers: build placed polygons and their finger problems directly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sgmo.geometry import Polygon, Pose, clean_vertices
+from sgmo.planner import PlanOptions, finger_problem
+from sgmo.tolerance import Tolerances
+
+
+def polygon(points, *, tol: float = 1e-9) -> Polygon:
+    return Polygon(clean_vertices(np.asarray(points, dtype=float), distance_tol=tol))
+
+
+def square(side: float = 10.0, x: float = 0.0, y: float = 0.0) -> Polygon:
+    return polygon([[0, 0], [side, 0], [side, side], [0, side]]).moved(Pose(x, y))
+
+
+def problem_of(polys, options: PlanOptions | None = None):
+    """(contacts, FingerProblem, tolerances) of placed polygons."""
+    tol = Tolerances.for_polygons([p.vertices for p in polys])
+    contacts, problem = finger_problem(polys, tol, options or PlanOptions())
+    return contacts, problem, tol
+
+
+@pytest.fixture(scope="session")
+def default_plan():
+    """The plan of the built-in default set, made once per test session."""
+    from sgmo.planner import plan_object_set
+    from sgmo.sets import DEFAULT_SET, builtin_set
+
+    return plan_object_set(builtin_set(DEFAULT_SET), options=PlanOptions(budget=0.3))
+
+
+@pytest.fixture(scope="session")
+def default_fixture(default_plan):
+    from fixtures import build_fixture
+
+    return build_fixture(default_plan)

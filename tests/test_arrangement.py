@@ -1,0 +1,101 @@
+"""Arrangements: no overlaps, exact contacts, congruence, connectivity; the search."""
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sgmo.arrangement import arrange
+from sgmo.contacts import contact_graph, find_contacts
+from sgmo.geometry import rotation
+from sgmo.objectset import ObjectSet
+from sgmo.planner import PlanOptions, evaluate, plan_object_set
+from sgmo.sets import builtin_set, builtin_set_names
+
+
+def _check_arrangement(object_set: ObjectSet, poses) -> None:
+    tol = object_set.tol
+    parts = [p.polygon for p in object_set.parts]
+    placed = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
+    for i in range(len(placed)):
+        for j in range(i):
+            overlap = placed[i].shape.intersection(placed[j].shape).area
+            assert overlap <= tol.area, (i, j, overlap)
+    for p, q, pose in zip(parts, placed, poses, strict=True):
+        expected = p.vertices @ rotation(pose.theta).T + [pose.x, pose.y]
+        assert np.allclose(q.vertices, expected)
+        assert q.area == pytest.approx(p.area)  # a rigid move, never a mirror
+    graph = contact_graph([str(k) for k in range(len(placed))], find_contacts(placed, tol))
+    assert nx.is_connected(graph)
+
+
+@pytest.mark.parametrize("name", builtin_set_names())
+def test_greedy_arrangement_of_every_builtin_set(name):
+    s = builtin_set(name)
+    _check_arrangement(s, arrange([p.polygon for p in s.parts], s.tol))
+
+
+def test_fig5e_apexes_fill_the_notch():
+    """Algorithms 1-2 put the three 30-degree apexes into the 90-degree notch, and that
+    arrangement is held by 4 fingers."""
+    s = builtin_set("fig5e-three-isosceles-and-concave")
+    parts = [p.polygon for p in s.parts]
+    poses = arrange(parts, s.tol)
+    placed = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
+    notch = placed[0]
+    corner = notch.vertices[int(np.flatnonzero(notch.reflex)[0])]
+    apexes = [q for q in placed[1:]
+              if np.min(np.linalg.norm(q.vertices - corner, axis=1)) < s.tol.distance]
+    assert len(apexes) == 3
+    ev = evaluate(parts, poses, s.tol, PlanOptions(), time_limit=10.0)
+    assert ev.solution is not None and len(ev.solution.picks) == 4 and ev.solution.proven
+
+
+@st.composite
+def object_sets(draw):
+    """2-4 parts: random convex (triangles, quadrilaterals) and L-shaped concave parts."""
+    n = draw(st.integers(2, 4))
+    outlines = {}
+    for k in range(n):
+        kind = draw(st.sampled_from(["tri", "quad", "ell"]))
+        a = draw(st.floats(15.0, 40.0))
+        b = draw(st.floats(15.0, 40.0))
+        if kind == "tri":
+            c = draw(st.floats(0.2, 0.8))
+            pts = [[0, 0], [a, 0], [c * a, b]]
+        elif kind == "quad":
+            c = draw(st.floats(0.0, 0.4))
+            pts = [[0, 0], [a, 0], [a * (1 - c), b], [c * a, b]]
+        else:
+            pts = [[0, 0], [a, 0], [a, b / 2], [a / 2, b / 2], [a / 2, b], [0, b]]
+        outlines[f"p{k}"] = np.array(pts)
+    return ObjectSet.from_vertices("random", outlines)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(object_sets())
+def test_random_sets_arrange_cleanly(object_set):
+    _check_arrangement(object_set, arrange([p.polygon for p in object_set.parts],
+                                           object_set.tol))
+
+
+def _fingerprint(plan):
+    return [(o.id, round(o.x, 6), round(o.y, 6), round(o.theta, 6)) for o in plan.objects], [
+        (f.object, f.edge, round(f.s, 6)) for f in plan.fingers]
+
+
+def test_same_seed_same_plan():
+    s = builtin_set("2-triangles")
+    opts = PlanOptions(budget=5.0, seed=3)
+    a, b = plan_object_set(s, options=opts), plan_object_set(s, options=opts)
+    assert a.search.exhausted and b.search.exhausted  # deterministic only when finished
+    assert _fingerprint(a) == _fingerprint(b)
+
+
+@pytest.mark.parametrize("name", ["3-squares", "5-triangles"])
+def test_larger_budget_never_more_fingers(name):
+    s = builtin_set(name)
+    small = plan_object_set(s, options=PlanOptions(budget=0.01))
+    large = plan_object_set(s, options=PlanOptions(budget=1.0))
+    assert large.immobilized and len(large.fingers) <= len(small.fingers)

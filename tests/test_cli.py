@@ -1,0 +1,178 @@
+"""End to end: the CLI writes the files of its contract, and refuses bad input cleanly."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from cli import EXIT_NOT_IMMOBILIZED, EXIT_OK, EXIT_USAGE, main
+from sgmo.contacts import CONTACT_TYPES
+from sgmo.geometry import Polygon, cross2, rotation
+from sgmo.sets import builtin_set
+
+FILES = ["plan.json", "plate.stl", "gripper.3mf", "report.svg", "report.pdf"]
+
+
+@pytest.fixture(scope="module")
+def run_2tri(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "two"
+    code = main(["2-triangles", "--out", str(out), "--quiet", "--budget", "0.2"])
+    return code, out
+
+
+def test_files_are_written(run_2tri):
+    code, out = run_2tri
+    assert code == EXIT_OK
+    for name in FILES:
+        assert (out / name).stat().st_size > 0
+    plan = json.loads((out / "plan.json").read_text())
+    for obj in plan["objects"]:
+        mesh = trimesh.load_mesh(out / "objects" / f"{obj['id']}.stl")
+        assert mesh.is_watertight and mesh.volume > 0
+    plate = trimesh.load_mesh(out / "plate.stl")
+    assert plate.is_watertight and len(plate.split(only_watertight=False)) == 1
+
+
+def test_plan_json_contract(run_2tri):
+    _, out = run_2tri
+    plan = json.loads((out / "plan.json").read_text())
+    assert (plan["format"], plan["version"], plan["units"]) == ("sgmo-plan", 1, "mm")
+    inputs = {p.id: p.polygon.vertices for p in builtin_set("2-triangles").parts}
+    placed = {}
+    for obj in plan["objects"]:
+        pose = obj["pose"]
+        v = np.asarray(obj["vertices"])
+        expected = inputs[obj["id"]] @ rotation(np.radians(pose["theta_deg"])).T + [
+            pose["x"], pose["y"]]
+        assert np.allclose(v, expected, atol=1e-9)
+        assert Polygon(v).area > 0  # counter-clockwise
+        placed[obj["id"]] = Polygon(v)
+    for c in plan["contacts"]:
+        assert c["type"] in CONTACT_TYPES and c["a"] in placed and c["b"] in placed
+        assert np.allclose(np.linalg.norm(c["normals"], axis=1), 1.0)
+    r, clearance = plan["finger_radius"], plan["fixture"]["clearance_mm"]
+    assert len(plan["fixture"]["pins"]) == len(plan["fingers"])
+    for f, pin in zip(plan["fingers"], plan["fixture"]["pins"], strict=True):
+        poly = placed[f["object"]]
+        a, b = poly.edge(f["edge"])
+        p = np.asarray(f["point"])
+        assert abs(cross2(b - a, p - a)) < 1e-6 and 0 <= (p - a) @ (b - a) <= (b - a) @ (b - a)
+        assert np.allclose(f["normal"], poly.inward_normals[f["edge"]])
+        for q in f["region"]:
+            assert abs(cross2(b - a, np.asarray(q) - a)) < 1e-6
+        assert np.allclose(pin["center"], p - (r + clearance) * np.asarray(f["normal"]))
+        assert pin["radius"] == r
+    assert plan["immobilized"] is True
+    assert plan["lower_bound"] <= len(plan["fingers"])
+    assert set(plan["quality"]) >= {"per_object", "min"}
+    assert set(plan["play"]["per_object"]) == set(placed)
+    assert set(plan["timings"]) == {"plan_s", "fixture_s", "report_s"}
+
+
+def test_rerun_replaces_files(run_2tri):
+    _, out = run_2tri
+    (out / "stale.txt").write_text("old")
+    assert main(["2-triangles", "--out", str(out), "--quiet", "--budget", "0.05"]) == EXIT_OK
+    assert not (out / "stale.txt").exists()
+    assert (out / "plan.json").exists()
+
+
+def test_as_a_subprocess(tmp_path):
+    exe = shutil.which("make-gripper")
+    cmd = [exe] if exe else [sys.executable, "-m", "cli"]
+    run = subprocess.run([*cmd, "3-squares", "--out", str(tmp_path / "o"), "--budget", "0.2"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == EXIT_OK, run.stderr
+    assert "fingers" in run.stdout and "immobilised   yes" in run.stdout
+    assert "Running HiGHS" not in run.stdout
+    assert (tmp_path / "o" / "plate.stl").exists()
+
+
+def test_list_sets(capsys):
+    assert main(["--list-sets"]) == EXIT_OK
+    listed = capsys.readouterr().out
+    assert "6-triangles" in listed and "fig5e-three-isosceles-and-concave" in listed
+
+
+def test_a_set_that_cannot_be_held_exits_3_with_files(tmp_path):
+    crumb = tmp_path / "crumb.json"
+    crumb.write_text(json.dumps({"objects": [
+        {"id": "crumb", "vertices": [[0, 0], [1.5, 0], [0.75, 1.2]]}]}))
+    out = tmp_path / "o"
+    assert main([str(crumb), "--out", str(out), "--quiet"]) == EXIT_NOT_IMMOBILIZED
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["immobilized"] is False and plan["free_motion"] is not None
+
+
+def _obj(pid="a", vertices=((0, 0), (30, 0), (15, 26))):
+    return {"id": pid, "vertices": [list(v) for v in vertices]}
+
+
+BAD = {
+    "broken-json": ('{"objects": [', "broken JSON"),
+    "wrong-type": (json.dumps({"objects": "square"}), "'objects' must be"),
+    "vertex-type": (json.dumps({"objects": [{"id": "a", "vertices": [[0, 0], [1, "x"], [0, 1]]}]}),
+                    "'a'"),
+    "nan": ('{"objects": [{"id": "a", "vertices": [[0, 0], [NaN, 0], [0, 1]]}]}', "NaN"),
+    "two-vertices": (json.dumps({"objects": [_obj(vertices=((0, 0), (1, 0)))]}), "at least 3"),
+    "self-intersecting": (json.dumps({"objects": [_obj(
+        "bow", ((0, 0), (20, 20), (20, 0), (0, 20)))]}), "self-intersecting"),
+    "zero-area": (json.dumps({"objects": [_obj("flat", ((0, 0), (10, 0), (20, 0)))]}),
+                  "'flat'"),
+    "duplicate-ids": (json.dumps({"objects": [_obj(), _obj()]}), "duplicate id"),
+    "empty": (json.dumps({"objects": []}), "non-empty"),
+    "huge": (json.dumps({"objects": [_obj(vertices=((0, 0), (2e4, 0), (0, 10)))]}), "10 m"),
+    "units": (json.dumps({"units": "furlong", "objects": [_obj()]}), "units"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_one_line_exit_2_nothing_touched(case, tmp_path, capsys):
+    text, expected = BAD[case]
+    src = tmp_path / f"{case}.json"
+    src.write_text(text)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    assert main([str(src), "--out", str(out)]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert (out / "keep.txt").read_text() == "precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([src.name, "out"])
+
+
+def test_missing_file(tmp_path, capsys):
+    assert main([str(tmp_path / "nope.json")]) == EXIT_USAGE
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_bad_option_is_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--bed", "huge"])
+    assert exit_info.value.code == EXIT_USAGE
+    assert "--bed" in capsys.readouterr().err
+
+
+def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    code = main(["2-triangles", "--out", str(out), "--bed", "30x30", "--budget", "0.05"])
+    assert code == EXIT_USAGE
+    assert "does not fit" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_readme_quick_start_is_two_commands():
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    start = readme.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    block = start.split("```", 2)[1]
+    commands = [ln for ln in block.splitlines()[1:] if ln.strip()]
+    assert len(commands) == 2
+    assert "make-gripper" in commands[0] and "pytest" in commands[1]

@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+import shapely
+
+from sgmo.contacts import EDGE_EDGE, VERTEX_EDGE, VERTEX_INNER_VERTEX, contact_graph, find_contacts
+from sgmo.geometry import Pose
+from sgmo.tolerance import Tolerances
+
+from .conftest import polygon, square
+
+
+def _contacts(polys):
+    return find_contacts(polys, Tolerances.for_polygons([p.vertices for p in polys]))
+
+
+def test_edge_edge_gives_two_end_rows_with_normal_into_b():
+    cs = _contacts([square(), square(x=10.0, y=4.0)])
+    assert [c.type for c in cs] == [EDGE_EDGE]
+    c = cs[0]
+    assert sorted(c.points[:, 1].tolist()) == pytest.approx([4.0, 10.0])
+    b = [square(), square(x=10.0, y=4.0)][c.b]
+    assert b.shape.contains(shapely.Point(c.points.mean(axis=0) + 1e-3 * c.normals[0]))
+
+
+def test_vertex_on_edge():
+    tri = polygon([[0, 3], [4, 3], [2, 0]]).moved(Pose(-1.0, 10.0))
+    cs = _contacts([square(), tri])
+    assert [c.type for c in cs] == [VERTEX_EDGE]
+    assert cs[0].points[0] == pytest.approx([1.0, 10.0])
+    assert cs[0].normals[0] == pytest.approx([0.0, -1.0])
+
+
+def test_vertex_in_reflex_vertex_gives_two_normals():
+    notch = polygon([[0, 0], [30, 30], [25, -5], [-25, -10], [-30, 30]])
+    apex = polygon([[0, 0], [10, 20], [-10, 20]])  # 53 degrees, fits the 90-degree notch
+    cs = _contacts([notch, apex])
+    viv = [c for c in cs if c.type == VERTEX_INNER_VERTEX]
+    assert len(viv) == 1
+    assert np.allclose(viv[0].points, 0.0)
+    k = int(np.flatnonzero(notch.reflex)[0])
+    sides = notch.inward_normals[[(k - 1) % len(notch), k]]
+    assert {tuple(np.round(n, 6)) for n in viv[0].normals} == {
+        tuple(np.round(n, 6)) for n in sides}
+    assert viv[0].b == 0  # the normals point into the notched part
+
+
+def test_convex_vertex_on_convex_vertex_is_dropped():
+    assert _contacts([square(), square(x=10.0, y=10.0)]) == []
+
+
+def test_contact_graph_has_types():
+    g = contact_graph(["a", "b", "c"], _contacts([square(), square(x=10.0), square(x=40.0)]))
+    assert g.number_of_edges() == 1
+    assert g.edges[0, 1]["types"] == [EDGE_EDGE]

@@ -1,0 +1,134 @@
+"""The printed solids: closed, one body, the volume predicted, pins exactly where planned."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+import trimesh
+
+from fixtures import FixtureError, FixtureOptions, build_fixture
+from fixtures.export import read_back, write_3mf, write_stl
+
+DATA = Path(__file__).parent / "data"
+
+
+def _slice(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
+    """The mesh's cross-section at height ``z`` as a shapely region (loops even-odd)."""
+    section = mesh.section(plane_origin=[0, 0, z], plane_normal=[0, 0, 1])
+    region = shapely.Polygon()
+    for loop in section.discrete:
+        region = region.symmetric_difference(shapely.Polygon(loop[:, :2]).buffer(0))
+    return region
+
+
+def test_stl_files_read_back_closed_one_body_predicted_volume(default_fixture, tmp_path):
+    for name, mesh in [("plate", default_fixture.plate), *default_fixture.parts.items()]:
+        path = write_stl(mesh, tmp_path / f"{name}.stl")
+        back = read_back(path)
+        assert back.is_watertight
+        assert len(back.split(only_watertight=False)) == 1
+        assert back.volume == pytest.approx(mesh.volume, rel=0.01)
+
+
+def test_part_volume_matches_geometry(default_plan, default_fixture):
+    for obj in default_plan.objects:
+        area = shapely.Polygon(obj.vertices).area
+        assert default_fixture.parts[obj.id].volume == pytest.approx(area * obj.height, rel=0.01)
+
+
+def test_pins_stand_exactly_the_clearance_off_their_edges(default_plan, default_fixture):
+    plan, fx = default_plan, default_fixture
+    t = fx.options.plate_thickness
+    footprints = {o.id: shapely.Polygon(o.vertices) for o in plan.objects}
+    heights = {o.id: o.height for o in plan.objects}
+    for finger in plan.fingers:
+        z = t + 0.5 * heights[finger.object]
+        material = _slice(fx.plate, z)
+        p, n = np.asarray(finger.point), np.asarray(finger.normal)
+        outside = shapely.Point(p - (plan.clearance + 0.05) * n)
+        assert material.contains(outside), "no pin material just outside the edge"
+        for fp in footprints.values():
+            assert material.intersection(fp).area < 1e-6, "pin material inside a part"
+        own = next(g for g in getattr(material, "geoms", [material]) if g.contains(outside))
+        gap = own.distance(footprints[finger.object])
+        assert gap == pytest.approx(plan.clearance, abs=0.01)
+
+
+def test_3mf_holds_plate_and_parts_separately(default_fixture, tmp_path):
+    path = write_3mf(default_fixture, tmp_path / "gripper.3mf")
+    scene = trimesh.load(path, file_type="3mf")
+    assert len(scene.geometry) == 1 + len(default_fixture.parts)
+    assert scene.units in (None, "millimeter", "millimeters", "mm")
+
+
+def test_plate_larger_than_bed_is_refused(default_plan):
+    with pytest.raises(FixtureError, match="does not fit"):
+        build_fixture(default_plan, options=FixtureOptions(bed=(40.0, 40.0)))
+
+
+def test_mount_holes_never_cut_a_pin(default_plan):
+    """Either the flange pattern fits clear of every pin and outline, or it is refused."""
+    try:
+        fx = build_fixture(default_plan, options=FixtureOptions(mount="iso9409-50"))
+    except FixtureError as err:
+        assert "hole" in str(err)
+        return
+    for hole in fx.holes:
+        for pin in fx.pins:
+            d = np.hypot(hole.center[0] - pin.center[0], hole.center[1] - pin.center[1])
+            assert d > 0.5 * hole.diameter + pin.radius
+
+
+def test_mount_holes_are_drilled_when_they_fit():
+    from sgmo.objectset import ObjectSet
+    from sgmo.planner import PlanOptions, plan_object_set
+
+    big = ObjectSet.from_vertices("slab", {"slab": [[0, 0], [120, 0], [120, 80], [0, 80]]})
+    plan = plan_object_set(big, options=PlanOptions(budget=0.1))
+    fx = build_fixture(plan, options=FixtureOptions(mount="iso9409-50"))
+    assert len(fx.holes) == 5
+    material = _slice(fx.plate, 0.5 * fx.options.plate_thickness)
+    for hole in fx.holes:
+        assert not material.contains(shapely.Point(hole.center))
+        for pin in fx.pins:
+            d = np.hypot(hole.center[0] - pin.center[0], hole.center[1] - pin.center[1])
+            assert d > 0.5 * hole.diameter + pin.radius
+
+
+@pytest.mark.skipif(shutil.which("prusa-slicer") is None,
+                    reason="prusa-slicer is not installed (.ci/run installs it)")
+def test_real_slicer_accepts_the_plate(default_fixture, tmp_path):
+    stl = write_stl(default_fixture.plate, tmp_path / "plate.stl")
+    info = subprocess.run(["prusa-slicer", "--info", str(stl)], capture_output=True,
+                          text=True, timeout=120)
+    assert info.returncode == 0
+    assert "manifold = yes" in info.stdout
+    assert "number_of_parts =  1" in info.stdout or "number_of_parts = 1" in info.stdout
+    gcode = tmp_path / "plate.gcode"
+    run = subprocess.run(["prusa-slicer", "--loglevel", "1", "--datadir", str(tmp_path / "dd"),
+                          "--load", str(DATA / "fdm-0.4mm.ini"), "--export-gcode", str(stl),
+                          "--output", str(gcode)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-500:]
+    top = max(z for _, (z0, z1) in ((p, p.z) for p in default_fixture.pins) for z in [z1])
+    layers = _extrusion_by_layer(gcode.read_text())
+    reached = max(z for z, moves in layers.items() if moves > 0)
+    assert reached == pytest.approx(top, abs=0.21), "the slicer dropped the pin tops"
+    # every pin leaves material in the last layers, not just one
+    assert layers[reached] >= len(default_fixture.pins)
+
+
+def _extrusion_by_layer(gcode: str) -> dict[float, int]:
+    """Extruding moves per layer height of a PrusaSlicer G-code file."""
+    layers: dict[float, int] = {}
+    z = 0.0
+    for line in gcode.splitlines():
+        if line.startswith(("G1", "G0")):
+            words = dict((w[0], w[1:]) for w in line.split()[1:] if w[0] in "XYZE")
+            if "Z" in words:
+                z = round(float(words["Z"]), 3)
+            if "E" in words and "X" in words and float(words["E"]) > 0:
+                layers[z] = layers.get(z, 0) + 1
+    return layers

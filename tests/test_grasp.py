@@ -1,0 +1,134 @@
+"""Closed forms and properties of the whole-set test, the finger MILP and the regions."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from sgmo.errors import InfeasibleError
+from sgmo.fingers import allowed_interval, counting_bound, minimum_fingers
+from sgmo.geometry import Pose
+from sgmo.immobility import check_immobility
+from sgmo.planner import PlanOptions
+
+from .conftest import polygon, problem_of, square
+
+
+def _fewest(polys, options=None):
+    _, problem, _ = problem_of(polys, options)
+    return problem, minimum_fingers(problem, time_limit=20.0)
+
+
+def test_single_rectangle_needs_four():
+    _, sol = _fewest([polygon([[0, 0], [30, 0], [30, 10], [0, 10]])])
+    assert len(sol.picks) == 4 and sol.proven
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_row_of_k_squares_needs_2k_plus_2(k):
+    problem, sol = _fewest([square(x=10.0 * i) for i in range(k)])
+    assert len(sol.picks) == 2 * k + 2 and sol.proven
+    assert check_immobility(problem.matrix(sol.picks)).immobilized
+
+
+def test_two_by_two_block_needs_eight():
+    _, sol = _fewest([square(x=10.0 * i, y=10.0 * j) for i in range(2) for j in range(2)])
+    assert len(sol.picks) == 8 and sol.proven
+
+
+def test_two_convex_parts_need_at_least_five():
+    tri = polygon([[0, 0], [30, 0], [15, 26]])
+    pair = [tri, tri.moved(Pose(45.0, 26.0, np.pi))]
+    problem, sol = _fewest(pair)
+    assert len(sol.picks) >= 5
+    assert counting_bound(problem.internal, [0, 1]) == 5
+
+
+def _hexagon_of_triangles():
+    tri = polygon([[0, 0], [20, 0], [10, 10 * np.sqrt(3)]])
+    return [tri.moved(Pose(0.0, 0.0, k * np.pi / 3)) for k in range(6)]
+
+
+def test_closed_hexagon_of_triangles_cannot_be_held():
+    _, problem, _ = problem_of(_hexagon_of_triangles())
+    with pytest.raises(InfeasibleError):
+        minimum_fingers(problem, time_limit=10.0)
+    # every outer edge fingered at two points: the triangles still slide together
+    picks = tuple((k, u) for k in range(len(problem.segments)) for u in (0.2, 0.8))
+    verdict = check_immobility(problem.matrix(picks))
+    assert not verdict.immobilized
+    motion = verdict.free_motion
+    assert np.all(problem.matrix(picks) @ motion.ravel() >= -1e-9)
+    assert np.abs(motion).max() == pytest.approx(1.0)
+
+
+def _independently_immobilised(a: np.ndarray) -> bool:
+    """Written apart from sgmo.immobility: no twist in the unit box keeps every row >= 0
+    while moving (maximise the sum of the rows, then check no null-space twist)."""
+    res = linprog(-a.sum(axis=0), A_ub=-a, b_ub=np.zeros(len(a)),
+                  bounds=[(-1, 1)] * a.shape[1], method="highs")
+    sv = np.linalg.svd(a, compute_uv=False)
+    return bool(-res.fun < 1e-7 and sv.min() > 1e-9 * sv.max() and len(sv) == a.shape[1])
+
+
+@st.composite
+def small_sets(draw):
+    """Rows of 1-3 rectangles of random sizes, touching edge to edge with random offsets."""
+    n = draw(st.integers(1, 3))
+    polys, x = [], 0.0
+    for _ in range(n):
+        w = draw(st.floats(12.0, 40.0))
+        h = draw(st.floats(12.0, 40.0))
+        y = draw(st.floats(-6.0, 6.0))
+        polys.append(polygon([[0, 0], [w, 0], [w, h], [0, h]]).moved(Pose(x, y)))
+        x += w
+    return polys
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_sets())
+def test_minimal_plans_are_immobilised_and_every_finger_is_needed(polys):
+    problem, sol = _fewest(polys)
+    a = problem.matrix(sol.picks)
+    assert _independently_immobilised(a)
+    if sol.proven:
+        for i in range(len(sol.picks)):
+            rest = sol.picks[:i] + sol.picks[i + 1:]
+            assert not check_immobility(problem.matrix(rest)).immobilized
+
+
+@pytest.mark.parametrize("polys", [
+    [polygon([[0, 0], [30, 0], [30, 10], [0, 10]])],
+    [polygon([[0, 0], [30, 0], [15, 26]])],
+    [square(x=10.0 * i) for i in range(3)],
+], ids=["rectangle", "triangle", "three-squares"])
+def test_allowed_region_ends_hold_and_beyond_breaks(polys):
+    problem, sol = _fewest(polys)
+    checked = 0
+    for i, (k, u) in enumerate(sol.picks):
+        lo, hi = allowed_interval(problem, sol.picks, i)
+        assert lo <= u + 1e-9 and u <= hi + 1e-9
+        for end, step in ((lo, -0.02), (hi, 0.02)):
+            moved = list(sol.picks)
+            moved[i] = (k, end)
+            assert check_immobility(problem.matrix(tuple(moved))).immobilized
+            beyond = end + step
+            if 0.0 <= beyond <= 1.0:  # still on the stretch where the pin fits
+                moved[i] = (k, beyond)
+                assert not check_immobility(problem.matrix(tuple(moved))).immobilized
+                checked += 1
+    # a region that ends inside its stretch is limited by immobility, and was tested
+    assert checked > 0 or len(polys) == 3
+
+
+def test_scaling_the_set_scales_the_fingers():
+    polys = [square(x=10.0 * i) for i in range(2)]
+    opts = PlanOptions(finger_radius=1.0, clearance=0.1, end_margin=0.5)
+    big = PlanOptions(finger_radius=1000.0, clearance=100.0, end_margin=500.0)
+    p1, s1 = _fewest(polys, opts)
+    p2, s2 = _fewest([p.moved(Pose()).__class__(p.vertices * 1000.0) for p in polys], big)
+    assert len(s1.picks) == len(s2.picks)
+    pts1 = sorted(tuple(np.round(p1.segments[k].at(u)[1], 6)) for k, u in s1.picks)
+    pts2 = sorted(tuple(np.round(p2.segments[k].at(u)[1] / 1000.0, 6)) for k, u in s2.picks)
+    assert pts1 == pts2
