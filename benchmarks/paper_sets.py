@@ -1,0 +1,63 @@
+"""Fingers on the paper's sets against the reference code's own arrangements.
+
+Prints one row per built-in paper set: our fingers, the lower bound for our arrangement,
+whether the count is proven minimal, the exact minimum for the reference code's own
+arrangement (point fingers, from issue #4), time and footprint.
+
+    python benchmarks/paper_sets.py [--budget S] [--seed N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import shapely
+
+from sgmo.planner import PlanOptions, plan_object_set
+from sgmo.sets import builtin_set, builtin_set_names
+
+#: Exact minimum of (point) fingers for the reference code's own arrangement; "at most"
+#: for the two 20-part sets. From issue #4.
+REFERENCE = {
+    "2-triangles": 5, "3-triangles": 6, "5-triangles": 6, "6-triangles": 7,
+    "10-triangles": 9, "20-triangles": 13, "2-squares": 6, "3-squares": 7, "4-squares": 8,
+    "5-squares": 9, "10-squares": 14, "20-squares": 24,
+    "fig5e-three-isosceles-and-concave": 4, "three-hexagons": 6,
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budget", type=float, default=PlanOptions().budget)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    print(f"budget {args.budget:g} s per set, seed {args.seed}, 5 mm pins, 0.2 mm clearance")
+    head = (f"{'set':36s} {'N':>3s} {'ours':>4s} {'bound':>5s} {'proven':>6s} {'ref':>4s} "
+            f"{'vs ref':>7s} {'held':>5s} {'time s':>7s} {'footprint mm2':>14s} {'scored':>6s}")
+    print(head)
+    print("-" * len(head))
+    fewer = same = more = 0
+    for name in builtin_set_names():
+        if name not in REFERENCE:
+            continue
+        s = builtin_set(name)
+        t = time.perf_counter()
+        plan = plan_object_set(s, options=PlanOptions(budget=args.budget, seed=args.seed))
+        dt = time.perf_counter() - t
+        ours, ref = len(plan.fingers), REFERENCE[name]
+        verdict = "fewer" if ours < ref else "same" if ours == ref else "MORE"
+        fewer += ours < ref
+        same += ours == ref
+        more += ours > ref
+        hull = shapely.MultiPoint([v for o in plan.objects for v in o.vertices]).convex_hull
+        print(f"{name:36s} {len(s.parts):3d} {ours:4d} {plan.lower_bound:5d} "
+              f"{'yes' if plan.proven_minimal else 'no':>6s} {ref:4d} {verdict:>7s} "
+              f"{'yes' if plan.immobilized else 'NO':>5s} {dt:7.2f} {hull.area:14.0f} "
+              f"{plan.search.evaluated:6d}")
+    print("-" * len(head))
+    print(f"fewer than the reference on {fewer} sets, the same on {same}, more on {more}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,55 @@
+"""Planner stage timings: whole-set test, fewest fingers (proof), regions, play.
+
+    python benchmarks/planner.py
+"""
+
+from __future__ import annotations
+
+import time
+
+from sgmo.arrangement import arrange
+from sgmo.fingers import allowed_interval, minimum_fingers
+from sgmo.immobility import check_immobility
+from sgmo.planner import PlanOptions, finger_problem
+from sgmo.quality import play
+from sgmo.sets import builtin_set
+
+SETS = ["2-triangles", "3-squares", "5-triangles", "6-triangles", "6-squares",
+        "three-hexagons", "fig5e-three-isosceles-and-concave", "10-triangles", "10-squares",
+        "20-triangles", "20-squares"]
+
+
+def _timed(fn, repeat: int = 1):
+    t = time.perf_counter()
+    for _ in range(repeat):
+        out = fn()
+    return out, (time.perf_counter() - t) / repeat
+
+
+def main() -> None:
+    opts = PlanOptions()
+    head = (f"{'set':36s} {'N':>3s} {'fingers':>7s} {'bound':>5s} {'proven':>6s} "
+            f"{'arrange ms':>10s} {'test ms':>8s} {'fingers s':>9s} {'regions s':>9s} "
+            f"{'play s':>7s}")
+    print(head)
+    print("-" * len(head))
+    for name in SETS:
+        s = builtin_set(name)
+        parts = [p.polygon for p in s.parts]
+        poses, t_arr = _timed(lambda parts=parts, s=s: arrange(parts, s.tol), 3)
+        polys = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
+        _, problem = finger_problem(polys, s.tol, opts)
+        sol, t_fing = _timed(lambda problem=problem: minimum_fingers(problem, time_limit=30.0))
+        a = problem.matrix(sol.picks)
+        _, t_test = _timed(lambda a=a: check_immobility(a), 20)
+        _, t_reg = _timed(lambda problem=problem, sol=sol: [
+            allowed_interval(problem, sol.picks, i) for i in range(len(sol.picks))])
+        _, t_play = _timed(lambda problem=problem, sol=sol, s=s: play(
+            problem.internal, problem.rows(sol.picks), clearance=0.2, length=s.tol.length))
+        print(f"{name:36s} {len(parts):3d} {len(sol.picks):7d} {sol.lower_bound:5d} "
+              f"{'yes' if sol.proven else 'no':>6s} {1e3 * t_arr:10.1f} {1e3 * t_test:8.2f} "
+              f"{t_fing:9.3f} {t_reg:9.3f} {t_play:7.3f}")
+
+
+if __name__ == "__main__":
+    main()
