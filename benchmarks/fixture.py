@@ -20,7 +20,7 @@ def _grid_plan(rows: int = 4, cols: int = 5, pins: int = 50) -> Plan:
     objects, fingers = [], []
     for k in range(rows * cols):
         x, y = 45.0 * (k % cols), 45.0 * (k // cols)
-        v = square + [x, y]
+        v = square + np.array([x, y])
         objects.append(PlacedObject(f"sq{k + 1}", x, y, 0.0, 10.0, tuple(map(tuple, v)),
                                     tuple(map(tuple, square))))
     for j in range(pins):

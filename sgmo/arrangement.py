@@ -23,6 +23,8 @@ the next one.
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -31,7 +33,7 @@ import shapely
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from .contacts import shared_length
-from .errors import InvalidPolygonError
+from .errors import InvalidPolygonError, SearchLimitError
 from .geometry import Polygon, Pose, clean_vertices
 from .tolerance import ANGLE_TOL, Tolerances
 
@@ -68,14 +70,17 @@ class Placement:
     key : tuple
         Algorithm 2's preference, smaller first: the paper's move order, the sharpest
         vertex of the part (the paper walks its vertex list in order of angle), the
-        tightest concavity, then the most boundary shared with the parts already placed.
+        tightest concavity, the most boundary shared with the parts already placed, then
+        the fewest vertices landing on outline vertices: "edge aligned preferably to an
+        edge with non equal length" (Algorithm 2, line 6), so that steps and new
+        concavities form (bricks rather than a grid, whose rows slide).
     """
 
     pose: Pose
     polygon: Polygon
     move: str
     slack: float
-    key: tuple[int, float, float, float]
+    key: tuple[int, float, float, float, int]
 
 
 def _direction(v: np.ndarray) -> float:
@@ -301,7 +306,10 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
         seen.add(key)
         shared = shared_length(poly, outline, tol)
         if shared > tol.distance:
-            rank = (_MOVE_RANK[move], round(alpha, 6), round(slack, 6), -round(shared, 6))
+            flush = int(np.sum(np.min(np.linalg.norm(
+                poly.vertices[:, None] - outline.vertices[None], axis=2), axis=1) <= scale))
+            rank = (_MOVE_RANK[move], round(alpha, 6), round(slack, 6), -round(shared, 6),
+                    flush)
             ranked.append(Placement(pose, poly, move, slack, rank))
     ranked.sort(key=lambda c: c.key)
     tree = shapely.STRtree([p.shape for p in placed])
@@ -320,8 +328,7 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
 
 def footprint(polygons: list[Polygon]) -> float:
     """Area of the convex hull of placed parts, mm^2: how much plate the set needs."""
-    pts = np.vstack([p.vertices for p in polygons])
-    return float(shapely.MultiPoint(pts).convex_hull.area)
+    return float(shapely.MultiPoint(np.vstack([p.vertices for p in polygons])).convex_hull.area)
 
 
 #: Rank of each move in the paper's order of preference (section IV).
@@ -329,8 +336,9 @@ _MOVE_RANK = {VERTEX_IN_CONCAVITY: 0, EDGE_INTO_CONCAVITY: 1, EDGE_TO_EDGE: 2}
 
 
 def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = None,
-            choose: Callable[[list[Placement]], Placement] | None = None, width: int = 1,
-            root: tuple[int, Pose, int | None, Pose | None] | None = None) -> list[Pose]:
+            choose: Callable[[list[Placement], list[Polygon]], Placement] | None = None,
+            width: int = 1, root: tuple[int, Pose, int | None, Pose | None] | None = None,
+            deadline: float = math.inf) -> list[Pose]:
     """Stack every part (the paper's Algorithm 2) and return one pose per part.
 
     Parameters
@@ -342,18 +350,23 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
         The order in which the remaining parts are stacked; default: sharpest vertex first
         (the paper's sorted vertex list).
     choose : callable, optional
-        ``choose(candidates) -> Placement`` picks among the ``width`` best placements
-        (sorted by :attr:`Placement.key`); default: the first.
+        ``choose(candidates, placed) -> Placement`` picks among the ``width`` best
+        placements (sorted by :attr:`Placement.key`) against the ``placed`` outlines;
+        default: the first.
     width : int
         How many of the best placements ``choose`` sees.
     root : tuple, optional
         A result of :func:`root_pair` to start from; default: Algorithm 1.
+    deadline : float
+        ``time.monotonic()`` after which to stop.
 
     Raises
     ------
     InvalidPolygonError
         If a part has no place at all (cannot happen for simple polygons: an edge-to-edge
         placement on the hull always exists).
+    SearchLimitError
+        When the deadline passes.
     """
     root_i, root_pose, child_i, child_pose = root or root_pair(parts, tol)
     poses: dict[int, Pose] = {root_i: root_pose}
@@ -366,11 +379,13 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
     for k in order:
         if k in poses:
             continue
+        if time.monotonic() > deadline:
+            raise SearchLimitError("the arrangement ran out of time")
         outline = _outline(_shrink(grown, tol), placed, tol)
         cands = placements(parts[k], placed, tol, outline=outline, limit=width)
         if not cands:
             raise InvalidPolygonError("found no place for this part", object_id=str(k))
-        chosen = choose(cands) if choose is not None else cands[0]
+        chosen = choose(cands, placed) if choose is not None else cands[0]
         poses[k] = chosen.pose
         placed.append(chosen.polygon)
         grown = shapely.union(grown, _grow(chosen.polygon, tol))

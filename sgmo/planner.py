@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import networkx as nx
@@ -124,23 +124,34 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
 
 def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
             progress: Callable[[int, float], None] | None) -> tuple[Evaluation, SearchStats]:
-    """Score arrangements from the seeded stream until the budget is spent."""
+    """Score arrangements from the seeded stream until the budget is spent.
+
+    The greedy arrangement is always scored in full; later candidates stop when the
+    budget does (a variant being laid out when it runs out is dropped).
+    """
     start = time.monotonic()
+    deadline = start + options.budget
     seen: set[tuple[float, ...]] = set()
     best: Evaluation | None = None
     generated = evaluated = 0
-    stream = arrangement_stream(parts, tol, seed=options.seed)
-    exhausted = False
-    for label, poses in _limited(stream, _MAX_CANDIDATES):
-        remaining = options.budget - (time.monotonic() - start)
-        if best is not None and remaining <= 0:
+    stream = arrangement_stream(parts, tol, seed=options.seed, deadline=deadline)
+    exhausted = True
+    for _ in range(_MAX_CANDIDATES):
+        if best is not None and time.monotonic() >= deadline:
+            exhausted = False
+            break
+        try:
+            label, poses = next(stream)
+        except SearchLimitError:
+            exhausted = False
             break
         generated += 1
         key = signature([p.moved(q) for p, q in zip(parts, poses, strict=True)])
         if key in seen:
             continue
         seen.add(key)
-        limit = max(remaining, _MIN_MILP_S if best is None else 0.0)
+        remaining = deadline - time.monotonic()
+        limit = max(remaining, _FIRST_MILP_S) if best is None else max(remaining, 0.0)
         ev = evaluate(parts, poses, tol, options, time_limit=limit, label=label,
                       stop_above=best.fingers if best is not None else math.inf)
         evaluated += 1
@@ -148,8 +159,6 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
             best = ev
         if progress is not None:
             progress(evaluated, best.fingers)
-    else:
-        exhausted = True
     used = time.monotonic() - start
     return best, SearchStats(generated, evaluated, options.budget, used, exhausted, best.label)
 
@@ -158,14 +167,7 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
 _MAX_CANDIDATES = 400
 
 #: The first (greedy) candidate gets at least this long for its MILP, whatever the budget.
-_MIN_MILP_S = 2.0
-
-
-def _limited(stream: Iterator, count: int) -> Iterator:
-    for k, item in enumerate(stream):
-        if k >= count:
-            return
-        yield item
+_FIRST_MILP_S = 2.0
 
 
 def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None,

@@ -10,6 +10,7 @@ makes a plan worse, and a larger budget only lets more of the same stream be sco
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -21,30 +22,43 @@ from .tolerance import Tolerances
 __all__ = ["arrangement_stream", "signature"]
 
 #: A randomised step picks among this many best-keyed placements.
-_TOP = 4
+_TOP = 8
 
 
-def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int
-                       ) -> Iterator[tuple[str, list[Pose]]]:
+def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int,
+                       deadline: float = math.inf) -> Iterator[tuple[str, list[Pose]]]:
     """``(label, poses)`` candidates: the greedy arrangement, then randomised variants,
-    without end. The same ``seed`` gives the same stream."""
+    without end. The same ``seed`` gives the same stream.
+
+    ``deadline`` (``time.monotonic()`` seconds) interrupts the laying of a variant with
+    :class:`SearchLimitError`; the greedy arrangement is always completed.
+
+    Variants seek novelty: at each step they prefer a placement whose partial arrangement
+    (up to a rigid motion) no earlier candidate reached at that depth, so the stream keeps
+    finding new shapes instead of symmetric copies of the same few.
+    """
     yield "greedy (Algorithms 1-2)", arrange(parts, tol)
     rng = np.random.default_rng(seed)
     n = len(parts)
+    visited: list[set[tuple[float, ...]]] = [set() for _ in range(n + 1)]
     for index in range(1, 1 << 30):
         order = [int(k) for k in rng.permutation(n)]
         root = root_pair(parts, tol) if rng.random() < 0.5 else (order[0], Pose(), None, None)
         if root[2] is None and n > 1 and rng.random() < 0.5:
             root = _random_child(parts, root[0], order, tol, rng)
-        greed = float(rng.uniform(0.3, 0.9))
+        greed = float(rng.uniform(0.2, 0.8))
 
-        def choose(cands: list[Placement], greed: float = greed) -> Placement:
-            if rng.random() < greed:
-                return cands[0]
-            return cands[int(rng.integers(len(cands)))]
+        def choose(cands: list[Placement], placed: list[Polygon], greed: float = greed
+                   ) -> Placement:
+            seen = visited[len(placed) + 1]
+            keyed = [(c, signature([*placed, c.polygon])) for c in cands]
+            pool = [ck for ck in keyed if ck[1] not in seen] or keyed
+            pick = pool[0] if rng.random() < greed else pool[int(rng.integers(len(pool)))]
+            seen.add(pick[1])
+            return pick[0]
 
         yield f"variant {index}", arrange(parts, tol, order=order, choose=choose, width=_TOP,
-                                          root=root)
+                                          root=root, deadline=deadline)
 
 
 def _random_child(parts: list[Polygon], root: int, order: list[int], tol: Tolerances,
