@@ -76,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="printer bed, mm; a plate that does not fit is refused")
     p.add_argument("--no-engrave", action="store_true",
                    help="do not engrave part outlines and ids into the plate")
-    p.add_argument("--budget", type=_positive, default=0.3,
+    p.add_argument("--budget", type=_positive, default=PlanOptions().budget,
                    help="seconds for the arrangement search")
     p.add_argument("--seed", type=int, default=0, help="seed of the arrangement search")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")

@@ -104,20 +104,27 @@ def _pair_contacts(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> list[C
 
 def _collinear_overlaps(p: Polygon, q: Polygon, eps: float) -> dict[tuple[int, int], np.ndarray]:
     """``{(edge of p, edge of q): (2, 2) overlap ends}`` for antiparallel collinear edges."""
-    dp = p.edge_vectors / p.edge_lengths[:, None]
+    lo, hi = _overlap_spans(p, q, eps)
     dq = q.edge_vectors / q.edge_lengths[:, None]
+    return {(int(ep), int(eq)): q.vertices[eq] + np.outer([lo[ep, eq], hi[ep, eq]], dq[eq])
+            for ep, eq in zip(*np.nonzero(hi - lo > eps), strict=True)}
+
+
+def _overlap_spans(p: Polygon, q: Polygon, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(n, m)`` arrays: where edge ``i`` of ``p`` lies flush on edge ``j`` of ``q``
+    (antiparallel, both ends within ``eps`` of its line), the overlap runs from ``lo`` to
+    ``hi`` along edge ``j`` (mm from its start); elsewhere ``lo >= hi``."""
+    dq = q.edge_vectors / q.edge_lengths[:, None]
+    dp = p.edge_vectors / p.edge_lengths[:, None]
     anti = (dp @ dq.T) < -np.cos(ANGLE_TOL)
-    found = {}
-    for ep, eq in zip(*np.nonzero(anti), strict=True):
-        q0, u = q.vertices[eq], dq[eq]
-        ends = np.array(p.edge(ep)) - q0
-        if np.abs(cross2(u[None], ends)).max() > eps:
-            continue
-        t = ends @ u
-        lo, hi = max(0.0, t.min()), min(q.edge_lengths[eq], t.max())
-        if hi - lo > eps:
-            found[(int(ep), int(eq))] = q0 + np.outer([lo, hi], u)
-    return found
+    ends = np.stack([p.vertices, np.roll(p.vertices, -1, axis=0)], axis=1)  # (n, 2, 2)
+    rel = ends[:, None, :, :] - q.vertices[None, :, None, :]  # (n, m, 2, 2)
+    across = np.abs(cross2(dq[None, :, None, :], rel)).max(axis=2)
+    t = np.einsum("nmkd,md->nmk", rel, dq)
+    lo = np.maximum(0.0, t.min(axis=2))
+    hi = np.minimum(q.edge_lengths[None, :], t.max(axis=2))
+    flush = anti & (across <= eps)
+    return np.where(flush, lo, 0.0), np.where(flush, hi, 0.0)
 
 
 def _vertex_on_edges(
@@ -174,5 +181,6 @@ def contact_graph(ids: list[str], contacts: list[Contact]) -> nx.Graph:
 
 def shared_length(p: Polygon, q: Polygon, tol: Tolerances) -> float:
     """Total length (mm) along which edges of ``p`` and ``q`` lie flush against each other."""
-    overlaps = _collinear_overlaps(p, q, tol.distance)
-    return float(sum(np.linalg.norm(e[1] - e[0]) for e in overlaps.values()))
+    lo, hi = _overlap_spans(p, q, tol.distance)
+    span = hi - lo
+    return float(span[span > tol.distance].sum())

@@ -112,8 +112,8 @@ def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
     return max(4, n - matrix_rank(own), n + 1 - distinct_rows(own))
 
 
-def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0
-                    ) -> FingerSolution:
+def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
+                    at_most: int | None = None) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
     Parameters
@@ -124,27 +124,38 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0
         ``proven=False``.
     seed : int
         Seeds the random LP objectives that place fingers at generic (full-rank) positions.
+    at_most : int, optional
+        Look only for choices of at most this many fingers (a search that needs to beat
+        its best so far lets HiGHS prune at once).
 
     Raises
     ------
     InfeasibleError
-        No choice of candidate fingers immobilises the set.
+        No choice of candidate fingers (of at most ``at_most``) immobilises the set.
+    SearchLimitError
+        The time or the cuts ran out before a verified answer.
     SolverError
-        HiGHS failed, or found no verified answer within the time limit.
+        HiGHS failed.
     """
     if not problem.segments:
         raise InfeasibleError("no pin fits on any free edge")
     deadline = time.monotonic() + time_limit
     rng = np.random.default_rng(seed)
     model = _MilpModel(problem)
+    if at_most is not None:
+        model.cap(at_most)
     for _ in range(_MAX_CUTS):
         res = milp(model.cost, constraints=model.constraints(), integrality=model.integrality,
                    bounds=model.bounds, options={"time_limit": max(deadline - time.monotonic(),
                                                                    0.05)})
         if res.status == 2:
-            raise InfeasibleError("no choice of fingers on the free edges immobilises the set")
+            limit = "" if at_most is None else f" with at most {at_most} fingers"
+            raise InfeasibleError(f"no choice of fingers on the free edges{limit} "
+                                  "immobilises the set")
+        if res.x is None and res.status == 1:
+            raise SearchLimitError("the finger MILP found no answer within its time")
         if res.x is None:
-            raise SolverError(f"finger MILP found no answer: {res.message}")
+            raise SolverError(f"finger MILP failed: {res.message}")
         chosen = model.chosen(res.x)
         bound = max(model.floor, math.ceil(getattr(res, "mip_dual_bound", 0.0) - LP_TOL))
         picks, motions = _place(problem, chosen, rng)
@@ -275,6 +286,10 @@ class _MilpModel:
         """Stretch indices of the chosen fingers, a stretch twice for two fingers."""
         y = x[self.z0:self.z0 + 2 * self.k] > 0.5
         return np.concatenate([np.flatnonzero(y[:self.k]), np.flatnonzero(y[self.k:])])
+
+    def cap(self, count: int) -> None:
+        """At most ``count`` fingers."""
+        self.cuts.append(LinearConstraint(self._z(np.ones(self.k))[None], -np.inf, count))
 
     def block(self, motion: np.ndarray) -> None:
         """Some finger must resist ``motion`` (a flat twist that every inter-object row

@@ -54,7 +54,7 @@ class PlanOptions:
     finger_radius: float = 2.5
     clearance: float = 0.2
     end_margin: float = 1.0
-    budget: float = 1.0
+    budget: float = 0.3
     proof_time: float = 5.0
     seed: int = 0
 
@@ -100,19 +100,22 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
 
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
-             *, time_limit: float, label: str = "", stop_above: float = math.inf
+             *, time_limit: float, label: str = "", at_most: int | None = None
              ) -> Evaluation:
     """Contacts, candidates and the fewest fingers for one arrangement.
 
-    ``stop_above``: skip the MILP when the counting bound already exceeds it (the search
-    cannot improve on its best); the evaluation then has no solution.
+    ``at_most``: look only for plans of at most this many fingers (the search asks for
+    fewer than its best so far); with none, the evaluation has no solution. The counting
+    bound decides that without a MILP where it can.
     """
     polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
     contacts, problem = finger_problem(polygons, tol, options)
     solution = None
-    if counting_bound(problem.internal, list(range(len(parts)))) <= stop_above:
+    bound = counting_bound(problem.internal, list(range(len(parts))))
+    if at_most is None or bound <= at_most:
         try:
-            solution = minimum_fingers(problem, time_limit=time_limit, seed=options.seed)
+            solution = minimum_fingers(problem, time_limit=time_limit, seed=options.seed,
+                                       at_most=at_most)
         except (InfeasibleError, SearchLimitError):
             solution = None
     quality = 0.0
@@ -127,7 +130,8 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
     """Score arrangements from the seeded stream until the budget is spent.
 
     The greedy arrangement is always scored in full; later candidates stop when the
-    budget does (a variant being laid out when it runs out is dropped).
+    budget does (a variant being laid out when it runs out is dropped). A later candidate
+    replaces the best only with fewer fingers, so equal counts keep the earlier plan.
     """
     start = time.monotonic()
     deadline = start + options.budget
@@ -152,8 +156,9 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
         seen.add(key)
         remaining = deadline - time.monotonic()
         limit = max(remaining, _FIRST_MILP_S) if best is None else max(remaining, 0.0)
-        ev = evaluate(parts, poses, tol, options, time_limit=limit, label=label,
-                      stop_above=best.fingers if best is not None else math.inf)
+        # after the first, only a strictly better count can win: ask HiGHS for just that
+        cap = None if best is None or best.solution is None else int(best.fingers) - 1
+        ev = evaluate(parts, poses, tol, options, time_limit=limit, label=label, at_most=cap)
         evaluated += 1
         if best is None or ev.key() < best.key():
             best = ev
