@@ -8,12 +8,14 @@ or geometry failure inside the tool.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from fixtures.errors import FixtureError
@@ -76,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="printer bed, mm; a plate that does not fit is refused")
     p.add_argument("--no-engrave", action="store_true",
                    help="do not engrave part outlines and ids into the plate")
+    p.add_argument("--simulate", action="store_true",
+                   help="check the printed gripper in MuJoCo (pip install '.[sim]'): shake "
+                        "the parts and move the plate, frictionless and with PLA friction")
     p.add_argument("--budget", type=_positive, default=PlanOptions().budget,
                    help="seconds for the arrangement search")
     p.add_argument("--seed", type=int, default=0, help="seed of the arrangement search")
@@ -112,8 +117,6 @@ def _progress(enabled: bool):
 
 def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
     from fixtures import FixtureOptions, build_fixture
-    from fixtures.export import write_3mf, write_stl
-    from fixtures.report import RunInfo, write_report
 
     progress = _progress(not args.quiet and sys.stderr.isatty())
     options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
@@ -125,38 +128,70 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
     fixture = build_fixture(plan, options=FixtureOptions(
         plate_thickness=args.plate_thickness, margin=args.margin, mount=args.mount,
         bed=args.bed, engrave=not args.no_engrave))
+    timings = {"plan_s": plan.plan_s, "fixture_s": time.monotonic() - t0}
+    simulation = None
+    if args.simulate:
+        from fixtures.simulate import simulate
+
+        t0 = time.monotonic()
+        simulation = simulate(plan, fixture)
+        timings["simulate_s"] = time.monotonic() - t0
+    with _staged(out) as staging:
+        doc = _write_files(staging, plan, fixture, simulation, args, timings)
+    say(_summary(plan, doc["timings"], out, doc.get("simulation")))
+    held = simulation is None or simulation.held
+    return EXIT_OK if plan.immobilized and held else EXIT_NOT_IMMOBILIZED
+
+
+def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namespace,
+                 timings: dict[str, float]) -> dict:
+    """Every output file into ``staging``; returns the plan.json document."""
+    from fixtures.export import write_3mf, write_stl
+    from fixtures.report import RunInfo, write_report
+
+    files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
+             "gripper.3mf", "report.svg", "report.pdf"]
+    t0 = time.monotonic()
+    write_stl(fixture.plate, staging / "plate.stl")
+    for pid, mesh in fixture.parts.items():
+        write_stl(mesh, staging / "objects" / f"{pid}.stl")
+    write_3mf(fixture, staging / "gripper.3mf")
+    timings["fixture_s"] += time.monotonic() - t0
+    t0 = time.monotonic()
+    settings = {"pin diameter": f"{args.pin_diameter:g} mm",
+                "clearance": f"{args.clearance:g} mm",
+                "plate thickness": f"{args.plate_thickness:g} mm",
+                "margin": f"{args.margin:g} mm", "mount": args.mount or "none",
+                "bed": f"{args.bed[0]:g} x {args.bed[1]:g} mm",
+                "print": "plate down, pins up, no supports; parts flat side down"}
+    info = RunInfo(settings, tuple(files), {"plan": timings["plan_s"],
+                                            "fixture": timings["fixture_s"]},
+                   None if simulation is None else simulation.to_dict())
+    write_report(plan, fixture, info, svg=staging / "report.svg", pdf=staging / "report.pdf")
+    timings["report_s"] = time.monotonic() - t0
+    doc = plan.to_dict()
+    doc["fixture"] = fixture.to_dict()
+    if simulation is not None:
+        doc["simulation"] = simulation.to_dict()
+    doc["files"] = files
+    doc["timings"] = timings
+    (staging / "plan.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    return doc
+
+
+@contextlib.contextmanager
+def _staged(out: Path) -> Iterator[Path]:
+    """A fresh folder beside ``out`` to write into; it replaces ``out`` only when the body
+    finishes, and is removed if it fails, so ``out`` is never left half written."""
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     staging.chmod(0o777 & ~_umask())
     try:
-        files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
-                 "gripper.3mf", "report.svg", "report.pdf"]
-        write_stl(fixture.plate, staging / "plate.stl")
-        for pid, mesh in fixture.parts.items():
-            write_stl(mesh, staging / "objects" / f"{pid}.stl")
-        write_3mf(fixture, staging / "gripper.3mf")
-        fixture_s = time.monotonic() - t0
-        t1 = time.monotonic()
-        settings = {"pin diameter": f"{args.pin_diameter:g} mm",
-                    "clearance": f"{args.clearance:g} mm",
-                    "plate thickness": f"{args.plate_thickness:g} mm",
-                    "margin": f"{args.margin:g} mm", "mount": args.mount or "none",
-                    "bed": f"{args.bed[0]:g} x {args.bed[1]:g} mm",
-                    "print": "plate down, pins up, no supports; parts flat side down"}
-        info = RunInfo(settings, tuple(files), {"plan": plan.plan_s, "fixture": fixture_s})
-        write_report(plan, fixture, info, svg=staging / "report.svg", pdf=staging / "report.pdf")
-        report_s = time.monotonic() - t1
-        doc = plan.to_dict()
-        doc["fixture"] = fixture.to_dict()
-        doc["files"] = files
-        doc["timings"] = {"plan_s": plan.plan_s, "fixture_s": fixture_s, "report_s": report_s}
-        (staging / "plan.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+        yield staging
         _replace(staging, out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
-    say(_summary(plan, doc["timings"], out))
-    return EXIT_OK if plan.immobilized else EXIT_NOT_IMMOBILIZED
 
 
 def _umask() -> int:
@@ -178,7 +213,7 @@ def _replace(staging: Path, out: Path) -> None:
         os.replace(staging, out)
 
 
-def _summary(plan, timings: dict[str, float], out: Path) -> str:
+def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None) -> str:
     n = len(plan.objects)
     play = max((t for t, _ in plan.play.values()), default=0.0)
     lines = [
@@ -199,11 +234,24 @@ def _summary(plan, timings: dict[str, float], out: Path) -> str:
         f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance",
         f"search        {plan.search.evaluated} arrangements scored in "
         f"{plan.search.used_s:.2f} s; best: {plan.search.best}",
+        *([] if simulation is None else [_simulation_line(simulation)]),
         "timings       " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in timings.items()),
         f"files         {out}/ (plan.json, plate.stl, objects/*.stl, gripper.3mf, report.svg, "
         "report.pdf)",
     ]
     return "\n".join(lines)
+
+
+def _simulation_line(simulation: dict) -> str:
+    parts = []
+    for name, run in simulation["runs"].items():
+        motions = run["per_object"].values()
+        worst = max(m["translation_mm"] for m in motions)
+        inside = all(m["within_play"] for m in motions)
+        verdict = "held" if run["held"] else "A PART ESCAPED"
+        parts.append(f"{name}: {verdict}, up to {worst:.2f} mm"
+                     f"{' (within play)' if inside else ' (beyond predicted play)'}")
+    return "simulation    " + "; ".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:

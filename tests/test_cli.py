@@ -72,6 +72,7 @@ def test_plan_json_contract(run_2tri):
     assert set(plan["quality"]) >= {"per_object", "min"}
     assert set(plan["play"]["per_object"]) == set(placed)
     assert set(plan["timings"]) == {"plan_s", "fixture_s", "report_s"}
+    assert "simulation" not in plan  # only with --simulate
 
 
 def test_rerun_replaces_files(run_2tri):
