@@ -309,23 +309,30 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
     edge (the set stays one connected region) and repeat no earlier one. Keys are cheap,
     overlap tests are not: test in key order and stop at ``limit``. Overlap is measured
     against each exact part, not the closed union."""
-    ranked, seen = [], set()
+    if not found:
+        return []
     scale = tol.distance
-    for pose, move, slack, alpha in found:
-        poly = part.moved(pose)
-        # the same point set is the same placement, whichever vertex comes first
-        grid = np.round(poly.vertices / (100 * scale)).astype(np.int64)
-        key = tuple(map(tuple, grid[np.lexsort(grid.T[::-1])]))
-        if key in seen:
-            continue
-        seen.add(key)
-        shared = shared_length(poly, outline, tol)
-        if shared > tol.distance:
-            flush = int(np.sum(np.min(np.linalg.norm(
-                poly.vertices[:, None] - outline.vertices[None], axis=2), axis=1) <= scale))
-            rank = (_MOVE_RANK[move], round(alpha, 6), round(slack, 6), -round(shared, 6),
-                    flush)
-            ranked.append(Placement(pose, poly, move, slack, rank))
+    poses = [f[0] for f in found]
+    theta = np.array([q.theta for q in poses])
+    c, s = np.cos(theta), np.sin(theta)
+    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (k, 2, 2)
+    shift = np.array([[q.x, q.y] for q in poses])
+    stack = np.einsum("kij,nj->kni", rot, part.vertices) + shift[:, None, :]
+    # the same point set is the same placement, whichever vertex comes first
+    grid = np.round(stack / (100 * scale))
+    canonical = np.sort(grid[..., 0] + 1j * grid[..., 1], axis=1)
+    _, first = np.unique(canonical, axis=0, return_index=True)
+    first = np.sort(first)
+    shared = shared_length(stack[first], outline, tol)
+    near = np.linalg.norm(stack[first][:, :, None, :] - outline.vertices, axis=-1)
+    flush = (near.min(axis=2) <= scale).sum(axis=1)
+    ranked = []
+    for j, f in enumerate(first):
+        if shared[j] > scale:
+            pose, move, slack, alpha = found[f]
+            rank = (_MOVE_RANK[move], round(alpha, 6), round(slack, 6), -round(shared[j], 6),
+                    int(flush[j]))
+            ranked.append(Placement(pose, Polygon(stack[f]), move, slack, rank))
     ranked.sort(key=lambda c: c.key)
     tree = shapely.STRtree([p.shape for p in placed])
     shapes = tree.geometries

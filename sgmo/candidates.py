@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString
 
 from .geometry import Polygon, cross2
 from .tolerance import Tolerances
@@ -67,64 +66,64 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
     """
     starts = np.vstack([p.vertices for p in polygons])
     ends = np.vstack([np.roll(p.vertices, -1, axis=0) for p in polygons])
-    offsets = np.cumsum([0] + [len(p) for p in polygons])
+    normals = np.vstack([p.inward_normals for p in polygons])
+    owner = np.concatenate([np.full(len(p), b) for b, p in enumerate(polygons)])
+    index = np.concatenate([np.arange(len(p)) for p in polygons])
+    c0, c1 = starts - reach * normals, ends - reach * normals
+    lo, hi = _near_intervals(c0, c1, starts, ends, max(reach - tol.distance, tol.distance))
+    np.fill_diagonal(hi, -np.inf)  # an edge never blocks its own pin
+    lengths = np.linalg.norm(ends - starts, axis=1)
     union = shapely.union_all([p.shape for p in polygons]) if reach > 0 else None
-    limit = max(reach - tol.distance, tol.distance)
     out = []
-    for body, poly in enumerate(polygons):
-        for k in range(len(poly)):
-            length = float(poly.edge_lengths[k])
-            lo, hi = end_margin / length, 1.0 - end_margin / length
-            if (hi - lo) * length <= tol.distance:
+    for e in range(len(starts)):
+        margin = end_margin / lengths[e]
+        keep = hi[e] > lo[e]
+        for s0, s1 in _complement(list(zip(lo[e, keep], hi[e, keep], strict=True)),
+                                  margin, 1.0 - margin):
+            if (s1 - s0) * lengths[e] <= tol.distance:
                 continue
-            e1, e2 = poly.edge(k)
-            n = poly.inward_normals[k]
-            c0, c1 = e1 - reach * n, e2 - reach * n
-            others = np.ones(len(starts), dtype=bool)
-            others[offsets[body] + k] = False
-            blocked = _near_intervals(c0, c1, starts[others], ends[others], limit)
-            if union is not None:
-                blocked += _inside_intervals(c0, c1, union)
-            for s0, s1 in _complement(blocked, lo, hi):
-                if (s1 - s0) * length > tol.distance:
-                    out.append(Segment(body, k, s0, s1, e1 + s0 * (e2 - e1),
-                                       e1 + s1 * (e2 - e1), n))
+            # no boundary comes within reach inside the stretch, so one point tells
+            # whether the whole pin line lies inside a part (a neighbour flush on this edge)
+            mid = c0[e] + 0.5 * (s0 + s1) * (c1[e] - c0[e])
+            if union is not None and shapely.contains_xy(union, mid[0], mid[1]):
+                continue
+            d = ends[e] - starts[e]
+            out.append(Segment(int(owner[e]), int(index[e]), float(s0), float(s1),
+                               starts[e] + s0 * d, starts[e] + s1 * d, normals[e]))
     return out
 
 
 def _near_intervals(c0: np.ndarray, c1: np.ndarray, g0: np.ndarray, g1: np.ndarray,
-                    radius: float) -> list[tuple[float, float]]:
-    """Parameters ``s`` in [0, 1] at which ``c0 + s (c1 - c0)`` is closer than ``radius`` to
-    segment ``g0 g1`` (vectorised over segments). The set within ``radius`` of a segment is
-    a stadium, convex: a line meets it in one interval, the hull of its meetings with the
-    stadium's two disks and its rectangle."""
-    d = c1 - c0
-    intervals = [_disk_interval(c0, d, g0, radius), _disk_interval(c0, d, g1, radius)]
+                    radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(E, G)`` open intervals ``(lo, hi)`` of ``s`` in [0, 1] at which
+    ``c0[e] + s (c1[e] - c0[e])`` is closer than ``radius`` to segment ``g0[g] g1[g]``
+    (empty where ``lo >= hi``). The set within ``radius`` of a segment is a stadium,
+    convex: a line meets it in one interval, the hull of its meetings with the stadium's
+    two disks and its rectangle."""
+    c0, d = c0[:, None, :], (c1 - c0)[:, None, :]
+    intervals = [_disk_interval(c0, d, g0[None], radius), _disk_interval(c0, d, g1[None], radius)]
     g = g1 - g0
     glen = np.linalg.norm(g, axis=1)
-    u = g / glen[:, None]
-    rel = c0 - g0
-    rel = np.broadcast_to(rel, g.shape)
-    along = _linear_interval(np.einsum("ij,ij->i", rel, u), u @ d, 0.0, glen)
-    across = _linear_interval(cross2(u, rel), cross2(u, d[None]), -radius, radius)
+    u = (g / glen[:, None])[None]
+    rel = c0 - g0[None]
+    along = _linear_interval((rel * u).sum(-1), (d * u).sum(-1), 0.0, glen[None])
+    across = _linear_interval(cross2(u, rel), cross2(u, d), -radius, radius)
     intervals.append((np.maximum(along[0], across[0]), np.minimum(along[1], across[1])))
     lo = np.stack([iv[0] for iv in intervals])
     hi = np.stack([iv[1] for iv in intervals])
     valid = hi > lo
     lo = np.where(valid, lo, np.inf).min(axis=0)
     hi = np.where(valid, hi, -np.inf).max(axis=0)
-    lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
-    keep = hi > lo
-    return list(zip(lo[keep].tolist(), hi[keep].tolist(), strict=True))
+    return np.maximum(lo, 0.0), np.minimum(hi, 1.0)
 
 
 def _disk_interval(c0: np.ndarray, d: np.ndarray, centres: np.ndarray, radius: float
                    ) -> tuple[np.ndarray, np.ndarray]:
     """Open interval of ``s`` with ``|c0 + s d - centre| < radius`` (empty: lo >= hi)."""
     rel = c0 - centres
-    a = float(d @ d)
-    b = 2.0 * rel @ d
-    c = np.einsum("ij,ij->i", rel, rel) - radius**2
+    a = (d * d).sum(-1)
+    b = 2.0 * (rel * d).sum(-1)
+    c = (rel * rel).sum(-1) - radius**2
     disc = b * b - 4.0 * a * c
     root = np.sqrt(np.maximum(disc, 0.0))
     lo = np.where(disc > 0, (-b - root) / (2.0 * a), 1.0)
@@ -145,21 +144,6 @@ def _linear_interval(f0: np.ndarray, f1: np.ndarray, lo: float | np.ndarray,
     start = np.where(flat, np.where(inside, -np.inf, 1.0), start)
     stop = np.where(flat, np.where(inside, np.inf, 0.0), stop)
     return start, stop
-
-
-def _inside_intervals(c0: np.ndarray, c1: np.ndarray, union: shapely.Geometry
-                      ) -> list[tuple[float, float]]:
-    """Parameters at which the line ``c0 c1`` lies inside the parts' union."""
-    line = LineString([c0, c1])
-    inside = line.intersection(union)
-    d = c1 - c0
-    out = []
-    for part in getattr(inside, "geoms", [inside]):
-        coords = shapely.get_coordinates(part)
-        if len(coords) >= 2:
-            s = (coords - c0) @ d / float(d @ d)
-            out.append((float(s.min()), float(s.max())))
-    return out
 
 
 def _complement(blocked: list[tuple[float, float]], lo: float, hi: float

@@ -114,15 +114,22 @@ def _overlap_spans(p: Polygon, q: Polygon, eps: float) -> tuple[np.ndarray, np.n
     """``(n, m)`` arrays: where edge ``i`` of ``p`` lies flush on edge ``j`` of ``q``
     (antiparallel, both ends within ``eps`` of its line), the overlap runs from ``lo`` to
     ``hi`` along edge ``j`` (mm from its start); elsewhere ``lo >= hi``."""
+    return _spans(p.vertices, q, eps)
+
+
+def _spans(vertices: np.ndarray, q: Polygon, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_overlap_spans` for ``(..., n, 2)`` stacks of outlines at once."""
     dq = q.edge_vectors / q.edge_lengths[:, None]
-    dp = p.edge_vectors / p.edge_lengths[:, None]
+    ends = np.concatenate([vertices[..., 1:, :], vertices[..., :1, :]], axis=-2)
+    d = ends - vertices
+    dp = d / np.linalg.norm(d, axis=-1, keepdims=True)
     anti = (dp @ dq.T) < -np.cos(ANGLE_TOL)
-    ends = np.stack([p.vertices, np.roll(p.vertices, -1, axis=0)], axis=1)  # (n, 2, 2)
-    rel = ends[:, None, :, :] - q.vertices[None, :, None, :]  # (n, m, 2, 2)
-    across = np.abs(cross2(dq[None, :, None, :], rel)).max(axis=2)
-    t = np.einsum("nmkd,md->nmk", rel, dq)
-    lo = np.maximum(0.0, t.min(axis=2))
-    hi = np.minimum(q.edge_lengths[None, :], t.max(axis=2))
+    rel0 = vertices[..., :, None, :] - q.vertices
+    rel1 = ends[..., :, None, :] - q.vertices
+    across = np.maximum(np.abs(cross2(dq, rel0)), np.abs(cross2(dq, rel1)))
+    t0, t1 = (rel0 * dq).sum(axis=-1), (rel1 * dq).sum(axis=-1)
+    lo = np.maximum(0.0, np.minimum(t0, t1))
+    hi = np.minimum(q.edge_lengths, np.maximum(t0, t1))
     flush = anti & (across <= eps)
     return np.where(flush, lo, 0.0), np.where(flush, hi, 0.0)
 
@@ -179,8 +186,13 @@ def contact_graph(ids: list[str], contacts: list[Contact]) -> nx.Graph:
     return graph
 
 
-def shared_length(p: Polygon, q: Polygon, tol: Tolerances) -> float:
-    """Total length (mm) along which edges of ``p`` and ``q`` lie flush against each other."""
-    lo, hi = _overlap_spans(p, q, tol.distance)
+def shared_length(p: Polygon | np.ndarray, q: Polygon, tol: Tolerances) -> float | np.ndarray:
+    """Total length (mm) along which edges of ``p`` and ``q`` lie flush against each other.
+
+    ``p`` may also be a ``(k, n, 2)`` stack of outlines: then a ``(k,)`` array.
+    """
+    vertices = p.vertices if isinstance(p, Polygon) else p
+    lo, hi = _spans(vertices, q, tol.distance)
     span = hi - lo
-    return float(span[span > tol.distance].sum())
+    total = np.where(span > tol.distance, span, 0.0).sum(axis=(-2, -1))
+    return float(total) if isinstance(p, Polygon) else total

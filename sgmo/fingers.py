@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
-from scipy.sparse import csr_matrix, lil_matrix
+from scipy.sparse import csr_matrix
 
 from .candidates import Segment
 from .errors import InfeasibleError, SearchLimitError, SolverError
@@ -210,27 +210,24 @@ class _MilpModel:
 
     def _build(self) -> list[LinearConstraint]:
         p, m, k, z0 = self.problem, self.m, self.k, self.z0
-        idx = np.arange(k)
-        eq = lil_matrix((p.internal.shape[1], self.n))
+        eq = np.zeros((p.internal.shape[1], self.n))
         eq[:, :m] = p.internal.T
         eq[:, m:m + k] = p.ends[:, 0].T
         eq[:, m + k:z0] = p.ends[:, 1].T
-        upper, lower = lil_matrix((k, self.n)), lil_matrix((k, self.n))
-        for block, scale in ((upper, FINGER_BIG_M), (lower, 1.0)):
-            block[idx, m + idx] = 1.0
-            block[idx, m + k + idx] = 1.0
-            block[idx, z0 + idx] = -scale
-            block[idx, z0 + k + idx] = -scale
-        order = lil_matrix((k, self.n))
-        order[idx, z0 + idx] = -1.0
-        order[idx, z0 + k + idx] = 1.0
-        out = [LinearConstraint(eq.tocsr(), 0.0, 0.0),
-               LinearConstraint(upper.tocsr(), -np.inf, 0.0),
-               LinearConstraint(lower.tocsr(), 0.0, np.inf),
-               LinearConstraint(order.tocsr(), -np.inf, 0.0)]
-        out += self._floors()
-        out += self._per_body()
-        return out
+        eye = np.eye(k)
+        gaps = np.zeros((k, self.n - z0 - 2 * k))
+
+        def rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> csr_matrix:
+            """``[0 | a mu1 | b mu2 | c y1 | d y2 | 0]``, one row per stretch."""
+            return csr_matrix(np.hstack([np.zeros((k, m)), a, b, c, d, gaps]))
+
+        zero = np.zeros((k, k))
+        return [LinearConstraint(csr_matrix(eq), 0.0, 0.0),
+                LinearConstraint(rows(eye, eye, -FINGER_BIG_M * eye, -FINGER_BIG_M * eye),
+                                 -np.inf, 0.0),
+                LinearConstraint(rows(eye, eye, -eye, -eye), 0.0, np.inf),
+                LinearConstraint(rows(zero, zero, -eye, eye), -np.inf, 0.0),
+                *self._floors(), *self._per_body()]
 
     def _floors(self) -> list[LinearConstraint]:
         p = self.problem

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from functools import partial
 
 import numpy as np
 
@@ -27,8 +28,9 @@ _TOP = 8
 
 def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int,
                        deadline: float = math.inf) -> Iterator[tuple[str, list[Pose]]]:
-    """``(label, poses)`` candidates: the greedy arrangement, then randomised variants,
-    without end. The same ``seed`` gives the same stream.
+    """``(label, poses)`` candidates: the greedy arrangement, its neighbours (the greedy
+    with one decision changed: at step k the best placement that makes a different shape),
+    then randomised variants without end. The same ``seed`` gives the same stream.
 
     ``deadline`` (``time.monotonic()`` seconds) interrupts the laying of a variant with
     :class:`SearchLimitError`; the greedy arrangement is always completed.
@@ -38,8 +40,11 @@ def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int,
     finding new shapes instead of symmetric copies of the same few.
     """
     yield "greedy (Algorithms 1-2)", arrange(parts, tol)
-    rng = np.random.default_rng(seed)
     n = len(parts)
+    for step in range(1, n):
+        yield f"greedy, other choice at step {step}", arrange(
+            parts, tol, choose=partial(_other_at, step), width=_TOP, deadline=deadline)
+    rng = np.random.default_rng(seed)
     visited: list[set[tuple[float, ...]]] = [set() for _ in range(n + 1)]
     for index in range(1, 1 << 30):
         order = [int(k) for k in rng.permutation(n)]
@@ -59,6 +64,15 @@ def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int,
 
         yield f"variant {index}", arrange(parts, tol, order=order, choose=choose, width=_TOP,
                                           root=root, deadline=deadline)
+
+
+def _other_at(step: int, cands: list[Placement], placed: list[Polygon]) -> Placement:
+    """The greedy choice, except at ``step`` parts placed: the best placement whose result
+    is not congruent to the greedy one's."""
+    if len(placed) != step:
+        return cands[0]
+    greedy = signature([*placed, cands[0].polygon])
+    return next((c for c in cands[1:] if signature([*placed, c.polygon]) != greedy), cands[0])
 
 
 def _random_child(parts: list[Polygon], root: int, order: list[int], tol: Tolerances,
