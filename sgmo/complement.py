@@ -13,12 +13,11 @@ sensible grasp whose failure the whole-set test then explains.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import nnls
 
 from .fingers import FingerProblem
 from .immobility import check_immobility
+from .lp import OPTIMAL, LinearProgram
 from .quality import inscribed_radius
-from .tolerance import LP_TOL
 
 __all__ = ["complementing_fingers"]
 
@@ -52,18 +51,35 @@ def _body_fingers(problem: FingerProblem, body: int) -> list[tuple[int, float]]:
     for _ in range(_MAX_PER_BODY):
         if not free or (len(wrenches) and check_immobility(wrenches).immobilized):
             break
-        best = max(free, key=lambda j: _score(wrenches, rows[j]))
+        cone = _InvertedCone(wrenches)
+        best = max(free, key=lambda j: _score(wrenches, rows[j], cone))
         free.remove(best)
         picks.append(options[best])
         wrenches = np.vstack([wrenches, rows[best]])
     return picks
 
 
-def _score(wrenches: np.ndarray, w: np.ndarray) -> tuple[bool, float, float]:
+class _InvertedCone:
+    """Proposition 5's test: is ``w`` in ``-cone(wrenches)``, i.e. is there ``a >= 0`` with
+    ``wrenches^T a = -w``? One LP, its right-hand side changed per question."""
+
+    def __init__(self, wrenches: np.ndarray):
+        self.lp = None
+        if len(wrenches):
+            self.lp = LinearProgram(wrenches.T, np.zeros(3), np.zeros(3),
+                                    np.zeros(len(wrenches)), np.full(len(wrenches), np.inf))
+
+    def __contains__(self, w: np.ndarray) -> bool:
+        if self.lp is None:
+            return False
+        self.lp.set_rows(0, -w, -w)
+        return self.lp.minimize(np.zeros(self.lp.n)).status == OPTIMAL
+
+
+def _score(wrenches: np.ndarray, w: np.ndarray, cone: _InvertedCone) -> tuple[bool, float, float]:
     """(in the inverted cone, inscribed-ball quality after adding ``w``, how much ``w``
     opposes the current mean wrench). The last decides while the hull is still flat."""
     if len(wrenches) == 0:
         return False, 0.0, 0.0
-    in_cone = nnls(wrenches.T, -w)[1] <= LP_TOL * np.linalg.norm(w)
     opposed = -float(w @ wrenches.mean(axis=0))
-    return bool(in_cone), max(inscribed_radius(np.vstack([wrenches, w])), 0.0), opposed
+    return w in cone, max(inscribed_radius(np.vstack([wrenches, w])), 0.0), opposed

@@ -15,13 +15,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, milp
-from scipy.sparse import csr_matrix
+from scipy.sparse import csr_matrix, vstack
 
 from .candidates import Segment
-from .errors import InfeasibleError, SearchLimitError, SolverError
+from .errors import InfeasibleError, SearchLimitError
 from .immobility import check_immobility, distinct_rows, matrix_rank
-from .lp import OPTIMAL, LinearProgram
+from .lp import INFEASIBLE, OPTIMAL, LinearProgram, LPResult
 from .tolerance import FINGER_BIG_M, LP_TOL, REGION_WEIGHT
 from .wrenches import finger_rows
 
@@ -36,6 +35,9 @@ __all__ = [
 
 #: A MILP answer that fails the exact test is cut off and re-solved at most this often.
 _MAX_CUTS = 25
+
+#: Each MILP solve gets at least this long, even past the caller's deadline.
+_MIN_SOLVE_S = 0.05
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,22 +147,18 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     if at_most is not None:
         model.cap(at_most)
     for _ in range(_MAX_CUTS):
-        res = milp(model.cost, constraints=model.constraints(), integrality=model.integrality,
-                   bounds=model.bounds, options={"time_limit": max(deadline - time.monotonic(),
-                                                                   0.05)})
-        if res.status == 2:
+        res = model.solve(max(deadline - time.monotonic(), _MIN_SOLVE_S))
+        if res.status == INFEASIBLE:
             limit = "" if at_most is None else f" with at most {at_most} fingers"
             raise InfeasibleError(f"no choice of fingers on the free edges{limit} "
                                   "immobilises the set")
-        if res.x is None and res.status == 1:
-            raise SearchLimitError("the finger MILP found no answer within its time")
         if res.x is None:
-            raise SolverError(f"finger MILP failed: {res.message}")
+            raise SearchLimitError("the finger MILP found no answer within its time")
         chosen = model.chosen(res.x)
-        bound = max(model.floor, math.ceil(getattr(res, "mip_dual_bound", 0.0) - LP_TOL))
+        bound = max(model.floor, math.ceil(res.bound - LP_TOL))
         picks, motions = _place(problem, chosen, rng)
         if picks is not None:
-            return FingerSolution(picks, res.status == 0 and bound >= len(picks), bound)
+            return FingerSolution(picks, res.status == OPTIMAL and bound >= len(picks), bound)
         model.cut(chosen)
         for motion in motions:
             model.block(motion)
@@ -190,46 +188,48 @@ class _MilpModel:
         self.m, self.k = m, k
         self.z0 = m + 2 * k  # y1 at z0, y2 at z0 + k
         self.floor = counting_bound(problem.internal, list(range(problem.n_bodies)))
-        self.cuts: list[np.ndarray] = []
-        blocks = [_own_rows(problem.internal, b) for b in range(problem.n_bodies)]
-        self.copies = [(b, own) for b, own in enumerate(blocks)]
-        seg_body = np.array([sg.body for sg in problem.segments], dtype=int)
-        self.seg_body = seg_body
-        width = [len(own) + 2 * int(np.sum(seg_body == b)) for b, own in self.copies]
+        self.seg_body = np.array([sg.body for sg in problem.segments], dtype=int)
+        self.copies = [(b, _own_rows(problem.internal, b)) for b in range(problem.n_bodies)]
+        width = [len(own) + 2 * int(np.sum(self.seg_body == b)) for b, own in self.copies]
         self.n = self.z0 + 2 * k + 4 * int(sum(width))
         self.cost = np.zeros(self.n)
         self.cost[self.z0:self.z0 + 2 * k] = 1.0
-        self.integrality = np.zeros(self.n)
-        self.integrality[self.z0:self.z0 + 2 * k] = 1.0
+        integer = np.zeros(self.n, dtype=bool)
+        integer[self.z0:self.z0 + 2 * k] = True
         lb, ub = np.zeros(self.n), np.full(self.n, np.inf)
         lb[:m] = 1.0
         ub[m:self.z0] = 2.0 * FINGER_BIG_M
         ub[self.z0:self.z0 + 2 * k] = 1.0
-        self.bounds = Bounds(lb, ub)
-        self._static = self._build()
+        blocks = [*self._links(), *self._floors(), *self._per_body()]
+        rows = vstack([csr_matrix(b[0]) for b in blocks])
+        self.lp = LinearProgram(rows, np.concatenate([b[1] for b in blocks]),
+                                np.concatenate([b[2] for b in blocks]), lb, ub,
+                                integer=integer)
 
-    def _build(self) -> list[LinearConstraint]:
+    def solve(self, time_limit: float) -> LPResult:
+        return self.lp.minimize(self.cost, time_limit=time_limit)
+
+    def _links(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Equilibrium of the whole set, and each stretch's weights tied to its binaries."""
         p, m, k, z0 = self.problem, self.m, self.k, self.z0
         eq = np.zeros((p.internal.shape[1], self.n))
         eq[:, :m] = p.internal.T
         eq[:, m:m + k] = p.ends[:, 0].T
         eq[:, m + k:z0] = p.ends[:, 1].T
-        eye = np.eye(k)
+        eye, zero = np.eye(k), np.zeros((k, k))
         gaps = np.zeros((k, self.n - z0 - 2 * k))
 
-        def rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> csr_matrix:
+        def rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
             """``[0 | a mu1 | b mu2 | c y1 | d y2 | 0]``, one row per stretch."""
-            return csr_matrix(np.hstack([np.zeros((k, m)), a, b, c, d, gaps]))
+            return np.hstack([np.zeros((k, m)), a, b, c, d, gaps])
 
-        zero = np.zeros((k, k))
-        return [LinearConstraint(csr_matrix(eq), 0.0, 0.0),
-                LinearConstraint(rows(eye, eye, -FINGER_BIG_M * eye, -FINGER_BIG_M * eye),
-                                 -np.inf, 0.0),
-                LinearConstraint(rows(eye, eye, -eye, -eye), 0.0, np.inf),
-                LinearConstraint(rows(zero, zero, -eye, eye), -np.inf, 0.0),
-                *self._floors(), *self._per_body()]
+        inf = np.full(k, np.inf)
+        return [(eq, np.zeros(len(eq)), np.zeros(len(eq))),
+                (rows(eye, eye, -FINGER_BIG_M * eye, -FINGER_BIG_M * eye), -inf, np.zeros(k)),
+                (rows(eye, eye, -eye, -eye), np.zeros(k), inf),
+                (rows(zero, zero, -eye, eye), -inf, np.zeros(k))]
 
-    def _floors(self) -> list[LinearConstraint]:
+    def _floors(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         p = self.problem
         floors: dict[bytes, tuple[int, np.ndarray]] = {}
         for comp in [*p.components, list(range(p.n_bodies))]:
@@ -238,10 +238,10 @@ class _MilpModel:
             lo = max(floors.get(key, (0, mask))[0], counting_bound(p.internal, comp))
             floors[key] = (lo, mask)
         # identical rows are merged: HiGHS presolve has declared such MILPs infeasible
-        return [LinearConstraint(self._z(mask.astype(float))[None], lo, np.inf)
+        return [(self._z(mask.astype(float))[None], np.array([lo]), np.array([np.inf]))
                 for lo, mask in floors.values()]
 
-    def _per_body(self) -> list[LinearConstraint]:
+    def _per_body(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         p, z0 = self.problem, self.z0
         directions = np.vstack([np.eye(3), -np.ones((1, 3))])
         col = z0 + 2 * self.k
@@ -263,10 +263,11 @@ class _MilpModel:
                     row[z0 + sg] = -FINGER_BIG_M
                     link_rows.append(row)
                 col += len(gens)
-        out = [LinearConstraint(csr_matrix(np.vstack(eq_rows)), np.concatenate(eq_rhs),
-                                np.concatenate(eq_rhs))]
+        rhs = np.concatenate(eq_rhs)
+        out = [(np.vstack(eq_rows), rhs, rhs)]
         if link_rows:
-            out.append(LinearConstraint(csr_matrix(np.vstack(link_rows)), -np.inf, 0.0))
+            out.append((np.vstack(link_rows), np.full(len(link_rows), -np.inf),
+                        np.zeros(len(link_rows))))
         return out
 
     def _z(self, weights: np.ndarray) -> np.ndarray:
@@ -276,8 +277,8 @@ class _MilpModel:
         row[self.z0 + self.k:self.z0 + 2 * self.k] = weights
         return row
 
-    def constraints(self) -> list[LinearConstraint]:
-        return self._static + self.cuts
+    def _add(self, row: np.ndarray, lo: float, hi: float) -> None:
+        self.lp.add_rows(row[None], [lo], [hi])
 
     def chosen(self, x: np.ndarray) -> np.ndarray:
         """Stretch indices of the chosen fingers, a stretch twice for two fingers."""
@@ -286,7 +287,7 @@ class _MilpModel:
 
     def cap(self, count: int) -> None:
         """At most ``count`` fingers."""
-        self.cuts.append(LinearConstraint(self._z(np.ones(self.k))[None], -np.inf, count))
+        self._add(self._z(np.ones(self.k)), -np.inf, count)
 
     def block(self, motion: np.ndarray) -> None:
         """Some finger must resist ``motion`` (a flat twist that every inter-object row
@@ -296,7 +297,7 @@ class _MilpModel:
                                self.problem.ends[:, 1] @ motion) < -LP_TOL).astype(float)
         if np.any(self.problem.internal @ motion < -LP_TOL):
             return
-        self.cuts.append(LinearConstraint(self._z(blocking)[None], 1.0, np.inf))
+        self._add(self._z(blocking), 1.0, np.inf)
 
     def cut(self, chosen: np.ndarray) -> None:
         """Exclude exactly this choice (a no-good cut on the binaries ``y1, y2``)."""
@@ -306,7 +307,7 @@ class _MilpModel:
         y[self.k + first[np.bincount(chosen)[first] > 1]] = 1.0
         row = np.zeros(self.n)
         row[self.z0:self.z0 + 2 * self.k] = np.where(y > 0, -1.0, 1.0)
-        self.cuts.append(LinearConstraint(row[None], 1.0 - y.sum(), np.inf))
+        self._add(row, 1.0 - y.sum(), np.inf)
 
 
 def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:
