@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import shutil
 import sys
@@ -231,7 +232,8 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
                      f"{', '.join(moving) or 'the set'} (see report.pdf)")
     lines += [
         f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
-        f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance",
+        f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance"
+        if math.isfinite(play) else "play          unbounded: the parts are not held",
         f"search        {plan.search.evaluated} arrangements scored in "
         f"{plan.search.used_s:.2f} s; best: {plan.search.best}",
         *([] if simulation is None else [_simulation_line(simulation)]),

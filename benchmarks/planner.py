@@ -10,7 +10,7 @@ import time
 from sgmo.arrangement import arrange
 from sgmo.fingers import allowed_interval, minimum_fingers
 from sgmo.immobility import check_immobility
-from sgmo.planner import PlanOptions, finger_problem
+from sgmo.planner import PlanOptions, finger_problem, plan_object_set
 from sgmo.quality import play
 from sgmo.sets import builtin_set
 
@@ -51,5 +51,32 @@ def main() -> None:
               f"{t_fing:9.3f} {t_reg:9.3f} {t_play:7.3f}")
 
 
+
+
+def growth() -> None:
+    """Plan time (default budget) against the number of parts: the growth from 5 to 20
+    parts, against the quadratic that issue #4 allows."""
+    print()
+    print(f"{'parts':>5s} {'triangles s':>11s} {'squares s':>10s} {'greedy tri ms':>13s} "
+          f"{'greedy sq ms':>12s}")
+    base = None
+    for n in (5, 10, 20):
+        row = []
+        for stem in ("triangles", "squares"):
+            s = builtin_set(f"{n}-{stem}")
+            t = time.perf_counter()
+            plan_object_set(s)
+            row.append(time.perf_counter() - t)
+        for stem in ("triangles", "squares"):
+            s = builtin_set(f"{n}-{stem}")
+            parts = [p.polygon for p in s.parts]
+            row.append(_timed(lambda parts=parts, s=s: arrange(parts, s.tol), 3)[1])
+        base = base or row
+        print(f"{n:5d} {row[0]:11.2f} {row[1]:10.2f} {1e3 * row[2]:13.1f} {1e3 * row[3]:12.1f}")
+    print(f"greedy growth 5 -> 20 parts: x{row[2] / base[2]:.1f} (triangles), "
+          f"x{row[3] / base[3]:.1f} (squares); quadratic would be x16")
+
+
 if __name__ == "__main__":
     main()
+    growth()

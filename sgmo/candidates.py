@@ -41,10 +41,6 @@ class Segment:
         """Edge parameter and point at fraction ``u`` in [0, 1] of this stretch."""
         return self.s0 + u * (self.s1 - self.s0), self.p0 + u * (self.p1 - self.p0)
 
-    @property
-    def length(self) -> float:
-        return float(np.linalg.norm(self.p1 - self.p0))
-
 
 def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
                  tol: Tolerances) -> list[Segment]:

@@ -47,11 +47,6 @@ class Pose:
         """Move ``(n, 2)`` points (mm) by this pose."""
         return points @ rotation(self.theta).T + np.array([self.x, self.y])
 
-    def then(self, other: Pose) -> Pose:
-        """The pose ``other ∘ self``: first this one, then ``other``."""
-        x, y = other.apply(np.array([[self.x, self.y]]))[0]
-        return Pose(float(x), float(y), float(self.theta + other.theta))
-
 
 def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = True
                    ) -> np.ndarray:
@@ -170,12 +165,6 @@ class Polygon:
     def shape(self) -> ShapelyPolygon:
         """The polygon as a shapely geometry."""
         return ShapelyPolygon(self.vertices)
-
-    @cached_property
-    def diameter(self) -> float:
-        """Largest distance between two vertices, mm."""
-        d = self.vertices[:, None, :] - self.vertices[None, :, :]
-        return float(np.sqrt((d**2).sum(axis=2)).max())
 
     def moved(self, pose: Pose) -> Polygon:
         """This polygon moved rigidly by ``pose`` (orientation is preserved)."""

@@ -108,6 +108,7 @@ def test_a_set_that_cannot_be_held_exits_3_with_files(tmp_path):
     assert main([str(crumb), "--out", str(out), "--quiet"]) == EXIT_NOT_IMMOBILIZED
     plan = json.loads((out / "plan.json").read_text())
     assert plan["immobilized"] is False and plan["free_motion"] is not None
+    assert "NOT IMMOBILISED" in (out / "report.svg").read_text()
 
 
 def _obj(pid="a", vertices=((0, 0), (30, 0), (15, 26))):

@@ -64,6 +64,17 @@ def test_3mf_holds_plate_and_parts_separately(default_fixture, tmp_path):
     assert scene.units in (None, "millimeter", "millimeters", "mm")
 
 
+def test_3mf_parts_stand_at_their_planned_poses(default_plan, default_fixture):
+    t = default_fixture.options.plate_thickness
+    for obj in default_plan.objects:
+        mesh = default_fixture.placed[obj.id]
+        v = np.asarray(obj.vertices)
+        assert np.allclose(mesh.bounds[:, :2], [v.min(axis=0), v.max(axis=0)], atol=1e-4)
+        assert np.allclose(mesh.bounds[:, 2], [t, t + obj.height], atol=1e-6)
+        top = _slice(mesh, t + 0.5 * obj.height)
+        assert top.symmetric_difference(shapely.Polygon(v)).area < 1e-3
+
+
 def test_plate_larger_than_bed_is_refused(default_plan):
     with pytest.raises(FixtureError, match="does not fit"):
         build_fixture(default_plan, options=FixtureOptions(bed=(40.0, 40.0)))
