@@ -31,7 +31,7 @@ from .immobility import check_immobility
 from .objectset import ObjectSet
 from .plan import ContactRecord, FingerRecord, PlacedObject, Plan, SearchStats
 from .quality import body_qualities, play
-from .search import arrangement_stream, signature
+from .search import ArrangementSearch, signature
 from .tolerance import Tolerances
 from .wrenches import contact_rows
 
@@ -138,14 +138,14 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
     seen: set[tuple[float, ...]] = set()
     best: Evaluation | None = None
     generated = evaluated = 0
-    stream = arrangement_stream(parts, tol, seed=options.seed, deadline=deadline)
+    search = ArrangementSearch(parts, tol, seed=options.seed, deadline=deadline)
     exhausted = True
     for _ in range(_MAX_CANDIDATES):
         if best is not None and time.monotonic() >= deadline:
             exhausted = False
             break
         try:
-            label, poses = next(stream)
+            recipe, poses = search.next()
         except SearchLimitError:
             exhausted = False
             break
@@ -158,9 +158,12 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
         limit = max(remaining, _FIRST_MILP_S) if best is None else max(remaining, 0.0)
         # after the first, only a strictly better count can win: ask HiGHS for just that
         cap = None if best is None or best.solution is None else int(best.fingers) - 1
-        ev = evaluate(parts, poses, tol, options, time_limit=limit, label=label, at_most=cap)
+        ev = evaluate(parts, poses, tol, options, time_limit=limit, label=recipe.label,
+                      at_most=cap)
         evaluated += 1
         if best is None or ev.key() < best.key():
+            if best is not None:
+                search.improved(recipe)
             best = ev
         if progress is not None:
             progress(evaluated, best.fingers)

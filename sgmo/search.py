@@ -1,17 +1,24 @@
 """Search for arrangements that need fewer fingers than the greedy recipe.
 
-Candidates come from one deterministic stream per seed: first the paper's greedy
-Algorithms 1-2, then randomised variants of them (another root, another stacking order,
-a near-best placement at some steps: which concavity, which side of it, which edge). Each
-is scored by the exact planner (:func:`sgmo.planner.evaluate`): fewest proven fingers, then
-quality, then footprint. The greedy result is always evaluated first, so searching never
-makes a plan worse, and a larger budget only lets more of the same stream be scored.
+An arrangement is a *recipe*: a root (the paper's Algorithm 1, or another part), a stacking
+order, and at each stacking step which of the best-keyed placements to take, counted in
+distinct shapes (0 is Algorithm 2's own choice). Candidates come in this order:
+
+1. the paper's greedy Algorithms 1-2 (every choice 0): always scored, so searching never
+   makes a plan worse;
+2. neighbours of the best recipe so far (one choice changed): a local search that moves
+   to every strict improvement at once and explores around it;
+3. random restarts (another root, order and choices), and their neighbours when they win.
+
+Each candidate is scored by the exact planner (:func:`sgmo.planner.evaluate`). The same
+seed gives the same sequence; a larger budget only scores more of it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections import deque
+from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
@@ -20,66 +27,126 @@ from .arrangement import Placement, arrange, placements, root_pair
 from .geometry import Polygon, Pose
 from .tolerance import Tolerances
 
-__all__ = ["arrangement_stream", "signature"]
+__all__ = ["ArrangementSearch", "Recipe", "signature"]
 
-#: A randomised step picks among this many best-keyed placements.
+#: A step chooses among this many best-keyed placements.
 _TOP = 8
 
+#: A neighbour takes the next one or two distinct shapes at one step.
+_ALTERNATIVES = (1, 2)
 
-def arrangement_stream(parts: list[Polygon], tol: Tolerances, *, seed: int,
-                       deadline: float = math.inf) -> Iterator[tuple[str, list[Pose]]]:
-    """``(label, poses)`` candidates: the greedy arrangement, its neighbours (the greedy
-    with one decision changed: at step k the best placement that makes a different shape),
-    then randomised variants without end. The same ``seed`` gives the same stream.
 
-    ``deadline`` (``time.monotonic()`` seconds) interrupts the laying of a variant with
-    :class:`SearchLimitError`; the greedy arrangement is always completed.
+@dataclass(frozen=True)
+class Recipe:
+    """How to lay one arrangement.
 
-    Variants seek novelty: at each step they prefer a placement whose partial arrangement
-    (up to a rigid motion) no earlier candidate reached at that depth, so the stream keeps
-    finding new shapes instead of symmetric copies of the same few.
+    ``root`` is a :func:`sgmo.arrangement.root_pair` result (``None``: Algorithm 1);
+    ``order`` the stacking order (``None``: sharpest vertex first); ``choices[d]`` which
+    distinct placement to take when ``d`` parts are down (missing entries: 0). A restart
+    has ``explore``, the chance to take the best placement at a step; otherwise it takes
+    a shape no earlier candidate made at that depth, and records what it took.
     """
-    yield "greedy (Algorithms 1-2)", arrange(parts, tol)
-    n = len(parts)
-    for step in range(1, n):
-        yield f"greedy, other choice at step {step}", arrange(
-            parts, tol, choose=partial(_other_at, step), width=_TOP, deadline=deadline)
-    rng = np.random.default_rng(seed)
-    visited: list[set[tuple[float, ...]]] = [set() for _ in range(n + 1)]
-    for index in range(1, 1 << 30):
-        order = [int(k) for k in rng.permutation(n)]
-        root = root_pair(parts, tol) if rng.random() < 0.5 else (order[0], Pose(), None, None)
+
+    label: str
+    root: tuple[int, Pose, int | None, Pose | None] | None = None
+    order: tuple[int, ...] | None = None
+    choices: tuple[int, ...] = ()
+    explore: float | None = None
+
+    def choice(self, depth: int) -> int:
+        return self.choices[depth] if depth < len(self.choices) else 0
+
+
+class ArrangementSearch:
+    """The candidate recipes in search order; tell it which one :meth:`improved`.
+
+    Parameters
+    ----------
+    parts : list of Polygon
+        Outlines in their own frames.
+    tol : Tolerances
+    seed : int
+        Seeds the random restarts.
+    deadline : float
+        ``time.monotonic()`` after which laying a candidate raises
+        :class:`sgmo.errors.SearchLimitError` (the greedy one is always completed).
+    """
+
+    def __init__(self, parts: list[Polygon], tol: Tolerances, *, seed: int,
+                 deadline: float = math.inf):
+        self.parts, self.tol, self.deadline = parts, tol, deadline
+        self.rng = np.random.default_rng(seed)
+        self.restarts = 0
+        self.visited: list[set[tuple[float, ...]]] = [set() for _ in range(len(parts) + 1)]
+        greedy = Recipe("greedy (Algorithms 1-2)")
+        self.queue: deque[Recipe] = deque([greedy, *self._neighbours(greedy)])
+        self.first = True
+
+    def next(self) -> tuple[Recipe, list[Pose]]:
+        """The next recipe and its poses."""
+        recipe = self.queue.popleft() if self.queue else self._restart()
+        deadline = math.inf if self.first else self.deadline
+        self.first = False
+        made: dict[int, int] = {}
+        poses = arrange(self.parts, self.tol, order=None if recipe.order is None else
+                        list(recipe.order), root=recipe.root, width=_TOP,
+                        choose=partial(self._choose, recipe, made), deadline=deadline)
+        if recipe.explore is not None:
+            choices = tuple(made.get(d, 0) for d in range(len(self.parts)))
+            recipe = replace(recipe, choices=choices, explore=None)
+        return recipe, poses
+
+    def _choose(self, recipe: Recipe, made: dict[int, int], cands: list[Placement],
+                placed: list[Polygon]) -> Placement:
+        """The recipe's choice among the distinct shapes the candidates make; a restart
+        prefers one not seen at this depth."""
+        depth = len(placed)
+        keyed, seen = [], set()
+        for c in cands:
+            key = signature([*placed, c.polygon])
+            if key not in seen:
+                seen.add(key)
+                keyed.append((c, key))
+        if recipe.explore is None:
+            pick = min(recipe.choice(depth), len(keyed) - 1)
+        elif self.rng.random() < recipe.explore:
+            pick = 0
+        else:
+            fresh = [j for j, (_, key) in enumerate(keyed) if key not in self.visited[depth]]
+            pool = fresh or list(range(len(keyed)))
+            pick = pool[int(self.rng.integers(len(pool)))]
+        made[depth] = pick
+        self.visited[depth].add(keyed[pick][1])
+        return keyed[pick][0]
+
+    def improved(self, recipe: Recipe) -> None:
+        """``recipe`` beat the best so far: explore around it next."""
+        self.queue.extendleft(reversed(self._neighbours(recipe)))
+
+    def _neighbours(self, recipe: Recipe) -> list[Recipe]:
+        out = []
+        for depth in range(1, len(self.parts)):
+            for alt in (0, *_ALTERNATIVES):
+                if alt == recipe.choice(depth):
+                    continue
+                choices = list(recipe.choices) + [0] * (depth + 1 - len(recipe.choices))
+                choices[depth] = alt
+                out.append(replace(recipe, label=f"{recipe.label}; step {depth} takes {alt}",
+                                   choices=tuple(choices)))
+        return out
+
+    def _restart(self) -> Recipe:
+        rng, parts, n = self.rng, self.parts, len(self.parts)
+        self.restarts += 1
+        order = tuple(int(k) for k in rng.permutation(n))
+        root = root_pair(parts, self.tol) if rng.random() < 0.5 else (order[0], Pose(), None,
+                                                                         None)
         if root[2] is None and n > 1 and rng.random() < 0.5:
-            root = _random_child(parts, root[0], order, tol, rng)
-        greed = float(rng.uniform(0.2, 0.8))
-
-        def choose(cands: list[Placement], placed: list[Polygon], greed: float = greed
-                   ) -> Placement:
-            seen = visited[len(placed) + 1]
-            keyed = [(c, signature([*placed, c.polygon])) for c in cands]
-            pool = [ck for ck in keyed if ck[1] not in seen] or keyed
-            pick = pool[0] if rng.random() < greed else pool[int(rng.integers(len(pool)))]
-            seen.add(pick[1])
-            return pick[0]
-
-        yield f"variant {index}", arrange(parts, tol, order=order, choose=choose, width=_TOP,
-                                          root=root, deadline=deadline)
-
-
-def _other_at(step: int, cands: list[Placement], placed: list[Polygon]) -> Placement:
-    """The greedy choice, except at ``step`` parts placed: the best placement whose result
-    is not congruent to the greedy one's."""
-    if len(placed) != step:
-        return cands[0]
-    greedy = signature([*placed, cands[0].polygon])
-    return next((c for c in cands[1:] if signature([*placed, c.polygon]) != greedy), cands[0])
-
-
-def _random_child(parts: list[Polygon], root: int, order: list[int], tol: Tolerances,
-                  rng: np.random.Generator) -> tuple[int, Pose, int | None, Pose | None]:
-    child = next(k for k in order if k != root)
-    cands = placements(parts[child], [parts[root]], tol)
-    return root, Pose(), child, cands[int(rng.integers(len(cands)))].pose
+            child = next(k for k in order if k != root[0])
+            cands = placements(parts[child], [parts[root[0]]], self.tol)
+            root = (root[0], Pose(), child, cands[int(rng.integers(len(cands)))].pose)
+        return Recipe(f"restart {self.restarts}", root, order,
+                      explore=float(rng.uniform(0.2, 0.8)))
 
 
 def signature(polygons: list[Polygon], digits: int = 6) -> tuple[float, ...]:
