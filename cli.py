@@ -221,7 +221,8 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         f"set           {plan.name}: {n} parts",
         f"fingers       {len(plan.fingers)} (lower bound {plan.lower_bound}, "
         f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
-        f"paper's Algorithm 3: {plan.paper_fingers})",
+        f"paper's Algorithm 3: {plan.paper_fingers}, "
+        f"{'held' if plan.paper_immobilized else 'leaves the set free'})",
     ]
     if plan.immobilized:
         lines.append(f"immobilised   yes (whole-set LP: rank {plan.rank}/{plan.dof}, "

@@ -34,7 +34,8 @@ def main() -> None:
     args = ap.parse_args()
     print(f"budget {args.budget:g} s per set, seed {args.seed}, 5 mm pins, 0.2 mm clearance")
     head = (f"{'set':36s} {'N':>3s} {'ours':>4s} {'bound':>5s} {'proven':>6s} {'ref':>4s} "
-            f"{'vs ref':>7s} {'held':>5s} {'time s':>7s} {'footprint mm2':>14s} {'scored':>6s}")
+            f"{'vs ref':>7s} {'held':>5s} {'time s':>7s} {'footprint mm2':>14s} {'scored':>6s} "
+            f"{'Alg. 3 (held?)':>14s}")
     print(head)
     print("-" * len(head))
     fewer = same = more = 0
@@ -54,7 +55,8 @@ def main() -> None:
         print(f"{name:36s} {len(s.parts):3d} {ours:4d} {plan.lower_bound:5d} "
               f"{'yes' if plan.proven_minimal else 'no':>6s} {ref:4d} {verdict:>7s} "
               f"{'yes' if plan.immobilized else 'NO':>5s} {dt:7.2f} {hull.area:14.0f} "
-              f"{plan.search.evaluated:6d}")
+              f"{plan.search.evaluated:6d} "
+              f"{plan.paper_fingers:>8d} ({'yes' if plan.paper_immobilized else 'NO'})")
     print("-" * len(head))
     print(f"fewer than the reference on {fewer} sets, the same on {same}, more on {more}")
 

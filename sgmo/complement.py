@@ -22,7 +22,7 @@ from .quality import inscribed_radius
 __all__ = ["complementing_fingers"]
 
 #: Positions tried along each candidate stretch (fractions of it).
-_SAMPLES = np.linspace(0.05, 0.95, 7)
+_SAMPLES = np.linspace(0.1, 0.9, 5)
 
 #: More fingers than this on one body means its free edges cannot hold it.
 _MAX_PER_BODY = 8
@@ -51,8 +51,7 @@ def _body_fingers(problem: FingerProblem, body: int) -> list[tuple[int, float]]:
     for _ in range(_MAX_PER_BODY):
         if not free or (len(wrenches) and check_immobility(wrenches).immobilized):
             break
-        cone = _InvertedCone(wrenches)
-        best = max(free, key=lambda j: _score(wrenches, rows[j], cone))
+        best = _best(wrenches, rows, free)
         free.remove(best)
         picks.append(options[best])
         wrenches = np.vstack([wrenches, rows[best]])
@@ -76,10 +75,15 @@ class _InvertedCone:
         return self.lp.minimize(np.zeros(self.lp.n)).status == OPTIMAL
 
 
-def _score(wrenches: np.ndarray, w: np.ndarray, cone: _InvertedCone) -> tuple[bool, float, float]:
-    """(in the inverted cone, inscribed-ball quality after adding ``w``, how much ``w``
-    opposes the current mean wrench). The last decides while the hull is still flat."""
+def _best(wrenches: np.ndarray, rows: np.ndarray, free: list[int]) -> int:
+    """The candidate to add: one whose wrench lies in the inverted cone if any (Proposition
+    5), then the largest inscribed-ball quality after adding it, then the one that most
+    opposes the current mean wrench (which decides while the hull is still flat)."""
     if len(wrenches) == 0:
-        return False, 0.0, 0.0
-    opposed = -float(w @ wrenches.mean(axis=0))
-    return w in cone, max(inscribed_radius(np.vstack([wrenches, w])), 0.0), opposed
+        return free[0]
+    cone = _InvertedCone(wrenches)
+    completing = [j for j in free if rows[j] in cone]
+    pool = completing or free
+    mean = wrenches.mean(axis=0)
+    return max(pool, key=lambda j: (max(inscribed_radius(np.vstack([wrenches, rows[j]])), 0.0),
+                                    -float(rows[j] @ mean)))

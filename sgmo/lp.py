@@ -111,8 +111,10 @@ class LinearProgram:
         which = np.arange(first, first + len(lo), dtype=np.int32)
         self._h.changeRowsBounds(len(which), which, lo, hi)
 
-    def minimize(self, cost: np.ndarray, *, time_limit: float | None = None) -> LPResult:
-        """Solve for ``cost``, starting from the previous basis.
+    def minimize(self, cost: np.ndarray, *, time_limit: float | None = None,
+                 point: bool = True) -> LPResult:
+        """Solve for ``cost``, starting from the previous basis; ``point=False`` returns
+        the optimal value only (copying the solution out costs more than a warm re-solve).
 
         Raises
         ------
@@ -138,6 +140,8 @@ class LinearProgram:
         feasible = status == OPTIMAL or (status == TIME_LIMIT and found)
         if not feasible:
             return LPResult(status, None, None, bound)
+        if not point:
+            return LPResult(status, None, float(info.objective_function_value), bound)
         x = np.array(self._h.getSolution().col_value)
         return LPResult(status, x, float(np.asarray(cost) @ x), bound)
 

@@ -112,6 +112,10 @@ class SearchStats:
 class Plan:
     """Everything the planner decided and proved for one object set.
 
+    ``paper_fingers`` is what the paper's Algorithm 3 places on the same arrangement (each
+    part held with its neighbours fixed), and ``paper_immobilized`` what the whole-set test
+    says of that grasp.
+
     ``immobilized`` comes only from :func:`sgmo.immobility.check_immobility` on the final
     contacts and fingers. ``quality`` maps ids to the inscribed-ball radius (torque divided
     by ``torque_length``); ``play`` maps ids to (translation mm, rotation rad) under
@@ -129,6 +133,7 @@ class Plan:
     proven_minimal: bool
     lower_bound: int
     paper_fingers: int
+    paper_immobilized: bool
     rank: int
     dof: int
     margin: float
@@ -160,7 +165,8 @@ class Plan:
             "immobilized": self.immobilized,
             "proven_minimal": self.proven_minimal,
             "lower_bound": self.lower_bound,
-            "paper_algorithm3_fingers": self.paper_fingers,
+            "paper_algorithm3": {"fingers": self.paper_fingers,
+                                 "immobilized": self.paper_immobilized},
             "verification": {"method": "whole-set Stiemke LP + rank", "rank": self.rank,
                              "dof": self.dof, "margin": self.margin},
             "quality": {"per_object": dict(self.quality), "min": self.min_quality,

@@ -237,6 +237,7 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
     lower = solution.lower_bound if solution is not None else \
         counting_bound(problem.internal, list(range(len(ids))))
     graph = contact_graph(ids, best.contacts)
+    paper = complementing_fingers(problem)
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
     return Plan(
@@ -250,7 +251,8 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
         immobilized=verdict.immobilized,
         proven_minimal=bool(solution is not None and solution.proven and verdict.immobilized),
         lower_bound=int(lower),
-        paper_fingers=len(complementing_fingers(problem)),
+        paper_fingers=len(paper),
+        paper_immobilized=check_immobility(problem.matrix(paper)).immobilized,
         rank=verdict.rank,
         dof=verdict.dof,
         margin=verdict.margin,

@@ -78,7 +78,7 @@ def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length:
 def _largest(lp: LinearProgram, body: int, direction: np.ndarray) -> float:
     c = np.zeros(lp.n)
     c[3 * body:3 * body + 3] = -direction
-    res = lp.minimize(c)
+    res = lp.minimize(c, point=False)
     if res.status == UNBOUNDED:
         return float("inf")
     if res.status != OPTIMAL:
