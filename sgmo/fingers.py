@@ -2,10 +2,11 @@
 
 grasp-math.md, "Fingers along an edge": a finger anywhere on a candidate stretch is a
 non-negative pair of weights on the stretch's two end rows, so choosing stretches is a
-MILP (one binary per stretch, HiGHS through :func:`scipy.optimize.milp`) and the finger
-sits at ``u = mu2 / (mu1 + mu2)``. Every answer is re-checked by the exact whole-set test
-(:func:`sgmo.immobility.check_immobility`); a choice that fails it is cut off and the MILP
-solved again. Allowed regions are the two linear-fractional LPs of the same section.
+MILP (binaries per stretch, solved by HiGHS through :class:`sgmo.lp.LinearProgram`) and
+the finger sits at ``u = mu2 / (mu1 + mu2)``. Every answer is re-checked by the exact
+whole-set test (:func:`sgmo.immobility.check_immobility`); a choice that fails it is cut
+off, with a cut for the free motion it left, and the MILP solved again. Allowed regions are
+the two linear-fractional LPs of the same section.
 """
 
 from __future__ import annotations

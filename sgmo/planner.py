@@ -127,10 +127,11 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
 
 def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
             progress: Callable[[int, float], None] | None) -> tuple[Evaluation, SearchStats]:
-    """Score arrangements from the seeded stream until the budget is spent.
+    """Score the candidates of :class:`sgmo.search.ArrangementSearch` until the budget is
+    spent, telling it of every improvement so that it searches around it.
 
     The greedy arrangement is always scored in full; later candidates stop when the
-    budget does (a variant being laid out when it runs out is dropped). A later candidate
+    budget does (one being laid out when it runs out is dropped). A later candidate
     replaces the best only with fewer fingers, so equal counts keep the earlier plan.
     """
     start = time.monotonic()
@@ -171,7 +172,7 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
     return best, SearchStats(generated, evaluated, options.budget, used, exhausted, best.label)
 
 
-#: The stream is cut after this many candidates (all sets here converge well before).
+#: The search stops after this many candidates (all sets here converge well before).
 _MAX_CANDIDATES = 400
 
 #: The first (greedy) candidate gets at least this long for its MILP, whatever the budget.
