@@ -269,10 +269,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         objects = _load(args.input, args.height)
         out = args.out if args.out is not None else Path("out") / objects.name
+        if out.exists() and not out.is_dir():
+            raise InputError("is a file, not a folder; give --out a folder", source=str(out))
         return _write_all(objects, args, out, say)
     except (InputError, FixtureError) as err:
         # both are the user's to fix: the input, or an option the plate cannot meet
         print(f"make-gripper: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as err:
+        # the output folder cannot be made or written: nothing was moved into place
+        print(f"make-gripper: error: cannot write {err.filename or ''}: {err.strerror}",
+              file=sys.stderr)
         return EXIT_USAGE
     except SgmoError as err:
         print(f"make-gripper: error: {err}", file=sys.stderr)

@@ -154,6 +154,24 @@ def test_missing_file(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
+def test_out_that_is_a_file_is_refused_and_kept(tmp_path, capsys):
+    target = tmp_path / "plan.json"
+    target.write_text("mine")
+    assert main(["2-triangles", "--out", str(target), "--budget", "0.05"]) == EXIT_USAGE
+    assert "not a folder" in capsys.readouterr().err
+    assert target.read_text() == "mine"
+
+
+def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a file where a folder would have to be")
+    code = main(["2-triangles", "--out", str(blocker / "o"), "--budget", "0.05"])
+    assert code == EXIT_USAGE
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "cannot write" in err and "Traceback" not in err
+    assert blocker.read_text().startswith("a file")
+
+
 def test_bad_option_is_usage_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["--bed", "huge"])
