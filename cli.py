@@ -27,6 +27,9 @@ from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED = 0, 1, 2, 3
 
+#: Parts whose free-motion entry (of a unit twist) exceeds this are named as moving.
+_MOVING = 1e-3
+
 
 def _bed(text: str) -> tuple[float, float]:
     try:
@@ -228,7 +231,9 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         lines.append(f"immobilised   yes (whole-set LP: rank {plan.rank}/{plan.dof}, "
                      f"margin {plan.margin:.3g})")
     else:
-        moving = [k for k, v in (plan.free_motion or {}).items() if max(map(abs, v)) > 1e-3]
+        # the free motion is scaled to a largest entry of 1: name the parts that move
+        moving = [k for k, v in (plan.free_motion or {}).items()
+                  if max(map(abs, v)) > _MOVING]
         lines.append(f"immobilised   NO: the whole-set LP finds a free motion of "
                      f"{', '.join(moving) or 'the set'} (see report.pdf)")
     lines += [
