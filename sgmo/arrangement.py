@@ -173,7 +173,8 @@ def _vertex_frames(part: Polygon) -> Iterator[tuple[int, float, float, float]]:
 
 
 def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
-               outline: Polygon | None = None, limit: int | None = None) -> list[Placement]:
+               outline: Polygon | None = None, limit: int | None = None,
+               every_move: bool = False) -> list[Placement]:
     """Non-overlapping placements of ``part`` (its own frame) against ``placed``.
 
     Parameters
@@ -182,6 +183,9 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
         ``boundary(placed, tol)`` if the caller has it.
     limit : int, optional
         Return only this many, the best first.
+    every_move : bool
+        Take up to ``limit`` of each move, not only of the preferred ones: a search can
+        then lay a brick (edge-to-edge at a middle) where a concavity would also fit.
 
     Returns
     -------
@@ -190,9 +194,9 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
     outline = outline if outline is not None else boundary(placed, tol)
     found: list[Placement] = []
     for tier in _tiers(part, outline):
-        found += _keep_clear(part, placed, outline, tier, tol,
-                             None if limit is None else limit - len(found))
-        if limit is not None and len(found) >= limit:
+        room = None if limit is None else limit - (0 if every_move else len(found))
+        found += _keep_clear(part, placed, outline, tier, tol, room)
+        if limit is not None and len(found) >= limit and not every_move:
             break
     return found
 
@@ -360,7 +364,7 @@ _MOVE_RANK = {VERTEX_IN_CONCAVITY: 0, EDGE_INTO_CONCAVITY: 1, EDGE_TO_EDGE: 2}
 def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = None,
             choose: Callable[[list[Placement], list[Polygon]], Placement] | None = None,
             width: int = 1, root: tuple[int, Pose, int | None, Pose | None] | None = None,
-            deadline: float = math.inf) -> list[Pose]:
+            deadline: float = math.inf, every_move: bool = False) -> list[Pose]:
     """Stack every part (the paper's Algorithm 2) and return one pose per part.
 
     Parameters
@@ -376,7 +380,8 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
         placements (sorted by :attr:`Placement.key`) against the ``placed`` outlines;
         default: the first.
     width : int
-        How many of the best placements ``choose`` sees.
+        How many of the best placements ``choose`` sees (of each move, with
+        ``every_move``; see :func:`placements`).
     root : tuple, optional
         A result of :func:`root_pair` to start from; default: Algorithm 1.
     deadline : float
@@ -404,7 +409,8 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
         if time.monotonic() > deadline:
             raise SearchLimitError("the arrangement ran out of time")
         outline = _outline(_shrink(grown, tol), placed, tol)
-        cands = placements(parts[k], placed, tol, outline=outline, limit=width)
+        cands = placements(parts[k], placed, tol, outline=outline, limit=width,
+                           every_move=every_move)
         if not cands:
             raise InvalidPolygonError("found no place for this part", object_id=str(k))
         chosen = choose(cands, placed) if choose is not None else cands[0]

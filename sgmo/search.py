@@ -32,8 +32,8 @@ __all__ = ["ArrangementSearch", "Recipe", "signature"]
 #: A step chooses among this many best-keyed placements.
 _TOP = 8
 
-#: A neighbour takes the next one or two distinct shapes at one step.
-_ALTERNATIVES = (1, 2)
+#: A neighbour takes the next distinct shape at one step.
+_ALTERNATIVES = (1,)
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,8 @@ class Recipe:
     distinct placement to take when ``d`` parts are down (missing entries: 0). A restart
     has ``explore``, the chance to take the best placement at a step; otherwise it takes
     a shape no earlier candidate made at that depth, and records what it took.
+    ``every_move`` offers each step the best placements of every move, not only of the
+    preferred ones (see :func:`sgmo.arrangement.placements`).
     """
 
     label: str
@@ -52,6 +54,7 @@ class Recipe:
     order: tuple[int, ...] | None = None
     choices: tuple[int, ...] = ()
     explore: float | None = None
+    every_move: bool = False
 
     def choice(self, depth: int) -> int:
         return self.choices[depth] if depth < len(self.choices) else 0
@@ -90,7 +93,8 @@ class ArrangementSearch:
         made: dict[int, int] = {}
         poses = arrange(self.parts, self.tol, order=None if recipe.order is None else
                         list(recipe.order), root=recipe.root, width=_TOP,
-                        choose=partial(self._choose, recipe, made), deadline=deadline)
+                        choose=partial(self._choose, recipe, made), deadline=deadline,
+                        every_move=recipe.every_move)
         if recipe.explore is not None:
             choices = tuple(made.get(d, 0) for d in range(len(self.parts)))
             recipe = replace(recipe, choices=choices, explore=None)
@@ -146,7 +150,7 @@ class ArrangementSearch:
             cands = placements(parts[child], [parts[root[0]]], self.tol)
             root = (root[0], Pose(), child, cands[int(rng.integers(len(cands)))].pose)
         return Recipe(f"restart {self.restarts}", root, order,
-                      explore=float(rng.uniform(0.2, 0.8)))
+                      explore=float(rng.uniform(0.2, 0.8)), every_move=bool(rng.random() < 0.5))
 
 
 def signature(polygons: list[Polygon], digits: int = 6) -> tuple[float, ...]:
