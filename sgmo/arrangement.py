@@ -42,6 +42,7 @@ __all__ = [
     "EDGE_TO_EDGE",
     "VERTEX_IN_CONCAVITY",
     "Placement",
+    "apart",
     "arrange",
     "boundary",
     "footprint",
@@ -350,6 +351,17 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
         if limit is not None and len(out) >= limit:
             break
     return out
+
+
+def apart(parts: list[Polygon], gap: float) -> list[Pose]:
+    """Poses that lay the parts in a row, ``gap`` mm apart, none touching another: the
+    arrangement of last resort, held whenever each part alone can be."""
+    poses, x = [], 0.0
+    for p in parts:
+        lo, hi = p.vertices.min(axis=0), p.vertices.max(axis=0)
+        poses.append(Pose(float(x - lo[0]), float(-lo[1])))
+        x += float(hi[0] - lo[0]) + gap
+    return poses
 
 
 def footprint(polygons: list[Polygon]) -> float:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from .arrangement import footprint
+from .arrangement import apart, footprint
 from .candidates import pin_segments
 from .complement import complementing_fingers
 from .contacts import Contact, contact_graph, find_contacts
@@ -168,6 +168,14 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions,
             best = ev
         if progress is not None:
             progress(evaluated, best.fingers)
+    if best.solution is None:
+        # nothing that touches could be held: hold every part on its own instead
+        gap = 4.0 * options.reach + 2.0 * options.end_margin
+        spread = evaluate(parts, apart(parts, gap), tol, options, time_limit=_FIRST_MILP_S,
+                          label="apart (no contacts: nothing touching could be held)")
+        evaluated += 1
+        if spread.key() < best.key():
+            best = spread
     used = time.monotonic() - start
     return best, SearchStats(generated, evaluated, options.budget, used, exhausted, best.label)
 
