@@ -147,22 +147,31 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     model = _MilpModel(problem)
     if at_most is not None:
         model.cap(at_most)
+    # Motion cuts hold for every placement, so the MILP's bound stays a proof; a no-good
+    # cut (a choice whose placements all failed) may drop a choice that other positions
+    # would make work, and ends the proof.
+    bound, exact = model.floor, True
     for _ in range(_MAX_CUTS):
         res = model.solve(max(deadline - time.monotonic(), _MIN_SOLVE_S))
         if res.status == INFEASIBLE:
+            if not exact:
+                raise SearchLimitError("no placement found for the finger choices left")
             limit = "" if at_most is None else f" with at most {at_most} fingers"
             raise InfeasibleError(f"no choice of fingers on the free edges{limit} "
                                   "immobilises the set")
         if res.x is None:
             raise SearchLimitError("the finger MILP found no answer within its time")
+        if exact:
+            bound = max(bound, math.ceil(res.bound - LP_TOL))
         chosen = model.chosen(res.x)
-        bound = max(model.floor, math.ceil(res.bound - LP_TOL))
-        picks, motions = _place(problem, chosen, rng)
+        picks, motions = _place(problem, chosen, rng, res.x)
         if picks is not None:
-            return FingerSolution(picks, res.status == OPTIMAL and bound >= len(picks), bound)
-        model.cut(chosen)
-        for motion in motions:
-            model.block(motion)
+            proven = exact and res.status == OPTIMAL and bound >= len(picks)
+            return FingerSolution(picks, proven, bound)
+        blocked = [model.block(motion) for motion in motions]
+        if not any(mask is not None and not mask[chosen].any() for mask in blocked):
+            model.cut(chosen)
+            exact = False
         if time.monotonic() > deadline:
             break
     raise SearchLimitError("no finger choice passed the exact test within the time and cuts")
@@ -290,15 +299,18 @@ class _MilpModel:
         """At most ``count`` fingers."""
         self._add(self._z(np.ones(self.k)), -np.inf, count)
 
-    def block(self, motion: np.ndarray) -> None:
+    def block(self, motion: np.ndarray) -> np.ndarray | None:
         """Some finger must resist ``motion`` (a flat twist that every inter-object row
         allows): a stretch can only if one of its end rows has ``row . motion < 0``, the
-        row being linear along it. Valid for every placement, so it cuts no true answer."""
-        blocking = (np.minimum(self.problem.ends[:, 0] @ motion,
-                               self.problem.ends[:, 1] @ motion) < -LP_TOL).astype(float)
+        row being linear along it. Valid for every placement, so it cuts no true answer.
+        Returns the stretches that can resist it (``None``: no cut, the motion breaks an
+        inter-object row)."""
         if np.any(self.problem.internal @ motion < -LP_TOL):
-            return
-        self._add(self._z(blocking), 1.0, np.inf)
+            return None
+        blocking = np.minimum(self.problem.ends[:, 0] @ motion,
+                              self.problem.ends[:, 1] @ motion) < -LP_TOL
+        self._add(self._z(blocking.astype(float)), 1.0, np.inf)
+        return blocking
 
     def cut(self, chosen: np.ndarray) -> None:
         """Exclude exactly this choice (a no-good cut on the binaries ``y1, y2``)."""
@@ -323,14 +335,16 @@ def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:
 _SAMPLES, _TRIES = 3, 3
 
 
-def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator
-           ) -> tuple[tuple[tuple[int, float], ...] | None, list[np.ndarray]]:
+def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator,
+           milp_x: np.ndarray) -> tuple[tuple[tuple[int, float], ...] | None, list[np.ndarray]]:
     """Positions on the chosen stretches that pass the exact test, or ``None`` and the free
     motions (flat twists) that the failed placements left.
 
     Equilibrium alone may land on a rank-deficient point (four fingers at a rectangle's
-    edge midpoints balance but let it spin). The average of a few LP vertices reached by
-    random objectives lies inside the feasible weights, where positions are generic.
+    edge midpoints balance but let it spin). A random convex combination of the MILP's own
+    weights and a few LP vertices reached by random objectives lies inside the feasible
+    weights, where positions are generic. (Equal weights would not do: vertices sit at
+    stretch ends, and the plain mean of ends puts every finger at a midpoint.)
     """
     p, m, k = problem, len(problem.internal), len(chosen)
     w1, w2 = p.ends[chosen, 0], p.ends[chosen, 1]
@@ -342,14 +356,18 @@ def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator
     lp = LinearProgram(rows, lo, hi, np.concatenate([np.ones(m), np.zeros(2 * k)]),
                        np.concatenate([np.full(m, np.inf), np.full(2 * k, FINGER_BIG_M)]))
     motions: list[np.ndarray] = []
+    # the MILP's weights, a stretch chosen twice sharing its pair between its two fingers
+    share = np.bincount(chosen, minlength=len(p.segments))[chosen]
+    own = np.concatenate([milp_x[:m], milp_x[m:m + len(p.segments)][chosen] / share,
+                          milp_x[m + len(p.segments):m + 2 * len(p.segments)][chosen] / share])
     for _ in range(_TRIES):
-        points = []
+        points = [own]
         for _ in range(_SAMPLES):
             res = lp.minimize(np.concatenate([np.zeros(m), rng.uniform(-1.0, 1.0, 2 * k)]))
             if res.status != OPTIMAL:
                 return None, motions
             points.append(res.x)
-        x = np.mean(points, axis=0)
+        x = rng.dirichlet(np.ones(len(points))) @ np.array(points)
         mu1, mu2 = x[m:m + k], x[m + k:]
         picks = tuple((int(j), float(b / (a + b))) for j, a, b in zip(chosen, mu1, mu2,
                                                                      strict=True))
