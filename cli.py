@@ -30,6 +30,11 @@ EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED = 0, 1, 2, 3
 #: Parts whose free-motion entry (of a unit twist) exceeds this are named as moving.
 _MOVING = 1e-3
 
+#: Play beyond this many clearances marks a loose grasp: a first-order proof with so much
+#: linear play is fragile (the fig5e plan with 0.2 mm gaps lets parts move 8 mm and, in the
+#: frictionless simulation, escape).
+_LOOSE = 25
+
 
 def _bed(text: str) -> tuple[float, float]:
     try:
@@ -240,6 +245,10 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
         f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance"
         if math.isfinite(play) else "play          unbounded: the parts are not held",
+        *(["note          a loose grasp: first-order held, but small gaps allow large "
+           "motions; check it with --simulate, or search longer (--budget)"]
+          if plan.clearance > 0 and math.isfinite(play) and play > _LOOSE * plan.clearance
+          else []),
         f"search        {plan.search.evaluated} arrangements scored in "
         f"{plan.search.used_s:.2f} s; best: {plan.search.best}",
         *([] if simulation is None else [_simulation_line(simulation)]),

@@ -17,7 +17,7 @@ from .arrangement import apart, footprint
 from .candidates import pin_segments
 from .complement import complementing_fingers
 from .contacts import Contact, contact_graph, find_contacts
-from .errors import InfeasibleError, SearchLimitError
+from .errors import InfeasibleError, InputError, SearchLimitError
 from .fingers import (
     FingerProblem,
     FingerSolution,
@@ -57,6 +57,12 @@ class PlanOptions:
     budget: float = 0.3
     proof_time: float = 5.0
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("finger_radius", "clearance", "end_margin", "budget", "proof_time"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
 
     @property
     def reach(self) -> float:

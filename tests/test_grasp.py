@@ -122,6 +122,15 @@ def test_allowed_region_ends_hold_and_beyond_breaks(polys):
     assert checked > 0 or len(polys) == 3
 
 
+@pytest.mark.parametrize("bad", [{"clearance": -0.1}, {"finger_radius": float("nan")},
+                                 {"budget": float("inf")}])
+def test_bad_plan_options_are_refused(bad):
+    from sgmo.errors import InputError
+
+    with pytest.raises(InputError, match=next(iter(bad))):
+        PlanOptions(**bad)
+
+
 def test_scaling_the_set_scales_the_fingers():
     polys = [square(x=10.0 * i) for i in range(2)]
     opts = PlanOptions(finger_radius=1.0, clearance=0.1, end_margin=0.5)
