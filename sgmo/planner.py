@@ -219,27 +219,38 @@ def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None
     tol = object_set.tol
     parts = [p.polygon for p in object_set.parts]
     best, stats = _search(parts, tol, options, progress)
-    solution = best.solution
-    if solution is not None and not solution.proven:
-        try:
-            solution = minimum_fingers(best.problem, time_limit=options.proof_time,
-                                       seed=options.seed)
-        except (InfeasibleError, SearchLimitError):
-            solution = best.solution
+    solution = _proved(best, options)
+    paper = complementing_fingers(best.problem)
     if solution is not None:
         centred = centre_fingers(best.problem, solution.picks)
         # centring keeps every finger inside its region, but the proof is redone anyway
         ok = check_immobility(best.problem.matrix(centred)).immobilized
         picks = centred if ok else solution.picks
     else:
-        picks = complementing_fingers(best.problem)
-    return _assemble(object_set, best, solution, picks, options, tol, stats,
+        picks = paper
+    return _assemble(object_set, best, solution, picks, paper, options, tol, stats,
                      time.monotonic() - start)
 
 
+def _proved(best: Evaluation, options: PlanOptions) -> FingerSolution | None:
+    """The best arrangement's fingers, proven minimal if :attr:`PlanOptions.proof_time`
+    allows; a longer solve never replaces them with more fingers."""
+    found = best.solution
+    if found is None or found.proven:
+        return found
+    try:
+        again = minimum_fingers(best.problem, time_limit=options.proof_time, seed=options.seed)
+    except (InfeasibleError, SearchLimitError):
+        return found
+    if len(again.picks) <= len(found.picks):
+        return again
+    return FingerSolution(found.picks, False, max(found.lower_bound, again.lower_bound))
+
+
 def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution | None,
-              picks: tuple[tuple[int, float], ...], options: PlanOptions, tol: Tolerances,
-              stats: SearchStats, elapsed: float) -> Plan:
+              picks: tuple[tuple[int, float], ...], paper: tuple[tuple[int, float], ...],
+              options: PlanOptions, tol: Tolerances, stats: SearchStats, elapsed: float
+              ) -> Plan:
     ids = [p.id for p in object_set.parts]
     problem = best.problem
     matrix = problem.matrix(picks)
@@ -252,7 +263,6 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
     lower = solution.lower_bound if solution is not None else \
         counting_bound(problem.internal, list(range(len(ids))))
     graph = contact_graph(ids, best.contacts)
-    paper = complementing_fingers(problem)
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
     return Plan(
