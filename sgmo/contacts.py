@@ -104,21 +104,18 @@ def _pair_contacts(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> list[C
 
 def _collinear_overlaps(p: Polygon, q: Polygon, eps: float) -> dict[tuple[int, int], np.ndarray]:
     """``{(edge of p, edge of q): (2, 2) overlap ends}`` for antiparallel collinear edges."""
-    lo, hi = _overlap_spans(p, q, eps)
+    lo, hi = _overlap_spans(p.vertices, q, eps)
     dq = q.edge_vectors / q.edge_lengths[:, None]
     return {(int(ep), int(eq)): q.vertices[eq] + np.outer([lo[ep, eq], hi[ep, eq]], dq[eq])
             for ep, eq in zip(*np.nonzero(hi - lo > eps), strict=True)}
 
 
-def _overlap_spans(p: Polygon, q: Polygon, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(n, m)`` arrays: where edge ``i`` of ``p`` lies flush on edge ``j`` of ``q``
-    (antiparallel, both ends within ``eps`` of its line), the overlap runs from ``lo`` to
-    ``hi`` along edge ``j`` (mm from its start); elsewhere ``lo >= hi``."""
-    return _spans(p.vertices, q, eps)
-
-
-def _spans(vertices: np.ndarray, q: Polygon, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_overlap_spans` for ``(..., n, 2)`` stacks of outlines at once."""
+def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``(..., n, m)`` arrays for a ``(..., n, 2)`` stack of counter-clockwise outlines:
+    where edge ``i`` of an outline lies flush on edge ``j`` of ``q`` (antiparallel, both
+    ends within ``eps`` of its line), the overlap runs from ``lo`` to ``hi`` along edge
+    ``j`` (mm from its start); elsewhere ``lo >= hi``."""
     dq = q.edge_vectors / q.edge_lengths[:, None]
     ends = np.concatenate([vertices[..., 1:, :], vertices[..., :1, :]], axis=-2)
     d = ends - vertices
@@ -192,7 +189,7 @@ def shared_length(p: Polygon | np.ndarray, q: Polygon, tol: Tolerances) -> float
     ``p`` may also be a ``(k, n, 2)`` stack of outlines: then a ``(k,)`` array.
     """
     vertices = p.vertices if isinstance(p, Polygon) else p
-    lo, hi = _spans(vertices, q, tol.distance)
+    lo, hi = _overlap_spans(vertices, q, tol.distance)
     span = hi - lo
     total = np.where(span > tol.distance, span, 0.0).sum(axis=(-2, -1))
     return float(total) if isinstance(p, Polygon) else total

@@ -87,7 +87,6 @@ class LinearProgram:
         self._h.setOptionValue("output_flag", False)
         a = csr_matrix(a)
         self.n = a.shape[1]
-        self.rows = 0
         self._h.addVars(self.n, _clip(col_lo), _clip(col_hi))
         self._cols = np.arange(self.n, dtype=np.int32)
         if integer is not None and np.any(integer):
@@ -103,7 +102,6 @@ class LinearProgram:
             self._h.addRows(a.shape[0], _clip(row_lo), _clip(row_hi), a.nnz,
                             a.indptr[:-1].astype(np.int32), a.indices.astype(np.int32),
                             a.data.astype(float))
-            self.rows += a.shape[0]
 
     def set_rows(self, first: int, row_lo, row_hi) -> None:
         """New bounds for rows ``first .. first + len(row_lo) - 1``."""

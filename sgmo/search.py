@@ -105,6 +105,11 @@ class ArrangementSearch:
         """The recipe's choice among the distinct shapes the candidates make; a restart
         prefers one not seen at this depth."""
         depth = len(placed)
+        if recipe.explore is None and recipe.choice(depth) == 0:
+            # the best placement is always the first distinct shape: no need to key the rest
+            made[depth] = 0
+            self.visited[depth].add(signature([*placed, cands[0].polygon]))
+            return cands[0]
         keyed, seen = [], set()
         for c in cands:
             key = signature([*placed, c.polygon])
