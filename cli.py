@@ -224,7 +224,7 @@ def _replace(staging: Path, out: Path) -> None:
 
 def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None) -> str:
     n = len(plan.objects)
-    play = max((t for t, _ in plan.play.values()), default=0.0)
+    play = plan.max_play
     lines = [
         f"set           {plan.name}: {n} parts",
         f"fingers       {len(plan.fingers)} (lower bound {plan.lower_bound}, "

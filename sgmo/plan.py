@@ -149,6 +149,11 @@ class Plan:
     def min_quality(self) -> float:
         return min(self.quality.values()) if self.quality else 0.0
 
+    @property
+    def max_play(self) -> float:
+        """The largest translation play of any part, mm (``inf``: not held)."""
+        return max((t for t, _ in self.play.values()), default=0.0)
+
     def to_dict(self) -> dict[str, Any]:
         """The plan.json contract (the ``fixture`` and ``timings`` sections are added by
         whoever builds the fixture and writes the files)."""
