@@ -222,12 +222,19 @@ def _replace(staging: Path, out: Path) -> None:
         os.replace(staging, out)
 
 
+def _slip(margin: float) -> str:
+    if margin > 0:
+        return f"every pin stays {margin:.2f} mm or more inside its edge"
+    return "A PIN CAN SLIP OFF ITS EDGE'S CORNER within that play (search longer, --budget)"
+
+
 def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None) -> str:
     n = len(plan.objects)
     play = plan.max_play
     lines = [
         f"set           {plan.name}: {n} parts",
-        f"fingers       {len(plan.fingers)} (lower bound {plan.lower_bound}, "
+        f"fingers       {len(plan.fingers)} ({plan.notch_pins} in notches; "
+        f"lower bound {plan.lower_bound}, "
         f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
         f"paper's Algorithm 3: {plan.paper_fingers}, "
         f"{'held' if plan.paper_immobilized else 'leaves the set free'})",
@@ -243,7 +250,8 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
                      f"{', '.join(moving) or 'the set'} (see report.pdf)")
     lines += [
         f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
-        f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance"
+        f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance; "
+        f"{_slip(plan.slip_margin)}"
         if math.isfinite(play) else "play          unbounded: the parts are not held",
         *(["note          a loose grasp: first-order held, but small gaps allow large "
            "motions; check it with --simulate, or search longer (--budget)"]

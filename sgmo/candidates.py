@@ -6,6 +6,10 @@ that centre keeps at least ``r + c`` from every part (its own included, so a pin
 cuts into a reflex corner), outside every part, and ``p`` keeps ``end_margin`` from the
 edge's ends. Stretches of an edge that touch another part are excluded by the same test.
 All computations are exact in floating point: no buffered polygons, no sampling.
+
+Where a stretch ends because its pin came within reach of another edge, and that edge's
+stretch ends at the same pin centre, the pin sits in a notch tangent to both edges: one
+pin, two contacts (:class:`Notch`). Point fingers have no notches.
 """
 
 from __future__ import annotations
@@ -16,9 +20,9 @@ import numpy as np
 import shapely
 
 from .geometry import Polygon, cross2
-from .tolerance import Tolerances
+from .tolerance import ANGLE_TOL, Tolerances
 
-__all__ = ["Segment", "pin_segments"]
+__all__ = ["Notch", "Segment", "notch_pins", "pin_segments"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,6 +44,60 @@ class Segment:
     def at(self, u: float) -> tuple[float, np.ndarray]:
         """Edge parameter and point at fraction ``u`` in [0, 1] of this stretch."""
         return self.s0 + u * (self.s1 - self.s0), self.p0 + u * (self.p1 - self.p0)
+
+    def to_end(self, u: float) -> tuple[np.ndarray, float]:
+        """At fraction ``u``: the unit direction along the edge toward its nearer end, and
+        the distance (mm) to that end."""
+        s, _ = self.at(u)
+        along = (self.p1 - self.p0) / (self.s1 - self.s0)  # the whole edge, vertex to vertex
+        length = float(np.linalg.norm(along))
+        if s < 0.5:
+            return -along / length, s * length
+        return along / length, (1.0 - s) * length
+
+
+@dataclass(frozen=True, eq=False)
+class Notch:
+    """A pin tangent to two edges at once: the end ``ends[0][1]`` (0: ``p0``, 1: ``p1``) of
+    stretch ``ends[0][0]`` and that of stretch ``ends[1][0]`` put its centre at the same
+    point. The pin cannot slide (either way it would cut into one of the edges) and pushes
+    on both: one finger, two rows, on one body or on two.
+
+    ``centre`` (mm) is the pin's centre, the mean of the two ends' centres.
+    """
+
+    ends: tuple[tuple[int, int], tuple[int, int]]
+    centre: np.ndarray
+
+
+def notch_pins(segments: list[Segment], *, reach: float, tol: Tolerances) -> list[Notch]:
+    """Every pair of stretch ends of different edges whose pins share a centre.
+
+    A stretch stops where its pin comes within ``reach - tol.distance`` of another edge, so
+    the two ends of one notch miss by up to ``tol.distance / sin(angle of the notch)``:
+    :attr:`Tolerances.notch` accepts notches down to about one degree. Parallel edges (a
+    slot exactly one pin wide) give no notch.
+
+    Returns
+    -------
+    list of Notch, in order of the first stretch end; none when ``reach`` is 0.
+    """
+    if reach <= 0 or len(segments) < 2:
+        return []
+    normals = np.repeat(np.array([s.normal for s in segments]), 2, axis=0)
+    points = np.vstack([np.array([s.p0, s.p1]) for s in segments])
+    centres = points - reach * normals
+    body = np.repeat([s.body for s in segments], 2)
+    edge = np.repeat([s.edge for s in segments], 2)
+    d = np.linalg.norm(centres[:, None, :] - centres[None, :, :], axis=2)
+    apart = np.abs(cross2(normals[:, None, :], normals[None, :, :])) > np.sin(ANGLE_TOL)
+    other = (body[:, None] != body[None, :]) | (edge[:, None] != edge[None, :])
+    close = (d <= tol.notch) & other & apart
+    out = []
+    for i, j in zip(*np.nonzero(np.triu(close, 1)), strict=True):
+        out.append(Notch(((int(i // 2), int(i % 2)), (int(j // 2), int(j % 2))),
+                         0.5 * (centres[i] + centres[j])))
+    return out
 
 
 def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,

@@ -18,12 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csr_matrix, vstack
 
-from .candidates import Segment
+from .candidates import Notch, Segment
 from .errors import InfeasibleError, SearchLimitError
 from .immobility import check_immobility, distinct_rows, matrix_rank
 from .lp import INFEASIBLE, OPTIMAL, LinearProgram, LPResult
+from .quality import slides
 from .tolerance import FINGER_BIG_M, LP_TOL, REGION_WEIGHT
-from .wrenches import finger_rows
+from .wrenches import finger_rows, wrenches
 
 __all__ = [
     "FingerProblem",
@@ -43,29 +44,46 @@ _MIN_SOLVE_S = 0.05
 
 @dataclass(frozen=True, eq=False)
 class FingerProblem:
-    """The rows of one arrangement and its candidate finger stretches.
+    """The rows of one arrangement and its candidate fingers.
+
+    Candidate ``k`` is stretch ``segments[k]`` for ``k < K`` (a finger at ``u`` on it has
+    the row ``(1 - u) ends[k, 0] + u ends[k, 1]``) and notch ``notches[k - K]`` after them
+    (a pin with both rows ``ends[k, 0]`` and ``ends[k, 1]``, each with its own weight).
 
     Attributes
     ----------
     internal : (m, 3N) float
         Inter-object contact rows.
     segments : list of Segment
-        Where pins fit.
-    ends : (K, 2, 3N) float
-        Finger rows at the two ends of each stretch.
+        Where pins fit along an edge (``K`` of them).
+    notches : list of Notch
+        Where one pin touches two edges.
+    ends : (K + J, 2, 3N) float
+        The two rows of each candidate.
+    end_bodies : (K + J, 2) int
+        The body each of those rows acts on.
     components : list of list of int
         Bodies of each connected part of the contact graph.
+    centroids : (N, 2) float, mm
+        The bodies' reference points.
+    length : float, mm
+        The torque scale of the rows.
     """
 
     internal: np.ndarray
     segments: list[Segment]
+    notches: list[Notch]
     ends: np.ndarray
+    end_bodies: np.ndarray
     components: list[list[int]]
+    centroids: np.ndarray
+    length: float
 
     @classmethod
-    def build(cls, internal: np.ndarray, segments: list[Segment], centroids: np.ndarray,
-              length: float, components: list[list[int]]) -> FingerProblem:
-        """Rows of every stretch end; ``centroids`` ``(N, 2)`` mm, ``length`` the torque scale."""
+    def build(cls, internal: np.ndarray, segments: list[Segment], notches: list[Notch],
+              centroids: np.ndarray, length: float, components: list[list[int]]
+              ) -> FingerProblem:
+        """Rows of every candidate; ``centroids`` ``(N, 2)`` mm, ``length`` the torque scale."""
         n_cols = 3 * len(centroids)
         if segments:
             bodies = np.repeat([s.body for s in segments], 2)
@@ -73,31 +91,83 @@ class FingerProblem:
             normals = np.repeat(np.array([s.normal for s in segments]), 2, axis=0)
             ends = finger_rows(bodies, points, normals, centroids, length)
             ends = ends.reshape(len(segments), 2, n_cols)
+            end_bodies = bodies.reshape(-1, 2)
         else:
-            ends = np.zeros((0, 2, n_cols))
-        return cls(internal, segments, ends, components)
+            ends, end_bodies = np.zeros((0, 2, n_cols)), np.zeros((0, 2), dtype=int)
+        if notches:
+            pairs = np.array([n.ends for n in notches])  # (J, 2, [stretch, end])
+            ends = np.concatenate([ends, ends[pairs[..., 0], pairs[..., 1]]])
+            end_bodies = np.concatenate([end_bodies, end_bodies[pairs[..., 0], pairs[..., 1]]])
+        return cls(internal, segments, notches, ends, end_bodies, components,
+                   np.asarray(centroids, dtype=float), length)
 
     @property
     def n_bodies(self) -> int:
         return self.internal.shape[1] // 3
 
+    def is_notch(self, k: int) -> bool:
+        return k >= len(self.segments)
+
     def rows(self, picks: tuple[tuple[int, float], ...]) -> np.ndarray:
-        """Rows of fingers ``(stretch index, u)``; W is linear along a stretch."""
-        if not picks:
-            return np.zeros((0, self.internal.shape[1]))
-        k = np.array([p[0] for p in picks])
-        u = np.array([p[1] for p in picks])[:, None]
-        return (1.0 - u) * self.ends[k, 0] + u * self.ends[k, 1]
+        """Rows of fingers ``(candidate index, u)``: one per finger on a stretch (W is
+        linear along it), two per notch pin (``u`` unused)."""
+        out = [self.ends[k] if self.is_notch(k) else
+               ((1.0 - u) * self.ends[k, 0] + u * self.ends[k, 1])[None] for k, u in picks]
+        return np.vstack(out) if out else np.zeros((0, self.internal.shape[1]))
 
     def matrix(self, picks: tuple[tuple[int, float], ...]) -> np.ndarray:
         """The whole-set matrix: inter-object rows, then finger rows."""
         return np.vstack([self.internal, self.rows(picks)])
 
+    def touches(self, picks: tuple[tuple[int, float], ...]
+                ) -> list[tuple[int, Segment, float]]:
+        """``(pick index, stretch, u)`` of every contact of the picks: a notch pin's two
+        are the ends of two stretches."""
+        out = []
+        for i, (k, u) in enumerate(picks):
+            if self.is_notch(k):
+                out += [(i, self.segments[j], float(end))
+                        for j, end in self.notches[k - len(self.segments)].ends]
+            else:
+                out.append((i, self.segments[k], u))
+        return out
+
+    def slip_margins(self, picks: tuple[tuple[int, float], ...], *, clearance: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """How far each contact of the picks stays from the end of its edge when the
+        parts shift within the play that ``clearance`` leaves (grasp-math.md, "Play"):
+        the distance to the nearer end minus the largest slide of the part toward it
+        (:func:`sgmo.quality.slides`), mm, with the index of each contact's pick.
+
+        A contact at or below 0 can slip off its edge's corner, a change of contact that
+        the first-order test cannot see; a notch pin, tangent to two edges near their
+        common corner, is the case that needs it.
+        """
+        touches = self.touches(picks)
+        if not touches:
+            return np.zeros(0), np.zeros(0, dtype=int)
+        queries, gaps = [], []
+        for _, seg, u in touches:
+            toward, gap = seg.to_end(u)
+            row = np.zeros(self.internal.shape[1])
+            # the part's point at the contact moving away from ``toward`` brings the end in
+            row[3 * seg.body:3 * seg.body + 3] = wrenches(
+                seg.at(u)[1][None], -toward[None], self.centroids[seg.body], self.length)[0]
+            queries.append(row)
+            gaps.append(gap)
+        slide = slides(self.internal, self.rows(picks), np.array(queries), clearance=clearance)
+        return np.array(gaps) - slide, np.array([t[0] for t in touches])
+
+    def finger_floor(self, rows: int) -> int:
+        """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
+        return max(-(-rows // 2), rows - len(self.notches))
+
 
 @dataclass(frozen=True)
 class FingerSolution:
-    """Chosen fingers as ``(stretch index, u)``, whether the count is a proven minimum, and
-    the best lower bound on the count for this arrangement and these candidates."""
+    """Chosen fingers as ``(candidate index, u)``, whether the count is a proven minimum, and
+    the best lower bound on the count for this arrangement and these candidates (less any
+    notch pin dropped for slipping)."""
 
     picks: tuple[tuple[int, float], ...]
     proven: bool
@@ -106,7 +176,8 @@ class FingerSolution:
 
 def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
     """``max(4, 3n - rank, 3n + 1 - rows)`` for the bodies' own rows (grasp-math.md,
-    "Lower bound"): fingers that any placement needs, whatever the candidates."""
+    "Lower bound"): finger rows that any placement needs, whatever the candidates (as many
+    fingers without notch pins; see :meth:`FingerProblem.finger_floor`)."""
     cols = np.concatenate([np.arange(3 * b, 3 * b + 3) for b in bodies])
     rest = np.setdiff1d(np.arange(internal.shape[1]), cols)
     own = internal[np.all(internal[:, rest] == 0, axis=1)][:, cols] if len(internal) else \
@@ -116,8 +187,13 @@ def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
 
 
 def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
-                    at_most: int | None = None) -> FingerSolution:
+                    at_most: int | None = None, clearance: float | None = None
+                    ) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
+
+    With ``clearance``, a notch pin that can slip off its corner in an answer
+    (:meth:`FingerProblem.slip_margins`) is dropped from the candidates and the MILP solved
+    again; a proof is then one over the candidates left.
 
     Parameters
     ----------
@@ -165,6 +241,11 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
             bound = max(bound, math.ceil(res.bound - LP_TOL))
         chosen = model.chosen(res.x)
         picks, motions = _place(problem, chosen, rng, res.x)
+        if picks is not None and clearance is not None:
+            picks, slipping = _slipping(problem, picks, clearance)
+            if slipping:
+                model.forbid(slipping)
+                continue
         if picks is not None:
             proven = exact and res.status == OPTIMAL and bound >= len(picks)
             return FingerSolution(picks, proven, bound)
@@ -181,26 +262,26 @@ class _MilpModel:
     """The finger MILP of grasp-math.md, strengthened per body.
 
     Columns: ``lam`` (m, inter-object rows, >= 1), ``mu1, mu2`` (K, weights of each
-    stretch's end rows), ``y1, y2`` (K each, binary, ``y2 <= y1``: the first and second
+    candidate's two rows), ``y1, y2`` (K each, binary, ``y2 <= y1``: the first and second
     finger on a stretch; two fingers at a stretch's ends give both its end rows, so a third
-    adds nothing), then for every body and each direction ``d`` of
-    ``{e1, e2, e3, -(e1 + e2 + e3)}`` weights that write ``d`` as a non-negative sum of the
-    body's own rows and both end rows of its chosen stretches. Equilibrium alone lets a
-    rank-deficient choice through (a middle square held only sideways); every body must be
-    held with its neighbours fixed, and its block of rows must then positively span R^3.
-    Both ends of a stretch span at least what one finger on it does, so the added rows cut
-    off no true answer. Minimise ``sum y1 + y2``.
+    adds nothing; a notch pin has both rows already and no ``y2``), then for every body
+    and each direction ``d`` of ``{e1, e2, e3, -(e1 + e2 + e3)}`` weights that write ``d``
+    as a non-negative sum of the body's own rows and the rows of its chosen candidates.
+    Equilibrium alone lets a rank-deficient choice through (a middle square held only
+    sideways); every body must be held with its neighbours fixed, and its block of rows
+    must then positively span R^3. Both ends of a stretch span at least what one finger on
+    it does, so the added rows cut off no true answer. Minimise ``sum y1 + y2``.
     """
 
     def __init__(self, problem: FingerProblem):
         self.problem = problem
-        m, k = len(problem.internal), len(problem.segments)
+        m, k = len(problem.internal), len(problem.ends)
         self.m, self.k = m, k
         self.z0 = m + 2 * k  # y1 at z0, y2 at z0 + k
-        self.floor = counting_bound(problem.internal, list(range(problem.n_bodies)))
-        self.seg_body = np.array([sg.body for sg in problem.segments], dtype=int)
+        self.floor = problem.finger_floor(
+            counting_bound(problem.internal, list(range(problem.n_bodies))))
         self.copies = [(b, _own_rows(problem.internal, b)) for b in range(problem.n_bodies)]
-        width = [len(own) + 2 * int(np.sum(self.seg_body == b)) for b, own in self.copies]
+        width = [len(own) + int(np.sum(problem.end_bodies == b)) for b, own in self.copies]
         self.n = self.z0 + 2 * k + 4 * int(sum(width))
         self.cost = np.zeros(self.n)
         self.cost[self.z0:self.z0 + 2 * k] = 1.0
@@ -210,6 +291,7 @@ class _MilpModel:
         lb[:m] = 1.0
         ub[m:self.z0] = 2.0 * FINGER_BIG_M
         ub[self.z0:self.z0 + 2 * k] = 1.0
+        ub[self.z0 + k + len(problem.segments):self.z0 + 2 * k] = 0.0
         blocks = [*self._links(), *self._floors(), *self._per_body()]
         rows = vstack([csr_matrix(b[0]) for b in blocks])
         self.lp = LinearProgram(rows, np.concatenate([b[1] for b in blocks]),
@@ -220,7 +302,7 @@ class _MilpModel:
         return self.lp.minimize(self.cost, time_limit=time_limit)
 
     def _links(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Equilibrium of the whole set, and each stretch's weights tied to its binaries."""
+        """Equilibrium of the whole set, and each candidate's weights tied to its binaries."""
         p, m, k, z0 = self.problem, self.m, self.k, self.z0
         eq = np.zeros((p.internal.shape[1], self.n))
         eq[:, :m] = p.internal.T
@@ -230,7 +312,7 @@ class _MilpModel:
         gaps = np.zeros((k, self.n - z0 - 2 * k))
 
         def rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
-            """``[0 | a mu1 | b mu2 | c y1 | d y2 | 0]``, one row per stretch."""
+            """``[0 | a mu1 | b mu2 | c y1 | d y2 | 0]``, one row per candidate."""
             return np.hstack([np.zeros((k, m)), a, b, c, d, gaps])
 
         inf = np.full(k, np.inf)
@@ -240,16 +322,20 @@ class _MilpModel:
                 (rows(zero, zero, -eye, eye), -inf, np.zeros(k))]
 
     def _floors(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Rows that each component (and the whole set) needs from fingers: a stretch
+        finger gives one row, a notch pin one per end on the component."""
         p = self.problem
+        notch = np.arange(self.k) >= len(p.segments)
         floors: dict[bytes, tuple[int, np.ndarray]] = {}
         for comp in [*p.components, list(range(p.n_bodies))]:
-            mask = np.isin(self.seg_body, comp)
-            key = mask.tobytes()
-            lo = max(floors.get(key, (0, mask))[0], counting_bound(p.internal, comp))
-            floors[key] = (lo, mask)
+            on = np.isin(p.end_bodies, comp).sum(axis=1)
+            weights = np.where(notch, on, on > 0).astype(float)
+            key = weights.tobytes()
+            lo = max(floors.get(key, (0, weights))[0], counting_bound(p.internal, comp))
+            floors[key] = (lo, weights)
         # identical rows are merged: HiGHS presolve has declared such MILPs infeasible
-        return [(self._z(mask.astype(float))[None], np.array([lo]), np.array([np.inf]))
-                for lo, mask in floors.values()]
+        return [(self._z(weights)[None], np.array([lo]), np.array([np.inf]))
+                for lo, weights in floors.values()]
 
     def _per_body(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         p, z0 = self.problem, self.z0
@@ -257,20 +343,18 @@ class _MilpModel:
         col = z0 + 2 * self.k
         eq_rows, eq_rhs, link_rows = [], [], []
         for b, own in self.copies:
-            segs = np.flatnonzero(self.seg_body == b)
-            e1 = p.ends[segs, 0][:, 3 * b:3 * b + 3]
-            e2 = p.ends[segs, 1][:, 3 * b:3 * b + 3]
-            gens = np.vstack([own, e1, e2])
+            cand, end = np.nonzero(p.end_bodies == b)
+            gens = np.vstack([own, p.ends[cand, end][:, 3 * b:3 * b + 3]])
             for d in directions:
                 block = np.zeros((3, self.n))
                 block[:, col:col + len(gens)] = gens.T
                 eq_rows.append(block)
                 eq_rhs.append(d)
                 alpha = col + len(own)
-                for j, sg in enumerate(segs):
+                for c in np.unique(cand):
                     row = np.zeros(self.n)
-                    row[[alpha + j, alpha + len(segs) + j]] = 1.0
-                    row[z0 + sg] = -FINGER_BIG_M
+                    row[alpha + np.flatnonzero(cand == c)] = 1.0
+                    row[z0 + c] = -FINGER_BIG_M
                     link_rows.append(row)
                 col += len(gens)
         rhs = np.concatenate(eq_rhs)
@@ -296,7 +380,7 @@ class _MilpModel:
         return np.concatenate([np.flatnonzero(y[:self.k]), np.flatnonzero(y[self.k:])])
 
     def cap(self, count: int) -> None:
-        """At most ``count`` fingers."""
+        """At most ``count`` fingers (``y2`` of a notch is 0, so counting it costs nothing)."""
         self._add(self._z(np.ones(self.k)), -np.inf, count)
 
     def block(self, motion: np.ndarray) -> np.ndarray | None:
@@ -312,6 +396,12 @@ class _MilpModel:
         self._add(self._z(blocking.astype(float)), 1.0, np.inf)
         return blocking
 
+    def forbid(self, candidates: list[int]) -> None:
+        """No finger on these candidates."""
+        weights = np.zeros(self.k)
+        weights[candidates] = 1.0
+        self._add(self._z(weights), -np.inf, 0.0)
+
     def cut(self, chosen: np.ndarray) -> None:
         """Exclude exactly this choice (a no-good cut on the binaries ``y1, y2``)."""
         y = np.zeros(2 * self.k)
@@ -321,6 +411,21 @@ class _MilpModel:
         row = np.zeros(self.n)
         row[self.z0:self.z0 + 2 * self.k] = np.where(y > 0, -1.0, 1.0)
         self._add(row, 1.0 - y.sum(), np.inf)
+
+
+def _slipping(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float
+              ) -> tuple[tuple[tuple[int, float], ...], list[int]]:
+    """The picks, their sliding fingers centred when notch pins are among them, and the
+    notch pins with a contact that can slip off its edge. Centred fingers leave the least
+    play (the plan centres them anyway), so a notch is judged as the plan will use it."""
+    if not any(problem.is_notch(k) for k, _ in picks):
+        return picks, []
+    centred = centre_fingers(problem, picks)
+    if check_immobility(problem.matrix(centred)).immobilized:
+        picks = centred
+    margins, owner = problem.slip_margins(picks, clearance=clearance)
+    return picks, sorted({picks[i][0] for i in owner[margins <= 0]
+                          if problem.is_notch(picks[i][0])})
 
 
 def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:
@@ -338,7 +443,8 @@ _SAMPLES, _TRIES = 3, 3
 def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator,
            milp_x: np.ndarray) -> tuple[tuple[tuple[int, float], ...] | None, list[np.ndarray]]:
     """Positions on the chosen stretches that pass the exact test, or ``None`` and the free
-    motions (flat twists) that the failed placements left.
+    motions (flat twists) that the failed placements left. A notch pin has no position to
+    choose: its two rows keep their own weights.
 
     Equilibrium alone may land on a rank-deficient point (four fingers at a rectangle's
     edge midpoints balance but let it spin). A random convex combination of the MILP's own
@@ -357,9 +463,10 @@ def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator,
                        np.concatenate([np.full(m, np.inf), np.full(2 * k, FINGER_BIG_M)]))
     motions: list[np.ndarray] = []
     # the MILP's weights, a stretch chosen twice sharing its pair between its two fingers
-    share = np.bincount(chosen, minlength=len(p.segments))[chosen]
-    own = np.concatenate([milp_x[:m], milp_x[m:m + len(p.segments)][chosen] / share,
-                          milp_x[m + len(p.segments):m + 2 * len(p.segments)][chosen] / share])
+    total = len(p.ends)
+    share = np.bincount(chosen, minlength=total)[chosen]
+    own = np.concatenate([milp_x[:m], milp_x[m:m + total][chosen] / share,
+                          milp_x[m + total:m + 2 * total][chosen] / share])
     for _ in range(_TRIES):
         points = [own]
         for _ in range(_SAMPLES):
@@ -369,8 +476,8 @@ def _place(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator,
             points.append(res.x)
         x = rng.dirichlet(np.ones(len(points))) @ np.array(points)
         mu1, mu2 = x[m:m + k], x[m + k:]
-        picks = tuple((int(j), float(b / (a + b))) for j, a, b in zip(chosen, mu1, mu2,
-                                                                     strict=True))
+        picks = tuple((int(j), 0.0 if p.is_notch(j) else float(b / (a + b)))
+                      for j, a, b in zip(chosen, mu1, mu2, strict=True))
         verdict = check_immobility(p.matrix(picks))
         if verdict.immobilized:
             return picks, []
@@ -383,7 +490,8 @@ def allowed_interval(problem: FingerProblem, picks: tuple[tuple[int, float], ...
                      ) -> tuple[float, float] | None:
     """Range of ``u`` over which finger ``i`` may slide on its stretch, the others fixed,
     keeping ``A^T lam = 0`` solvable with every weight positive (grasp-math.md, last
-    paragraph of "Fingers along an edge"). ``None`` when no position works.
+    paragraph of "Fingers along an edge"). ``None`` when no position works, and for a
+    notch pin, which cannot slide.
 
     With ``mu1 + mu2 = 1`` (homogeneity lets us fix the finger's weight) ``u = mu2`` is
     linear; fixed rows keep weights of at least :data:`REGION_WEIGHT`.
@@ -393,6 +501,8 @@ def allowed_interval(problem: FingerProblem, picks: tuple[tuple[int, float], ...
     SolverError
         When HiGHS fails.
     """
+    if problem.is_notch(picks[i][0]):
+        return None
     others = tuple(p for j, p in enumerate(picks) if j != i)
     fixed = problem.matrix(others)
     w = problem.ends[picks[i][0]]

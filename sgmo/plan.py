@@ -17,6 +17,7 @@ __all__ = [
     "PLAN_VERSION",
     "ContactRecord",
     "FingerRecord",
+    "PinContact",
     "PlacedObject",
     "Plan",
     "SearchStats",
@@ -64,12 +65,30 @@ class ContactRecord:
 
 
 @dataclass(frozen=True)
+class PinContact:
+    """Where a pin touches edge ``edge`` (placed vertex ``edge`` to ``edge + 1``) of
+    ``object``: edge parameter ``s``, ``point`` (mm) and the edge's unit inward ``normal``."""
+
+    object: str
+    edge: int
+    s: float
+    point: tuple[float, float]
+    normal: tuple[float, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"object": self.object, "edge": self.edge, "s": self.s,
+                "point": list(self.point), "normal": list(self.normal)}
+
+
+@dataclass(frozen=True)
 class FingerRecord:
     """A finger on edge ``edge`` (placed vertex ``edge`` to ``edge + 1``) of ``object``.
 
     ``normal`` is the edge's unit inward normal; ``region`` the segment of the edge along
     which this finger alone may slide, the others fixed, keeping the set immobilised
-    (``None`` when the set is not immobilised).
+    (``None`` when the set is not immobilised, and for a notch pin). ``notch`` is the
+    second edge that a pin seated in a notch touches as well (``None`` for a pin on one
+    edge); the pin's centre is the same seen from either contact.
     """
 
     object: str
@@ -78,6 +97,13 @@ class FingerRecord:
     point: tuple[float, float]
     normal: tuple[float, float]
     region: tuple[tuple[float, float], tuple[float, float]] | None
+    notch: PinContact | None = None
+
+    @property
+    def contacts(self) -> tuple[PinContact, ...]:
+        """Every edge this pin touches: one, or two for a notch pin."""
+        first = PinContact(self.object, self.edge, self.s, self.point, self.normal)
+        return (first,) if self.notch is None else (first, self.notch)
 
     @property
     def region_length(self) -> float:
@@ -90,7 +116,8 @@ class FingerRecord:
         return {"object": self.object, "edge": self.edge, "s": self.s,
                 "point": list(self.point), "normal": list(self.normal),
                 "region": None if self.region is None else _pts(self.region),
-                "region_length_mm": self.region_length}
+                "region_length_mm": self.region_length,
+                "notch": None if self.notch is None else self.notch.to_dict()}
 
 
 @dataclass(frozen=True)
@@ -119,7 +146,9 @@ class Plan:
     ``immobilized`` comes only from :func:`sgmo.immobility.check_immobility` on the final
     contacts and fingers. ``quality`` maps ids to the inscribed-ball radius (torque divided
     by ``torque_length``); ``play`` maps ids to (translation mm, rotation rad) under
-    ``clearance``. ``free_motion`` maps ids to a unit twist ``(vx, vy, w * L)`` when the set
+    ``clearance``; ``slip_margin`` (mm) is the least distance that any pin contact keeps
+    from its edge's end when the parts shift within that play (at or below 0 a pin can
+    slip off a corner). ``free_motion`` maps ids to a unit twist ``(vx, vy, w * L)`` when the set
     is not immobilised.
     """
 
@@ -140,6 +169,7 @@ class Plan:
     torque_length: float
     quality: dict[str, float]
     play: dict[str, tuple[float, float]]
+    slip_margin: float
     free_motion: dict[str, tuple[float, float, float]] | None
     search: SearchStats
     plan_s: float
@@ -148,6 +178,11 @@ class Plan:
     @property
     def min_quality(self) -> float:
         return min(self.quality.values()) if self.quality else 0.0
+
+    @property
+    def notch_pins(self) -> int:
+        """How many pins sit in a notch, touching two edges."""
+        return sum(f.notch is not None for f in self.fingers)
 
     @property
     def max_play(self) -> float:
@@ -176,7 +211,8 @@ class Plan:
                              "dof": self.dof, "margin": self.margin},
             "quality": {"per_object": dict(self.quality), "min": self.min_quality,
                         "torque_length_mm": self.torque_length},
-            "play": {"clearance_mm": self.clearance, "per_object": {
+            "play": {"clearance_mm": self.clearance,
+                     "slip_margin_mm": _finite(self.slip_margin), "per_object": {
                 k: {"translation_mm": _finite(t), "rotation_deg": _finite(math.degrees(r))}
                 for k, (t, r) in self.play.items()}},
             "free_motion": None if self.free_motion is None else {

@@ -14,7 +14,7 @@ import networkx as nx
 import numpy as np
 
 from .arrangement import apart, footprint
-from .candidates import pin_segments
+from .candidates import notch_pins, pin_segments
 from .complement import complementing_fingers
 from .contacts import Contact, contact_graph, find_contacts
 from .errors import InfeasibleError, InputError, SearchLimitError
@@ -29,7 +29,7 @@ from .fingers import (
 from .geometry import Polygon, Pose
 from .immobility import check_immobility
 from .objectset import ObjectSet
-from .plan import ContactRecord, FingerRecord, PlacedObject, Plan, SearchStats
+from .plan import ContactRecord, FingerRecord, PinContact, PlacedObject, Plan, SearchStats
 from .quality import body_qualities, play
 from .search import ArrangementSearch, signature
 from .tolerance import Tolerances
@@ -102,7 +102,9 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
     components = [sorted(c) for c in nx.connected_components(graph)]
     segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
                             tol=tol)
-    return contacts, FingerProblem.build(internal, segments, centroids, tol.length, components)
+    notches = notch_pins(segments, reach=options.reach, tol=tol)
+    return contacts, FingerProblem.build(internal, segments, notches, centroids, tol.length,
+                                         components)
 
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
@@ -117,11 +119,11 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
     polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
     contacts, problem = finger_problem(polygons, tol, options)
     solution = None
-    bound = counting_bound(problem.internal, list(range(len(parts))))
+    bound = problem.finger_floor(counting_bound(problem.internal, list(range(len(parts)))))
     if at_most is None or bound <= at_most:
         try:
             solution = minimum_fingers(problem, time_limit=time_limit, seed=options.seed,
-                                       at_most=at_most)
+                                       at_most=at_most, clearance=options.clearance)
         except (InfeasibleError, SearchLimitError):
             solution = None
     quality = 0.0
@@ -239,7 +241,8 @@ def _proved(best: Evaluation, options: PlanOptions) -> FingerSolution | None:
     if found is None or found.proven:
         return found
     try:
-        again = minimum_fingers(best.problem, time_limit=options.proof_time, seed=options.seed)
+        again = minimum_fingers(best.problem, time_limit=options.proof_time, seed=options.seed,
+                                clearance=options.clearance)
     except (InfeasibleError, SearchLimitError):
         return found
     if len(again.picks) <= len(found.picks):
@@ -260,8 +263,9 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
     quality = body_qualities(matrix)
     slack = play(problem.internal, problem.rows(picks), clearance=options.clearance,
                  length=tol.length)
+    margins, _ = problem.slip_margins(picks, clearance=options.clearance)
     lower = solution.lower_bound if solution is not None else \
-        counting_bound(problem.internal, list(range(len(ids))))
+        problem.finger_floor(counting_bound(problem.internal, list(range(len(ids)))))
     graph = contact_graph(ids, best.contacts)
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
@@ -284,6 +288,7 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
         torque_length=tol.length,
         quality={pid: float(q) for pid, q in zip(ids, quality, strict=True)},
         play={pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)},
+        slip_margin=float(margins.min()) if len(margins) else math.inf,
         free_motion=motion,
         search=stats,
         plan_s=elapsed,
@@ -305,8 +310,14 @@ def _contact_record(c: Contact, ids: list[str]) -> ContactRecord:
 
 def _finger_record(problem: FingerProblem, picks: tuple[tuple[int, float], ...], i: int,
                    ids: list[str], immobilized: bool) -> FingerRecord:
-    seg = problem.segments[picks[i][0]]
-    s, point = seg.at(picks[i][1])
+    k, u = picks[i]
+    if problem.is_notch(k):
+        first, second = (_stretch_end(problem, *end, ids)
+                         for end in problem.notches[k - len(problem.segments)].ends)
+        return FingerRecord(first.object, first.edge, first.s, first.point, first.normal,
+                            None, second)
+    seg = problem.segments[k]
+    s, point = seg.at(u)
     region = None
     if immobilized:
         interval = allowed_interval(problem, picks, i)
@@ -314,3 +325,10 @@ def _finger_record(problem: FingerProblem, picks: tuple[tuple[int, float], ...],
             region = tuple(tuple(seg.at(u)[1].tolist()) for u in interval)
     return FingerRecord(ids[seg.body], seg.edge, float(s), tuple(point.tolist()),
                         tuple(seg.normal.tolist()), region)
+
+
+def _stretch_end(problem: FingerProblem, k: int, end: int, ids: list[str]) -> PinContact:
+    seg = problem.segments[k]
+    s, point = seg.at(float(end))
+    return PinContact(ids[seg.body], seg.edge, float(s), tuple(point.tolist()),
+                      tuple(seg.normal.tolist()))

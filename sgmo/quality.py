@@ -16,7 +16,7 @@ from .errors import SolverError
 from .immobility import matrix_rank
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
 
-__all__ = ["body_qualities", "inscribed_radius", "play"]
+__all__ = ["body_qualities", "inscribed_radius", "play", "slides"]
 
 #: In-plane directions (radians) along which the translation play is maximised; the
 #: largest of them is within cos(pi/8) = 0.92 of the true largest translation.
@@ -63,22 +63,48 @@ def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length:
         When HiGHS fails on a bounded LP.
     """
     n = internal.shape[1] // 3
-    rows = np.vstack([internal, fingers])
-    lo = np.concatenate([np.zeros(len(internal)), np.full(len(fingers), -clearance)])
-    lp = LinearProgram(rows, lo, np.full(len(rows), np.inf), np.full(3 * n, -np.inf),
-                       np.full(3 * n, np.inf))
+    lp = _play_lp(internal, fingers, clearance)
     out = np.zeros((n, 2))
     for b in range(n):
-        out[b, 0] = max(_largest(lp, b, np.array([np.cos(a), np.sin(a), 0.0]))
+        out[b, 0] = max(_largest(lp, _in_block(b, n, [np.cos(a), np.sin(a), 0.0]))
                         for a in _PLAY_DIRECTIONS)
-        out[b, 1] = max(_largest(lp, b, np.array([0.0, 0.0, s])) for s in (1.0, -1.0)) / length
+        out[b, 1] = max(_largest(lp, _in_block(b, n, [0.0, 0.0, s]))
+                        for s in (1.0, -1.0)) / length
     return out
 
 
-def _largest(lp: LinearProgram, body: int, direction: np.ndarray) -> float:
-    c = np.zeros(lp.n)
-    c[3 * body:3 * body + 3] = -direction
-    res = lp.minimize(c, point=False)
+def slides(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray, *,
+           clearance: float) -> np.ndarray:
+    """``(q,)`` largest value of each query row ``q . t`` (mm) over the same polytope as
+    :func:`play`: with ``q = W(p, d; body)``, how far the body's material point ``p`` can
+    move along the unit direction ``d`` within the play. ``inf`` when unbounded.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
+    lp = _play_lp(internal, fingers, clearance)
+    return np.array([_largest(lp, q) for q in queries])
+
+
+def _play_lp(internal: np.ndarray, fingers: np.ndarray, clearance: float) -> LinearProgram:
+    rows = np.vstack([internal, fingers])
+    lo = np.concatenate([np.zeros(len(internal)), np.full(len(fingers), -clearance)])
+    n = internal.shape[1]
+    return LinearProgram(rows, lo, np.full(len(rows), np.inf), np.full(n, -np.inf),
+                         np.full(n, np.inf))
+
+
+def _in_block(body: int, n: int, direction: list[float]) -> np.ndarray:
+    row = np.zeros(3 * n)
+    row[3 * body:3 * body + 3] = direction
+    return row
+
+
+def _largest(lp: LinearProgram, objective: np.ndarray) -> float:
+    """``max objective . t`` over the play polytope."""
+    res = lp.minimize(-objective, point=False)
     if res.status == UNBOUNDED:
         return float("inf")
     if res.status != OPTIMAL:

@@ -69,6 +69,14 @@ class Tolerances:
         return REL_DISTANCE_TOL * self.size
 
     @property
+    def notch(self) -> float:
+        """Two pin centres closer than this (mm) are one pin tangent to two edges: each
+        edge's free stretch stops ``distance`` short of tangency to the other, which puts
+        the two centres up to ``distance / sin(notch angle)`` apart, under ``100 distance``
+        for notches above one degree (:func:`sgmo.candidates.notch_pins`)."""
+        return 100.0 * self.distance
+
+    @property
     def area(self) -> float:
         """Overlap areas below this (mm^2) are touching, not overlapping."""
         return self.distance * self.length

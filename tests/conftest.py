@@ -18,6 +18,17 @@ def square(side: float = 10.0, x: float = 0.0, y: float = 0.0) -> Polygon:
     return polygon([[0, 0], [side, 0], [side, side], [0, side]]).moved(Pose(x, y))
 
 
+def independently_immobilised(a: np.ndarray) -> bool:
+    """Written apart from sgmo.immobility: no twist in the unit box keeps every row >= 0
+    while moving (maximise the sum of the rows, then check no null-space twist)."""
+    from scipy.optimize import linprog
+
+    res = linprog(-a.sum(axis=0), A_ub=-a, b_ub=np.zeros(len(a)),
+                  bounds=[(-1, 1)] * a.shape[1], method="highs")
+    sv = np.linalg.svd(a, compute_uv=False)
+    return bool(-res.fun < 1e-7 and sv.min() > 1e-9 * sv.max() and len(sv) == a.shape[1])
+
+
 def problem_of(polys, options: PlanOptions | None = None):
     """(contacts, FingerProblem, tolerances) of placed polygons."""
     tol = Tolerances.for_polygons([p.vertices for p in polys])

@@ -58,15 +58,23 @@ def test_plan_json_contract(run_2tri):
     r, clearance = plan["finger_radius"], plan["fixture"]["clearance_mm"]
     assert len(plan["fixture"]["pins"]) == len(plan["fingers"])
     for f, pin in zip(plan["fingers"], plan["fixture"]["pins"], strict=True):
-        poly = placed[f["object"]]
-        a, b = poly.edge(f["edge"])
-        p = np.asarray(f["point"])
-        assert abs(cross2(b - a, p - a)) < 1e-6 and 0 <= (p - a) @ (b - a) <= (b - a) @ (b - a)
-        assert np.allclose(f["normal"], poly.inward_normals[f["edge"]])
-        for q in f["region"]:
+        # a notch pin touches a second edge, at the same pin centre
+        for c in [f] + ([f["notch"]] if f["notch"] else []):
+            poly = placed[c["object"]]
+            a, b = poly.edge(c["edge"])
+            p = np.asarray(c["point"])
+            assert abs(cross2(b - a, p - a)) < 1e-6
+            assert 0 <= (p - a) @ (b - a) <= (b - a) @ (b - a)
+            assert np.allclose(c["normal"], poly.inward_normals[c["edge"]])
+            assert np.allclose(pin["center"], p - (r + clearance) * np.asarray(c["normal"]),
+                               atol=1e-3)
+        assert (f["region"] is None) == (f["notch"] is not None)
+        for q in f["region"] or ():
+            a, b = placed[f["object"]].edge(f["edge"])
             assert abs(cross2(b - a, np.asarray(q) - a)) < 1e-6
-        assert np.allclose(pin["center"], p - (r + clearance) * np.asarray(f["normal"]))
         assert pin["radius"] == r
+    assert any(f["notch"] for f in plan["fingers"])  # 2 triangles: two of four in notches
+    assert plan["play"]["slip_margin_mm"] > 0
     assert plan["immobilized"] is True
     assert plan["lower_bound"] <= len(plan["fingers"])
     assert set(plan["quality"]) >= {"per_object", "min"}

@@ -24,8 +24,34 @@ def _slice(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
     return region
 
 
+def _planned(name: str):
+    from sgmo.planner import plan_object_set
+    from sgmo.sets import builtin_set
+
+    plan = plan_object_set(builtin_set(name))
+    return plan, build_fixture(plan)
+
+
+@pytest.fixture(scope="module")
+def notched():
+    """2 triangles: two of the four pins sit in notches, touching both parts."""
+    plan, fx = _planned("2-triangles")
+    assert sum(f.notch is not None for f in plan.fingers) == 2
+    return plan, fx
+
+
 def test_stl_files_read_back_closed_one_body_predicted_volume(default_fixture, tmp_path):
-    for name, mesh in [("plate", default_fixture.plate), *default_fixture.parts.items()]:
+    _check_written(default_fixture, tmp_path)
+
+
+def test_grooves_meeting_at_a_corner_still_write_a_closed_stl(tmp_path):
+    """5 squares as planned touch only at some corners: the engraved grooves meet in a
+    point there, which float32 STL used to merge into a non-manifold vertex."""
+    _check_written(_planned("5-squares")[1], tmp_path)
+
+
+def _check_written(fixture, tmp_path) -> None:
+    for name, mesh in [("plate", fixture.plate), *fixture.parts.items()]:
         path = write_stl(mesh, tmp_path / f"{name}.stl")
         back = read_back(path)
         assert back.is_watertight
@@ -39,22 +65,24 @@ def test_part_volume_matches_geometry(default_plan, default_fixture):
         assert default_fixture.parts[obj.id].volume == pytest.approx(area * obj.height, rel=0.01)
 
 
-def test_pins_stand_exactly_the_clearance_off_their_edges(default_plan, default_fixture):
-    plan, fx = default_plan, default_fixture
+@pytest.mark.parametrize("which", ["default", "notched"])
+def test_pins_stand_exactly_the_clearance_off_their_edges(which, request):
+    plan, fx = (request.getfixturevalue("default_plan"), request.getfixturevalue(
+        "default_fixture")) if which == "default" else request.getfixturevalue("notched")
     t = fx.options.plate_thickness
     footprints = {o.id: shapely.Polygon(o.vertices) for o in plan.objects}
     heights = {o.id: o.height for o in plan.objects}
     for finger in plan.fingers:
-        z = t + 0.5 * heights[finger.object]
-        material = _slice(fx.plate, z)
-        p, n = np.asarray(finger.point), np.asarray(finger.normal)
-        outside = shapely.Point(p - (plan.clearance + 0.05) * n)
-        assert material.contains(outside), "no pin material just outside the edge"
-        for fp in footprints.values():
-            assert material.intersection(fp).area < 1e-6, "pin material inside a part"
-        own = next(g for g in getattr(material, "geoms", [material]) if g.contains(outside))
-        gap = own.distance(footprints[finger.object])
-        assert gap == pytest.approx(plan.clearance, abs=0.01)
+        for c in finger.contacts:  # a notch pin: both its edges
+            material = _slice(fx.plate, t + 0.5 * heights[c.object])
+            p, n = np.asarray(c.point), np.asarray(c.normal)
+            outside = shapely.Point(p - (plan.clearance + 0.05) * n)
+            assert material.contains(outside), "no pin material just outside the edge"
+            for fp in footprints.values():
+                assert material.intersection(fp).area < 1e-6, "pin material inside a part"
+            own = next(g for g in getattr(material, "geoms", [material]) if g.contains(outside))
+            gap = own.distance(footprints[c.object])
+            assert gap == pytest.approx(plan.clearance, abs=0.01)
 
 
 def test_3mf_holds_plate_and_parts_separately(default_fixture, tmp_path):

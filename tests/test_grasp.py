@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.optimize import linprog
 
 from sgmo.errors import InfeasibleError
 from sgmo.fingers import allowed_interval, counting_bound, minimum_fingers
@@ -12,7 +11,7 @@ from sgmo.geometry import Pose
 from sgmo.immobility import check_immobility
 from sgmo.planner import PlanOptions
 
-from .conftest import polygon, problem_of, square
+from .conftest import independently_immobilised, polygon, problem_of, square
 
 
 def _fewest(polys, options=None):
@@ -63,15 +62,6 @@ def test_closed_hexagon_of_triangles_cannot_be_held():
     assert np.abs(motion).max() == pytest.approx(1.0)
 
 
-def _independently_immobilised(a: np.ndarray) -> bool:
-    """Written apart from sgmo.immobility: no twist in the unit box keeps every row >= 0
-    while moving (maximise the sum of the rows, then check no null-space twist)."""
-    res = linprog(-a.sum(axis=0), A_ub=-a, b_ub=np.zeros(len(a)),
-                  bounds=[(-1, 1)] * a.shape[1], method="highs")
-    sv = np.linalg.svd(a, compute_uv=False)
-    return bool(-res.fun < 1e-7 and sv.min() > 1e-9 * sv.max() and len(sv) == a.shape[1])
-
-
 @st.composite
 def small_sets(draw):
     """Rows of 1-3 rectangles of random sizes, touching edge to edge with random offsets."""
@@ -91,7 +81,7 @@ def small_sets(draw):
 def test_minimal_plans_are_immobilised_and_every_finger_is_needed(polys):
     problem, sol = _fewest(polys)
     a = problem.matrix(sol.picks)
-    assert _independently_immobilised(a)
+    assert independently_immobilised(a)
     if sol.proven:
         for i in range(len(sol.picks)):
             rest = sol.picks[:i] + sol.picks[i + 1:]
