@@ -11,12 +11,14 @@ import argparse
 import contextlib
 import json
 import math
+import multiprocessing
 import os
 import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 from fixtures.errors import FixtureError
@@ -130,53 +132,91 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
     progress = _progress(not args.quiet and sys.stderr.isatty())
     options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
                           budget=args.budget, seed=args.seed)
-    plan = plan_object_set(objects, options=options, progress=progress)
-    if progress is not None:
-        print(file=sys.stderr)
-    t0 = time.monotonic()
-    fixture = build_fixture(plan, options=FixtureOptions(
-        plate_thickness=args.plate_thickness, margin=args.margin, mount=args.mount,
-        bed=args.bed, engrave=not args.no_engrave))
-    timings = {"plan_s": plan.plan_s, "fixture_s": time.monotonic() - t0}
-    simulation = None
-    if args.simulate:
-        from fixtures.simulate import simulate
-
+    with _report_worker() as worker:
+        plan = plan_object_set(objects, options=options, progress=progress)
+        if progress is not None:
+            print(file=sys.stderr)
         t0 = time.monotonic()
-        simulation = simulate(plan, fixture)
-        timings["simulate_s"] = time.monotonic() - t0
-    with _staged(out) as staging:
-        doc = _write_files(staging, plan, fixture, simulation, args, timings)
+        fixture = build_fixture(plan, options=FixtureOptions(
+            plate_thickness=args.plate_thickness, margin=args.margin, mount=args.mount,
+            bed=args.bed, engrave=not args.no_engrave))
+        timings = {"plan_s": plan.plan_s, "fixture_s": time.monotonic() - t0}
+        simulation = None
+        if args.simulate:
+            from fixtures.simulate import simulate
+
+            t0 = time.monotonic()
+            simulation = simulate(plan, fixture)
+            timings["simulate_s"] = time.monotonic() - t0
+        with _staged(out) as staging:
+            doc = _write_files(staging, plan, fixture, simulation, args, timings, worker)
     say(_summary(plan, doc["timings"], out, doc.get("simulation")))
     held = simulation is None or simulation.held
     return EXIT_OK if plan.immobilized and held else EXIT_NOT_IMMOBILIZED
 
 
+@contextlib.contextmanager
+def _report_worker() -> Iterator[ProcessPoolExecutor | None]:
+    """A forked process that imports matplotlib while the planner runs, then draws the
+    report while the solids are written: on two cores that takes about a second off a
+    3 s run. ``None`` (the report drawn in turn) off Linux, where fork is unsafe or absent.
+    Forked before the first solve, so no solver thread is copied."""
+    if not sys.platform.startswith("linux"):
+        yield None
+        return
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    try:
+        pool.submit(_import_report)
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _import_report() -> None:
+    import fixtures.report  # noqa: F401
+
+
+def _draw_report(plan, fixture, info: dict, *, svg: Path, pdf: Path) -> None:
+    """The report, importing matplotlib only where it is drawn (the worker, if any)."""
+    from fixtures.report import RunInfo, write_report
+
+    write_report(plan, fixture, RunInfo(**info), svg=svg, pdf=pdf)
+
+
+def _run_on(worker: ProcessPoolExecutor | None, fn: Callable, *args, **kwargs) -> Future:
+    if worker is not None:
+        return worker.submit(fn, *args, **kwargs)
+    done: Future = Future()
+    done.set_result(fn(*args, **kwargs))
+    return done
+
+
 def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namespace,
-                 timings: dict[str, float]) -> dict:
+                 timings: dict[str, float], worker: ProcessPoolExecutor | None) -> dict:
     """Every output file into ``staging``; returns the plan.json document."""
     from fixtures.export import write_3mf, write_stl
-    from fixtures.report import RunInfo, write_report
 
     files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
              "gripper.3mf", "report.svg", "report.pdf"]
-    t0 = time.monotonic()
-    write_stl(fixture.plate, staging / "plate.stl")
-    for pid, mesh in fixture.parts.items():
-        write_stl(mesh, staging / "objects" / f"{pid}.stl")
-    write_3mf(fixture, staging / "gripper.3mf")
-    timings["fixture_s"] += time.monotonic() - t0
-    t0 = time.monotonic()
     settings = {"pin diameter": f"{args.pin_diameter:g} mm",
                 "clearance": f"{args.clearance:g} mm",
                 "plate thickness": f"{args.plate_thickness:g} mm",
                 "margin": f"{args.margin:g} mm", "mount": args.mount or "none",
                 "bed": f"{args.bed[0]:g} x {args.bed[1]:g} mm",
                 "print": "plate down, pins up, no supports; parts flat side down"}
-    info = RunInfo(settings, tuple(files), {"plan": timings["plan_s"],
-                                            "fixture": timings["fixture_s"]},
-                   None if simulation is None else simulation.to_dict())
-    write_report(plan, fixture, info, svg=staging / "report.svg", pdf=staging / "report.pdf")
+    info = {"settings": settings, "files": tuple(files),
+            "timings": {"plan": timings["plan_s"], "fixture (solids)": timings["fixture_s"]},
+            "simulation": None if simulation is None else simulation.to_dict()}
+    t0 = time.monotonic()
+    report = _run_on(worker, _draw_report, plan, fixture, info, svg=staging / "report.svg",
+                     pdf=staging / "report.pdf")
+    t1 = time.monotonic()
+    write_stl(fixture.plate, staging / "plate.stl")
+    for pid, mesh in fixture.parts.items():
+        write_stl(mesh, staging / "objects" / f"{pid}.stl")
+    write_3mf(fixture, staging / "gripper.3mf")
+    timings["fixture_s"] += time.monotonic() - t1
+    report.result()
     timings["report_s"] = time.monotonic() - t0
     doc = plan.to_dict()
     doc["fixture"] = fixture.to_dict()
@@ -222,10 +262,11 @@ def _replace(staging: Path, out: Path) -> None:
         os.replace(staging, out)
 
 
-def _slip(margin: float) -> str:
-    if margin > 0:
-        return f"every pin stays {margin:.2f} mm or more inside its edge"
-    return "A PIN CAN SLIP OFF ITS EDGE'S CORNER within that play (search longer, --budget)"
+def _slip(plan) -> str:
+    if plan.slip_margin > plan.corner_allowance:
+        return f"every pin stays {plan.slip_margin:.2f} mm or more inside its edge"
+    return (f"A PIN CAN REACH ITS EDGE'S ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
+            f"mm from it; search longer, --budget)")
 
 
 def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None) -> str:
@@ -251,7 +292,7 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
     lines += [
         f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
         f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance; "
-        f"{_slip(plan.slip_margin)}"
+        f"{_slip(plan)}"
         if math.isfinite(play) else "play          unbounded: the parts are not held",
         *(["note          a loose grasp: first-order held, but small gaps allow large "
            "motions; check it with --simulate, or search longer (--budget)"]

@@ -2,7 +2,9 @@
 
 Prints one row per built-in paper set: our fingers, the lower bound for our arrangement,
 whether the count is proven minimal, the exact minimum for the reference code's own
-arrangement (point fingers, from issue #4), time and footprint.
+arrangement (point fingers, from issue #4), how many pins sit in notches, the least slip
+margin (how far every pin contact stays inside its edge within the play), time and
+footprint.
 
     python benchmarks/paper_sets.py [--budget S] [--seed N]
 """
@@ -34,7 +36,8 @@ def main() -> None:
     args = ap.parse_args()
     print(f"budget {args.budget:g} s per set, seed {args.seed}, 5 mm pins, 0.2 mm clearance")
     head = (f"{'set':36s} {'N':>3s} {'ours':>4s} {'bound':>5s} {'proven':>6s} {'ref':>4s} "
-            f"{'vs ref':>7s} {'held':>5s} {'time s':>7s} {'footprint mm2':>14s} {'scored':>6s} "
+            f"{'vs ref':>7s} {'held':>5s} {'notch':>5s} {'slip mm':>7s} {'time s':>7s} "
+            f"{'footprint mm2':>14s} {'scored':>6s} "
             f"{'Alg. 3 (held?)':>14s}")
     print(head)
     print("-" * len(head))
@@ -54,7 +57,8 @@ def main() -> None:
         hull = shapely.MultiPoint([v for o in plan.objects for v in o.vertices]).convex_hull
         print(f"{name:36s} {len(s.parts):3d} {ours:4d} {plan.lower_bound:5d} "
               f"{'yes' if plan.proven_minimal else 'no':>6s} {ref:4d} {verdict:>7s} "
-              f"{'yes' if plan.immobilized else 'NO':>5s} {dt:7.2f} {hull.area:14.0f} "
+              f"{'yes' if plan.immobilized else 'NO':>5s} {plan.notch_pins:5d} "
+              f"{plan.slip_margin:7.2f} {dt:7.2f} {hull.area:14.0f} "
               f"{plan.search.evaluated:6d} "
               f"{plan.paper_fingers:>8d} ({'yes' if plan.paper_immobilized else 'NO'})")
     print("-" * len(head))

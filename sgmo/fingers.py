@@ -187,13 +187,16 @@ def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
 
 
 def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
-                    at_most: int | None = None, clearance: float | None = None
-                    ) -> FingerSolution:
+                    at_most: int | None = None, clearance: float | None = None,
+                    corner: float = 0.0) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
-    With ``clearance``, a notch pin that can slip off its corner in an answer
-    (:meth:`FingerProblem.slip_margins`) is dropped from the candidates and the MILP solved
-    again; a proof is then one over the candidates left.
+    With ``clearance``, every answer has its sliding fingers centred in their allowed
+    regions (:func:`centre_fingers`) and must keep every contact more than ``corner`` (mm)
+    from its edge's ends within the play (:meth:`FingerProblem.slip_margins`): a notch pin
+    that can come closer is dropped from the candidates (a proof is then one over the
+    candidates left), and a choice whose centred pin on one edge can is cut off (which
+    ends the proof).
 
     Parameters
     ----------
@@ -242,9 +245,13 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
         chosen = model.chosen(res.x)
         picks, motions = _place(problem, chosen, rng, res.x)
         if picks is not None and clearance is not None:
-            picks, slipping = _slipping(problem, picks, clearance)
-            if slipping:
-                model.forbid(slipping)
+            picks, notches, slips = _settle(problem, picks, clearance, corner)
+            if notches:
+                model.forbid(notches)
+                continue
+            if slips:
+                model.cut(chosen)
+                exact = False
                 continue
         if picks is not None:
             proven = exact and res.status == OPTIMAL and bound >= len(picks)
@@ -413,19 +420,18 @@ class _MilpModel:
         self._add(row, 1.0 - y.sum(), np.inf)
 
 
-def _slipping(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float
-              ) -> tuple[tuple[tuple[int, float], ...], list[int]]:
-    """The picks, their sliding fingers centred when notch pins are among them, and the
-    notch pins with a contact that can slip off its edge. Centred fingers leave the least
-    play (the plan centres them anyway), so a notch is judged as the plan will use it."""
-    if not any(problem.is_notch(k) for k, _ in picks):
-        return picks, []
+def _settle(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float,
+            corner: float) -> tuple[tuple[tuple[int, float], ...], list[int], bool]:
+    """The picks with their sliding fingers centred (kept as they were if centring lost
+    the grip), the notch pins among them with a contact that can come within ``corner``
+    of its edge's end, and whether a pin on one edge can."""
     centred = centre_fingers(problem, picks)
     if check_immobility(problem.matrix(centred)).immobilized:
         picks = centred
     margins, owner = problem.slip_margins(picks, clearance=clearance)
-    return picks, sorted({picks[i][0] for i in owner[margins <= 0]
-                          if problem.is_notch(picks[i][0])})
+    slipping = {picks[i][0] for i in owner[margins <= corner]}
+    notches = sorted(k for k in slipping if problem.is_notch(k))
+    return picks, notches, bool(slipping) and not notches
 
 
 def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:

@@ -147,8 +147,9 @@ class Plan:
     contacts and fingers. ``quality`` maps ids to the inscribed-ball radius (torque divided
     by ``torque_length``); ``play`` maps ids to (translation mm, rotation rad) under
     ``clearance``; ``slip_margin`` (mm) is the least distance that any pin contact keeps
-    from its edge's end when the parts shift within that play (at or below 0 a pin can
-    slip off a corner). ``free_motion`` maps ids to a unit twist ``(vx, vy, w * L)`` when the set
+    from its edge's end when the parts shift within that play; the planner keeps it above
+    ``corner_allowance`` (mm, the printed corners' rounding), or says it failed to.
+    ``free_motion`` maps ids to a unit twist ``(vx, vy, w * L)`` when the set
     is not immobilised.
     """
 
@@ -170,6 +171,7 @@ class Plan:
     quality: dict[str, float]
     play: dict[str, tuple[float, float]]
     slip_margin: float
+    corner_allowance: float
     free_motion: dict[str, tuple[float, float, float]] | None
     search: SearchStats
     plan_s: float
@@ -212,7 +214,8 @@ class Plan:
             "quality": {"per_object": dict(self.quality), "min": self.min_quality,
                         "torque_length_mm": self.torque_length},
             "play": {"clearance_mm": self.clearance,
-                     "slip_margin_mm": _finite(self.slip_margin), "per_object": {
+                     "slip_margin_mm": _finite(self.slip_margin),
+                     "corner_allowance_mm": self.corner_allowance, "per_object": {
                 k: {"translation_mm": _finite(t), "rotation_deg": _finite(math.degrees(r))}
                 for k, (t, r) in self.play.items()}},
             "free_motion": None if self.free_motion is None else {

@@ -22,7 +22,6 @@ from .fingers import (
     FingerProblem,
     FingerSolution,
     allowed_interval,
-    centre_fingers,
     counting_bound,
     minimum_fingers,
 )
@@ -46,6 +45,9 @@ class PlanOptions:
     clearance : gap between a printed pin and its edge (0.2 mm: typical FDM fit).
     end_margin : least distance of a contact from its edge's ends (1 mm: printed corners
         round off by about a nozzle width).
+    corner_allowance : least distance a contact must keep from its edge's ends when the
+        parts shift within the clearance's play (0.4 mm, one nozzle width: closer, the pin
+        meets the printed corner's rounding and can roll off it).
     budget : seconds for the arrangement search (the greedy arrangement always counts).
     proof_time : seconds the final finger MILP may take to prove its count minimal.
     seed : seeds the search and the finger placement.
@@ -54,12 +56,14 @@ class PlanOptions:
     finger_radius: float = 2.5
     clearance: float = 0.2
     end_margin: float = 1.0
+    corner_allowance: float = 0.4
     budget: float = 0.3
     proof_time: float = 5.0
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("finger_radius", "clearance", "end_margin", "budget", "proof_time"):
+        for name in ("finger_radius", "clearance", "end_margin", "corner_allowance", "budget",
+                     "proof_time"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -123,7 +127,8 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
     if at_most is None or bound <= at_most:
         try:
             solution = minimum_fingers(problem, time_limit=time_limit, seed=options.seed,
-                                       at_most=at_most, clearance=options.clearance)
+                                       at_most=at_most, clearance=options.clearance,
+                                       corner=options.corner_allowance)
         except (InfeasibleError, SearchLimitError):
             solution = None
     quality = 0.0
@@ -223,13 +228,8 @@ def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None
     best, stats = _search(parts, tol, options, progress)
     solution = _proved(best, options)
     paper = complementing_fingers(best.problem)
-    if solution is not None:
-        centred = centre_fingers(best.problem, solution.picks)
-        # centring keeps every finger inside its region, but the proof is redone anyway
-        ok = check_immobility(best.problem.matrix(centred)).immobilized
-        picks = centred if ok else solution.picks
-    else:
-        picks = paper
+    # the fingers come centred in their regions; _assemble redoes the proof anyway
+    picks = solution.picks if solution is not None else paper
     return _assemble(object_set, best, solution, picks, paper, options, tol, stats,
                      time.monotonic() - start)
 
@@ -242,7 +242,8 @@ def _proved(best: Evaluation, options: PlanOptions) -> FingerSolution | None:
         return found
     try:
         again = minimum_fingers(best.problem, time_limit=options.proof_time, seed=options.seed,
-                                clearance=options.clearance)
+                                clearance=options.clearance,
+                                corner=options.corner_allowance)
     except (InfeasibleError, SearchLimitError):
         return found
     if len(again.picks) <= len(found.picks):
@@ -289,6 +290,7 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
         quality={pid: float(q) for pid, q in zip(ids, quality, strict=True)},
         play={pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)},
         slip_margin=float(margins.min()) if len(margins) else math.inf,
+        corner_allowance=options.corner_allowance,
         free_motion=motion,
         search=stats,
         plan_s=elapsed,

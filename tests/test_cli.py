@@ -18,15 +18,19 @@ from sgmo.sets import builtin_set
 FILES = ["plan.json", "plate.stl", "gripper.3mf", "report.svg", "report.pdf"]
 
 
+#: Three triangles: the greedy plan has a notch pin, so the contract covers one.
+SET = "3-triangles"
+
+
 @pytest.fixture(scope="module")
-def run_2tri(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cli") / "two"
-    code = main(["2-triangles", "--out", str(out), "--quiet", "--budget", "0.2"])
+def run_cli(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "three"
+    code = main([SET, "--out", str(out), "--quiet", "--budget", "0.2"])
     return code, out
 
 
-def test_files_are_written(run_2tri):
-    code, out = run_2tri
+def test_files_are_written(run_cli):
+    code, out = run_cli
     assert code == EXIT_OK
     for name in FILES:
         assert (out / name).stat().st_size > 0
@@ -38,11 +42,11 @@ def test_files_are_written(run_2tri):
     assert plate.is_watertight and len(plate.split(only_watertight=False)) == 1
 
 
-def test_plan_json_contract(run_2tri):
-    _, out = run_2tri
+def test_plan_json_contract(run_cli):
+    _, out = run_cli
     plan = json.loads((out / "plan.json").read_text())
     assert (plan["format"], plan["version"], plan["units"]) == ("sgmo-plan", 1, "mm")
-    inputs = {p.id: p.polygon.vertices for p in builtin_set("2-triangles").parts}
+    inputs = {p.id: p.polygon.vertices for p in builtin_set(SET).parts}
     placed = {}
     for obj in plan["objects"]:
         pose = obj["pose"]
@@ -73,8 +77,8 @@ def test_plan_json_contract(run_2tri):
             a, b = placed[f["object"]].edge(f["edge"])
             assert abs(cross2(b - a, np.asarray(q) - a)) < 1e-6
         assert pin["radius"] == r
-    assert any(f["notch"] for f in plan["fingers"])  # 2 triangles: two of four in notches
-    assert plan["play"]["slip_margin_mm"] > 0
+    assert any(f["notch"] for f in plan["fingers"])
+    assert plan["play"]["slip_margin_mm"] > plan["play"]["corner_allowance_mm"] > 0
     assert plan["immobilized"] is True
     assert plan["lower_bound"] <= len(plan["fingers"])
     assert set(plan["quality"]) >= {"per_object", "min"}
@@ -83,8 +87,8 @@ def test_plan_json_contract(run_2tri):
     assert "simulation" not in plan  # only with --simulate
 
 
-def test_rerun_replaces_files(run_2tri):
-    _, out = run_2tri
+def test_rerun_replaces_files(run_cli):
+    _, out = run_cli
     (out / "stale.txt").write_text("old")
     assert main(["2-triangles", "--out", str(out), "--quiet", "--budget", "0.05"]) == EXIT_OK
     assert not (out / "stale.txt").exists()
@@ -204,3 +208,14 @@ def test_readme_quick_start_is_two_commands():
     commands = [ln for ln in block.splitlines()[1:] if ln.strip()]
     assert len(commands) == 2
     assert "make-gripper" in commands[0] and "pytest" in commands[1]
+
+
+def test_report_drawn_in_turn_where_fork_is_not_used(tmp_path, monkeypatch):
+    """Off Linux the report is drawn in the main process; the files are the same set."""
+    import cli
+
+    monkeypatch.setattr(cli.sys, "platform", "win32")
+    out = tmp_path / "serial"
+    assert main([SET, "--out", str(out), "--quiet", "--budget", "0.05"]) == EXIT_OK
+    for name in FILES:
+        assert (out / name).stat().st_size > 0

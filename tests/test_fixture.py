@@ -34,9 +34,9 @@ def _planned(name: str):
 
 @pytest.fixture(scope="module")
 def notched():
-    """2 triangles: two of the four pins sit in notches, touching both parts."""
-    plan, fx = _planned("2-triangles")
-    assert sum(f.notch is not None for f in plan.fingers) == 2
+    """3 triangles: one of the five pins sits in a notch, touching two parts."""
+    plan, fx = _planned("3-triangles")
+    assert plan.notch_pins == 1
     return plan, fx
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import shapely
 
-from sgmo.fingers import minimum_fingers
+from sgmo.fingers import FingerProblem, minimum_fingers
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.sets import builtin_set
 
@@ -55,12 +55,17 @@ def test_point_fingers_have_no_notches():
     assert problem.notches == []
 
 
-def test_notch_pins_hold_two_triangles_with_four_fingers():
-    """Five without notches (the reference's count); the plan's own records, rows written
-    out here, pass an independent immobility test."""
-    plan = plan_object_set(builtin_set("2-triangles"))
-    assert len(plan.fingers) == 4 and plan.proven_minimal and plan.lower_bound == 4
-    assert sum(f.notch is not None for f in plan.fingers) == 2
+def test_notch_pins_save_a_finger_on_ten_squares():
+    """The same arrangement needs more fingers without notch pins; the plan's own records,
+    rows written out here, pass an independent immobility test."""
+    plan = plan_object_set(builtin_set("10-squares"))
+    assert plan.notch_pins >= 1 and plan.proven_minimal
+    _, problem, _ = problem_of([polygon(o.vertices) for o in plan.objects])
+    plain = FingerProblem.build(problem.internal, problem.segments, [], problem.centroids,
+                                problem.length, problem.components)
+    without = minimum_fingers(plain, time_limit=20.0, clearance=plan.clearance,
+                              corner=plan.corner_allowance)
+    assert len(plan.fingers) < len(without.picks)
     ids = [o.id for o in plan.objects]
     cents = {o.id: shapely.Polygon(o.vertices).centroid.coords[0] for o in plan.objects}
     rows = []
@@ -78,7 +83,7 @@ def test_notch_pins_hold_two_triangles_with_four_fingers():
             row[3 * b:3 * b + 3] = _row(cents[c.object], c.point, c.normal, plan.torque_length)
             rows.append(row)
     assert independently_immobilised(np.array(rows))
-    assert plan.slip_margin > 0
+    assert plan.slip_margin > plan.corner_allowance
 
 
 def test_slip_margin_shrinks_linearly_with_clearance():
@@ -102,4 +107,5 @@ def test_a_notch_pin_that_would_slip_is_not_used():
     tight = plan_object_set(s, options=PlanOptions(clearance=0.02))
     assert len(tight.fingers) < len(loose.fingers)
     assert any(f.notch is not None for f in tight.fingers)
-    assert loose.slip_margin > 0 and tight.slip_margin > 0
+    assert loose.slip_margin > loose.corner_allowance
+    assert tight.slip_margin > tight.corner_allowance

@@ -42,7 +42,9 @@ def test_cli_simulate_writes_the_result(tmp_path):
     from cli import EXIT_OK, main
 
     out = tmp_path / "o"
-    assert main(["2-triangles", "--out", str(out), "--quiet", "--simulate"]) == EXIT_OK
-    sim = json.loads((out / "plan.json").read_text())["simulation"]
+    assert main(["3-triangles", "--out", str(out), "--quiet", "--simulate"]) == EXIT_OK
+    doc = json.loads((out / "plan.json").read_text())
+    assert any(f["notch"] for f in doc["fingers"])  # a notch pin holds, physically too
+    sim = doc["simulation"]
     assert sim["held"] is True
     assert set(sim["runs"]) == {"frictionless", "pla"}

@@ -1,0 +1,48 @@
+"""Wall time of whole ``make-gripper`` runs, as a user starts them (a fresh process each).
+
+Issue #4's figure: the 20-triangle run stays under 3 s with the default budget.
+
+    python benchmarks/cli.py [--repeat N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: Issue #4's target, by set; the others are shown for scale.
+TARGETS = {"6-triangles": None, "20-triangles": 3.0, "20-squares": None}
+
+
+def _command() -> list[str]:
+    exe = shutil.which("make-gripper")
+    return [exe] if exe else [sys.executable, str(Path(__file__).parents[1] / "cli.py")]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    print(f"{'set':16s} {'best s':>7s} {'median s':>9s} {'target s':>9s}  verdict")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, target in TARGETS.items():
+            times = []
+            for _ in range(args.repeat):
+                t = time.perf_counter()
+                subprocess.run([*_command(), name, "--out", str(Path(tmp) / name), "--quiet"],
+                               check=True)
+                times.append(time.perf_counter() - t)
+            median = statistics.median(times)
+            verdict = "-" if target is None else "under" if median < target else "OVER"
+            shown = "-" if target is None else f"{target:.1f}"
+            print(f"{name:16s} {min(times):7.2f} {median:9.2f} {shown:>9s}  {verdict}")
+
+
+if __name__ == "__main__":
+    main()
