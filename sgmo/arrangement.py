@@ -35,7 +35,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .contacts import shared_length
 from .errors import InvalidPolygonError, SearchLimitError
 from .geometry import Polygon, Pose, clean_vertices
-from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL, Tolerances
+from .tolerance import ANGLE_TOL, Tolerances
 
 __all__ = [
     "EDGE_INTO_CONCAVITY",
@@ -148,27 +148,12 @@ def _concavities(outline: Polygon) -> Iterator[tuple[np.ndarray, float, float, f
         yield c, a1, a2, float(2 * np.pi - outline.interior_angles[k])
 
 
-def _period(part: Polygon) -> int:
-    """The smallest cyclic shift of the vertices that maps the part onto itself by a
-    rotation (equal edge lengths and angles): vertices ``k`` and ``k + period`` are alike,
-    so placements need try only the first ``period`` of them (a square: one, not four)."""
-    n = len(part)
-    lengths, angles = part.edge_lengths, part.interior_angles
-    scale = float(lengths.max())
-    for shift in range(1, n):
-        if n % shift == 0 and np.allclose(np.roll(lengths, shift), lengths,
-                                          atol=REL_DISTANCE_TOL * scale) and np.allclose(
-                np.roll(angles, shift), angles, atol=ANGLE_TOL):
-            return shift
-    return n
-
-
 def _vertex_frames(part: Polygon) -> Iterator[tuple[int, float, float, float]]:
     """``(vertex, angle of its outgoing edge, angle of its reversed incoming edge, interior
     angle)``; the part's interior runs counter-clockwise from the first to the second."""
     v = part.vertices
     n = len(v)
-    for k in range(_period(part)):
+    for k in range(part.symmetry_period):
         yield (k, _direction(v[(k + 1) % n] - v[k]), _direction(v[(k - 1) % n] - v[k]),
                float(part.interior_angles[k]))
 
@@ -227,7 +212,7 @@ def _edge_at(part: Polygon, c: np.ndarray, a1: float, a2: float) -> Iterator[Pos
     side is left of ray 1 and right of ray 2; a part's interior is left of its edges."""
     v = part.vertices
     n = len(v)
-    for k in range(_period(part)):
+    for k in range(part.symmetry_period):
         nxt = v[(k + 1) % n]
         yield _pose_mapping(v[k], _direction(nxt - v[k]), c, a1)
         yield _pose_mapping(nxt, _direction(v[k] - nxt), c, a2)
@@ -241,7 +226,7 @@ def _edge_to_edge(part: Polygon, outline: Polygon) -> Iterator[Pose]:
     for g in range(m):
         g0, g1 = ov[g], ov[(g + 1) % m]
         back = _direction(g0 - g1)
-        for k in range(_period(part)):
+        for k in range(part.symmetry_period):
             f0, f1 = pv[k], pv[(k + 1) % n]
             # edge f runs antiparallel to g: f0 lands toward g1, f1 toward g0
             yield _pose_mapping(f1, _direction(f0 - f1), g0, _direction(g1 - g0))

@@ -16,7 +16,7 @@ from shapely.geometry import LinearRing
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from .errors import InvalidPolygonError
-from .tolerance import ANGLE_TOL
+from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL
 
 __all__ = ["Polygon", "Pose", "clean_vertices", "cross2", "rotation"]
 
@@ -148,6 +148,21 @@ class Polygon:
     def reflex(self) -> np.ndarray:
         """``(n,)`` bool: the vertex is concave (interior angle above pi)."""
         return self.interior_angles > np.pi + ANGLE_TOL
+
+    @cached_property
+    def symmetry_period(self) -> int:
+        """The smallest cyclic shift of the vertices that maps the polygon onto itself by a
+        rotation (equal edge lengths and angles): vertices ``k`` and ``k + period`` are
+        alike, so placements need try only the first ``period`` (a square: one, not four)."""
+        n = len(self)
+        lengths, angles = self.edge_lengths, self.interior_angles
+        scale = float(lengths.max())
+        for shift in range(1, n):
+            if n % shift == 0 and np.allclose(np.roll(lengths, shift), lengths,
+                                              atol=REL_DISTANCE_TOL * scale) and np.allclose(
+                    np.roll(angles, shift), angles, atol=ANGLE_TOL):
+                return shift
+        return n
 
     @cached_property
     def area(self) -> float:
