@@ -39,7 +39,8 @@ def main() -> None:
         poses, t_arr = _timed(lambda parts=parts, s=s: arrange(parts, s.tol), 3)
         polys = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
         _, problem = finger_problem(polys, s.tol, opts)
-        sol, t_fing = _timed(lambda problem=problem: minimum_fingers(problem, time_limit=30.0))
+        sol, t_fing = _timed(lambda problem=problem: minimum_fingers(
+            problem, time_limit=30.0, clearance=opts.clearance, corner=opts.corner_allowance))
         a = problem.matrix(sol.picks)
         _, t_test = _timed(lambda a=a: check_immobility(a), 20)
         _, t_reg = _timed(lambda problem=problem, sol=sol: [
@@ -49,8 +50,6 @@ def main() -> None:
         print(f"{name:36s} {len(parts):3d} {len(sol.picks):7d} {sol.lower_bound:5d} "
               f"{'yes' if sol.proven else 'no':>6s} {1e3 * t_arr:10.1f} {1e3 * t_test:8.2f} "
               f"{t_fing:9.3f} {t_reg:9.3f} {t_play:7.3f}")
-
-
 
 
 def growth() -> None:

@@ -57,6 +57,11 @@ class Contact:
         Body indices; the normals point into ``b``.
     points : (k, 2) float, mm
     normals : (k, 2) float, unit, into ``b``
+    room : (2,) float, mm
+        How far ``a`` may slide relative to ``b`` along ``b``'s edge, forward (the edge's
+        direction) and back, before the contact is lost: to the edge's ends for a vertex
+        on an edge, until the overlap closes for two edges; ``inf`` for a vertex seated in
+        a reflex corner (it leaves the corner only by opening the contact).
     """
 
     type: str
@@ -64,6 +69,13 @@ class Contact:
     b: int
     points: np.ndarray
     normals: np.ndarray
+    room: tuple[float, float] = (np.inf, np.inf)
+
+    @property
+    def tangent(self) -> np.ndarray:
+        """Unit direction of ``b``'s edge, the forward sense of :attr:`room`."""
+        n = self.normals[0]
+        return np.array([n[1], -n[0]])
 
 
 def find_contacts(polygons: list[Polygon], tol: Tolerances) -> list[Contact]:
@@ -93,8 +105,9 @@ def find_contacts(polygons: list[Polygon], tol: Tolerances) -> list[Contact]:
 def _pair_contacts(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> list[Contact]:
     along = _collinear_overlaps(p, q, eps)
     out = [
-        Contact(EDGE_EDGE, i, j, pts, np.repeat(q.inward_normals[eq][None], 2, axis=0))
-        for (_, eq), pts in along.items()
+        Contact(EDGE_EDGE, i, j, pts, np.repeat(q.inward_normals[eq][None], 2, axis=0),
+                _overlap_room(p, ep, q, eq))
+        for (ep, eq), pts in along.items()
     ]
     out += _vertex_on_edges(p, q, i, j, eps, set(along))
     out += _vertex_on_edges(q, p, j, i, eps, {(eq, ep) for ep, eq in along})
@@ -108,6 +121,15 @@ def _collinear_overlaps(p: Polygon, q: Polygon, eps: float) -> dict[tuple[int, i
     dq = q.edge_vectors / q.edge_lengths[:, None]
     return {(int(ep), int(eq)): q.vertices[eq] + np.outer([lo[ep, eq], hi[ep, eq]], dq[eq])
             for ep, eq in zip(*np.nonzero(hi - lo > eps), strict=True)}
+
+
+def _overlap_room(p: Polygon, ep: int, q: Polygon, eq: int) -> tuple[float, float]:
+    """Slides of ``p``'s edge ``ep`` along ``q``'s edge ``eq`` (forward, back) that keep
+    the two overlapping: ``p``'s edge runs backward from ``t1`` to ``t0`` along ``eq``."""
+    u = q.edge_vectors[eq] / q.edge_lengths[eq]
+    t = (np.array(p.edge(ep)) - q.vertices[eq]) @ u
+    t0, t1 = float(t.min()), float(t.max())
+    return float(q.edge_lengths[eq]) - t0, t1
 
 
 def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
@@ -149,7 +171,8 @@ def _vertex_on_edges(
     for v, e in zip(*np.nonzero(hits), strict=True):
         if (v, e) in collinear or ((v - 1) % n, e) in collinear:
             continue
-        out.append(Contact(VERTEX_EDGE, i, j, p.vertices[[v]], q.inward_normals[[e]]))
+        out.append(Contact(VERTEX_EDGE, i, j, p.vertices[[v]], q.inward_normals[[e]],
+                           (float(q.edge_lengths[e] - t[v, e]), float(t[v, e]))))
     return out
 
 

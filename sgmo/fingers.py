@@ -19,12 +19,13 @@ import numpy as np
 from scipy.sparse import csr_matrix, vstack
 
 from .candidates import Notch, Segment
+from .contacts import Contact
 from .errors import InfeasibleError, SearchLimitError
 from .immobility import check_immobility, distinct_rows, matrix_rank
 from .lp import INFEASIBLE, OPTIMAL, LinearProgram, LPResult
 from .quality import slides
 from .tolerance import FINGER_BIG_M, LP_TOL, REGION_WEIGHT
-from .wrenches import finger_rows, wrenches
+from .wrenches import contact_rows, finger_rows, wrenches
 
 __all__ = [
     "FingerProblem",
@@ -68,6 +69,8 @@ class FingerProblem:
         The bodies' reference points.
     length : float, mm
         The torque scale of the rows.
+    contacts : list of Contact
+        The inter-object contacts that ``internal`` writes as rows.
     """
 
     internal: np.ndarray
@@ -78,13 +81,16 @@ class FingerProblem:
     components: list[list[int]]
     centroids: np.ndarray
     length: float
+    contacts: list[Contact]
 
     @classmethod
-    def build(cls, internal: np.ndarray, segments: list[Segment], notches: list[Notch],
+    def build(cls, contacts: list[Contact], segments: list[Segment], notches: list[Notch],
               centroids: np.ndarray, length: float, components: list[list[int]]
               ) -> FingerProblem:
-        """Rows of every candidate; ``centroids`` ``(N, 2)`` mm, ``length`` the torque scale."""
+        """Rows of the contacts and of every candidate; ``centroids`` ``(N, 2)`` mm,
+        ``length`` the torque scale."""
         n_cols = 3 * len(centroids)
+        internal = contact_rows(contacts, centroids, length)
         if segments:
             bodies = np.repeat([s.body for s in segments], 2)
             points = np.vstack([np.array([s.p0, s.p1]) for s in segments])
@@ -99,7 +105,7 @@ class FingerProblem:
             ends = np.concatenate([ends, ends[pairs[..., 0], pairs[..., 1]]])
             end_bodies = np.concatenate([end_bodies, end_bodies[pairs[..., 0], pairs[..., 1]]])
         return cls(internal, segments, notches, ends, end_bodies, components,
-                   np.asarray(centroids, dtype=float), length)
+                   np.asarray(centroids, dtype=float), length, contacts)
 
     @property
     def n_bodies(self) -> int:
@@ -134,29 +140,45 @@ class FingerProblem:
 
     def slip_margins(self, picks: tuple[tuple[int, float], ...], *, clearance: float
                      ) -> tuple[np.ndarray, np.ndarray]:
-        """How far each contact of the picks stays from the end of its edge when the
-        parts shift within the play that ``clearance`` leaves (grasp-math.md, "Play"):
-        the distance to the nearer end minus the largest slide of the part toward it
-        (:func:`sgmo.quality.slides`), mm, with the index of each contact's pick.
+        """How far every contact keeps its place when the parts shift within the play that
+        ``clearance`` leaves (grasp-math.md, "Play"), mm: for each pin contact, its
+        distance to the nearer end of its edge minus the largest slide of the part toward
+        that end; for each inter-object contact, its :attr:`Contact.room` either way minus
+        the largest slide of ``a`` along ``b`` that way (:func:`sgmo.quality.slides`).
+        Also the index of each margin's pick, ``-1`` for an inter-object contact.
 
-        A contact at or below 0 can slip off its edge's corner, a change of contact that
-        the first-order test cannot see; a notch pin, tangent to two edges near their
-        common corner, is the case that needs it.
+        A contact at or below 0 can slip off a corner, or two parts off each other, a
+        change of contact that the first-order test cannot see; a notch pin, tangent to
+        two edges near their common corner, and two parts touching along a short overlap,
+        are the cases that need it.
         """
-        touches = self.touches(picks)
-        if not touches:
-            return np.zeros(0), np.zeros(0, dtype=int)
-        queries, gaps = [], []
-        for _, seg, u in touches:
+        queries, rooms, owners = [], [], []
+        for i, seg, u in self.touches(picks):
             toward, gap = seg.to_end(u)
-            row = np.zeros(self.internal.shape[1])
             # the part's point at the contact moving away from ``toward`` brings the end in
-            row[3 * seg.body:3 * seg.body + 3] = wrenches(
-                seg.at(u)[1][None], -toward[None], self.centroids[seg.body], self.length)[0]
-            queries.append(row)
-            gaps.append(gap)
+            queries.append(self._along(seg.body, seg.at(u)[1], -toward))
+            rooms.append(gap)
+            owners.append(i)
+        for c in self.contacts:
+            if not np.isfinite(c.room).all():
+                continue
+            point = c.points.mean(axis=0)
+            forward = self._along(c.a, point, c.tangent) - self._along(c.b, point, c.tangent)
+            queries += [forward, -forward]
+            rooms += list(c.room)
+            owners += [-1, -1]
+        if not queries:
+            return np.zeros(0), np.zeros(0, dtype=int)
         slide = slides(self.internal, self.rows(picks), np.array(queries), clearance=clearance)
-        return np.array(gaps) - slide, np.array([t[0] for t in touches])
+        return np.array(rooms) - slide, np.array(owners)
+
+    def _along(self, body: int, point: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """The row whose product with a twist is the velocity of ``body``'s material
+        point at ``point`` along the unit ``direction``."""
+        row = np.zeros(self.internal.shape[1])
+        row[3 * body:3 * body + 3] = wrenches(point[None], direction[None],
+                                              self.centroids[body], self.length)[0]
+        return row
 
     def finger_floor(self, rows: int) -> int:
         """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
@@ -167,11 +189,13 @@ class FingerProblem:
 class FingerSolution:
     """Chosen fingers as ``(candidate index, u)``, whether the count is a proven minimum, and
     the best lower bound on the count for this arrangement and these candidates (less any
-    notch pin dropped for slipping)."""
+    notch pin dropped for slipping); with a clearance, also the picks' least slip margin
+    (mm, :meth:`FingerProblem.slip_margins`)."""
 
     picks: tuple[tuple[int, float], ...]
     proven: bool
     lower_bound: int
+    slip_margin: float | None = None
 
 
 def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
@@ -195,8 +219,8 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     regions (:func:`centre_fingers`) and must keep every contact more than ``corner`` (mm)
     from its edge's ends within the play (:meth:`FingerProblem.slip_margins`): a notch pin
     that can come closer is dropped from the candidates (a proof is then one over the
-    candidates left), and a choice whose centred pin on one edge can is cut off (which
-    ends the proof).
+    candidates left), and a choice in which another contact can (a pin on one edge, or
+    two parts on each other) is cut off (which ends the proof).
 
     Parameters
     ----------
@@ -244,8 +268,9 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
             bound = max(bound, math.ceil(res.bound - LP_TOL))
         chosen = model.chosen(res.x)
         picks, motions = _place(problem, chosen, rng, res.x)
+        slip = None
         if picks is not None and clearance is not None:
-            picks, notches, slips = _settle(problem, picks, clearance, corner)
+            picks, notches, slips, slip = _settle(problem, picks, clearance, corner)
             if notches:
                 model.forbid(notches)
                 continue
@@ -255,7 +280,7 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
                 continue
         if picks is not None:
             proven = exact and res.status == OPTIMAL and bound >= len(picks)
-            return FingerSolution(picks, proven, bound)
+            return FingerSolution(picks, proven, bound, slip)
         blocked = [model.block(motion) for motion in motions]
         if not any(mask is not None and not mask[chosen].any() for mask in blocked):
             model.cut(chosen)
@@ -421,17 +446,19 @@ class _MilpModel:
 
 
 def _settle(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float,
-            corner: float) -> tuple[tuple[tuple[int, float], ...], list[int], bool]:
+            corner: float) -> tuple[tuple[tuple[int, float], ...], list[int], bool, float]:
     """The picks with their sliding fingers centred (kept as they were if centring lost
     the grip), the notch pins among them with a contact that can come within ``corner``
-    of its edge's end, and whether a pin on one edge can."""
+    of its edge's end, whether another contact (a pin on one edge, or two parts'
+    contact) can, and the least margin."""
     centred = centre_fingers(problem, picks)
     if check_immobility(problem.matrix(centred)).immobilized:
         picks = centred
     margins, owner = problem.slip_margins(picks, clearance=clearance)
-    slipping = {picks[i][0] for i in owner[margins <= corner]}
-    notches = sorted(k for k in slipping if problem.is_notch(k))
-    return picks, notches, bool(slipping) and not notches
+    lost = owner[margins <= corner]
+    notches = sorted({picks[i][0] for i in lost[lost >= 0] if problem.is_notch(picks[i][0])})
+    least = float(margins.min()) if len(margins) else math.inf
+    return picks, notches, bool(len(lost)) and not notches, least
 
 
 def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:

@@ -32,7 +32,6 @@ from .plan import ContactRecord, FingerRecord, PinContact, PlacedObject, Plan, S
 from .quality import body_qualities, play
 from .search import ArrangementSearch, signature
 from .tolerance import Tolerances
-from .wrenches import contact_rows
 
 __all__ = ["Evaluation", "PlanOptions", "evaluate", "finger_problem", "plan_object_set"]
 
@@ -101,13 +100,12 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
     """Contacts of placed polygons and the finger problem they pose (rows, candidates)."""
     contacts = find_contacts(polygons, tol)
     centroids = np.array([p.centroid for p in polygons])
-    internal = contact_rows(contacts, centroids, tol.length)
     graph = contact_graph([str(k) for k in range(len(polygons))], contacts)
     components = [sorted(c) for c in nx.connected_components(graph)]
     segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
                             tol=tol)
     notches = notch_pins(segments, reach=options.reach, tol=tol)
-    return contacts, FingerProblem.build(internal, segments, notches, centroids, tol.length,
+    return contacts, FingerProblem.build(contacts, segments, notches, centroids, tol.length,
                                          components)
 
 
@@ -248,7 +246,8 @@ def _proved(best: Evaluation, options: PlanOptions) -> FingerSolution | None:
         return found
     if len(again.picks) <= len(found.picks):
         return again
-    return FingerSolution(found.picks, False, max(found.lower_bound, again.lower_bound))
+    return FingerSolution(found.picks, False, max(found.lower_bound, again.lower_bound),
+                          found.slip_margin)
 
 
 def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution | None,
@@ -264,7 +263,11 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
     quality = body_qualities(matrix)
     slack = play(problem.internal, problem.rows(picks), clearance=options.clearance,
                  length=tol.length)
-    margins, _ = problem.slip_margins(picks, clearance=options.clearance)
+    if solution is not None and picks is solution.picks and solution.slip_margin is not None:
+        slip = solution.slip_margin
+    else:
+        margins, _ = problem.slip_margins(picks, clearance=options.clearance)
+        slip = float(margins.min()) if len(margins) else math.inf
     lower = solution.lower_bound if solution is not None else \
         problem.finger_floor(counting_bound(problem.internal, list(range(len(ids)))))
     graph = contact_graph(ids, best.contacts)
@@ -289,7 +292,7 @@ def _assemble(object_set: ObjectSet, best: Evaluation, solution: FingerSolution 
         torque_length=tol.length,
         quality={pid: float(q) for pid, q in zip(ids, quality, strict=True)},
         play={pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)},
-        slip_margin=float(margins.min()) if len(margins) else math.inf,
+        slip_margin=slip,
         corner_allowance=options.corner_allowance,
         free_motion=motion,
         search=stats,

@@ -52,3 +52,20 @@ def test_contact_graph_has_types():
     g = contact_graph(["a", "b", "c"], _contacts([square(), square(x=10.0), square(x=40.0)]))
     assert g.number_of_edges() == 1
     assert g.edges[0, 1]["types"] == [EDGE_EDGE]
+
+
+def test_room_is_the_slide_that_keeps_each_contact():
+    """A's right edge (y 0..10) against B's left edge (y 7..17): sliding A down along B's
+    edge closes the 3 mm overlap after 3 mm, sliding it up after 17 mm."""
+    cs = _contacts([square(), square(x=10.0, y=7.0)])
+    (c,) = cs
+    assert c.type == EDGE_EDGE
+    forward, back = c.room
+    moved_down = c.tangent @ [0.0, -1.0] > 0  # b's edge runs down: forward is down
+    assert (forward, back) == pytest.approx((3.0, 17.0) if moved_down else (17.0, 3.0))
+
+
+def test_room_of_a_vertex_on_an_edge_reaches_the_edge_ends():
+    tri = polygon([[0, 3], [4, 3], [2, 0]]).moved(Pose(-1.0, 10.0))
+    (c,) = _contacts([square(), tri])
+    assert sorted(c.room) == pytest.approx([1.0, 9.0])

@@ -61,7 +61,7 @@ def test_notch_pins_save_a_finger_on_ten_squares():
     plan = plan_object_set(builtin_set("10-squares"))
     assert plan.notch_pins >= 1 and plan.proven_minimal
     _, problem, _ = problem_of([polygon(o.vertices) for o in plan.objects])
-    plain = FingerProblem.build(problem.internal, problem.segments, [], problem.centroids,
+    plain = FingerProblem.build(problem.contacts, problem.segments, [], problem.centroids,
                                 problem.length, problem.components)
     without = minimum_fingers(plain, time_limit=20.0, clearance=plan.clearance,
                               corner=plan.corner_allowance)
@@ -109,3 +109,17 @@ def test_a_notch_pin_that_would_slip_is_not_used():
     assert any(f.notch is not None for f in tight.fingers)
     assert loose.slip_margin > loose.corner_allowance
     assert tight.slip_margin > tight.corner_allowance
+
+
+def test_parts_on_a_short_overlap_must_not_slide_off_each_other():
+    """Two squares touching along 1.5 mm: with no clearance nothing moves, so each margin
+    is the contact's whole room; with clearance the parts' slide eats into it."""
+    polys = [square(40.0), square(40.0, x=40.0, y=38.5)]
+    _, problem, _ = problem_of(polys)
+    sol = minimum_fingers(problem, time_limit=10.0)
+    m0, owner = problem.slip_margins(sol.picks, clearance=0.0)
+    inter = owner == -1
+    assert inter.sum() == 2  # one edge-edge contact, either way
+    assert sorted(m0[inter]) == pytest.approx([1.5, 78.5])
+    m1, _ = problem.slip_margins(sol.picks, clearance=0.2)
+    assert np.all(m1[inter] < m0[inter])
