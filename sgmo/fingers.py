@@ -188,9 +188,8 @@ class FingerProblem:
 @dataclass(frozen=True)
 class FingerSolution:
     """Chosen fingers as ``(candidate index, u)``, whether the count is a proven minimum, and
-    the best lower bound on the count for this arrangement and these candidates (less any
-    notch pin dropped for slipping); with a clearance, also the picks' least slip margin
-    (mm, :meth:`FingerProblem.slip_margins`)."""
+    the best lower bound on the count for this arrangement and these candidates; with a
+    clearance, also the picks' least slip margin (mm, :meth:`FingerProblem.slip_margins`)."""
 
     picks: tuple[tuple[int, float], ...]
     proven: bool
@@ -216,11 +215,12 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
     With ``clearance``, every answer has its sliding fingers centred in their allowed
-    regions (:func:`centre_fingers`) and must keep every contact more than ``corner`` (mm)
-    from its edge's ends within the play (:meth:`FingerProblem.slip_margins`): a notch pin
-    that can come closer is dropped from the candidates (a proof is then one over the
-    candidates left), and a choice in which another contact can (a pin on one edge, or
-    two parts on each other) is cut off (which ends the proof).
+    regions (:func:`centre_fingers`) and must keep every contact (pins and the parts' own)
+    more than ``corner`` (mm) from its edge's ends within the play
+    (:meth:`FingerProblem.slip_margins`). A choice that does not is cut off, or, when one
+    of its notch pins slips, that notch is dropped from the candidates. The MILP's bound
+    from before any such cut still holds for every choice, so an answer that meets it is
+    still proven minimal.
 
     Parameters
     ----------
@@ -247,15 +247,18 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
         raise InfeasibleError("no pin fits on any free edge")
     deadline = time.monotonic() + time_limit
     rng = np.random.default_rng(seed)
-    model = _MilpModel(problem)
-    if at_most is not None:
-        model.cap(at_most)
+    model = _MilpModel(problem, at_most)
     # Motion cuts hold for every placement, so the MILP's bound stays a proof; a no-good
     # cut (a choice whose placements all failed) may drop a choice that other positions
     # would make work, and ends the proof.
     bound, exact = model.floor, True
+    may_drop, dropped = True, False
     for _ in range(_MAX_CUTS):
         res = model.solve(max(deadline - time.monotonic(), _MIN_SOLVE_S))
+        if res.status == INFEASIBLE and dropped:
+            # dropping notch pins was too hasty: look again, cutting choices one by one
+            model, may_drop, dropped = _MilpModel(problem, at_most), False, False
+            continue
         if res.status == INFEASIBLE:
             if not exact:
                 raise SearchLimitError("no placement found for the finger choices left")
@@ -270,17 +273,20 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
         picks, motions = _place(problem, chosen, rng, res.x)
         slip = None
         if picks is not None and clearance is not None:
-            picks, notches, slips, slip = _settle(problem, picks, clearance, corner)
-            if notches:
-                model.forbid(notches)
-                continue
-            if slips:
-                model.cut(chosen)
+            picks, slip, notches = _settle(problem, picks, clearance, corner)
+            if slip <= corner:
                 exact = False
+                # first drop a notch pin that slips, though other fingers might hold it
+                # better: one cut instead of one for each choice it is in
+                if notches and may_drop:
+                    model.forbid(notches)
+                    dropped = True
+                else:
+                    model.cut(chosen)
                 continue
         if picks is not None:
-            proven = exact and res.status == OPTIMAL and bound >= len(picks)
-            return FingerSolution(picks, proven, bound, slip)
+            # the bound came from exact solves only: it holds for every choice
+            return FingerSolution(picks, bound >= len(picks), bound, slip)
         blocked = [model.block(motion) for motion in motions]
         if not any(mask is not None and not mask[chosen].any() for mask in blocked):
             model.cut(chosen)
@@ -305,7 +311,7 @@ class _MilpModel:
     it does, so the added rows cut off no true answer. Minimise ``sum y1 + y2``.
     """
 
-    def __init__(self, problem: FingerProblem):
+    def __init__(self, problem: FingerProblem, at_most: int | None = None):
         self.problem = problem
         m, k = len(problem.internal), len(problem.ends)
         self.m, self.k = m, k
@@ -329,6 +335,8 @@ class _MilpModel:
         self.lp = LinearProgram(rows, np.concatenate([b[1] for b in blocks]),
                                 np.concatenate([b[2] for b in blocks]), lb, ub,
                                 integer=integer)
+        if at_most is not None:
+            self.cap(at_most)
 
     def solve(self, time_limit: float) -> LPResult:
         return self.lp.minimize(self.cost, time_limit=time_limit)
@@ -446,19 +454,17 @@ class _MilpModel:
 
 
 def _settle(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float,
-            corner: float) -> tuple[tuple[tuple[int, float], ...], list[int], bool, float]:
+            corner: float) -> tuple[tuple[tuple[int, float], ...], float, list[int]]:
     """The picks with their sliding fingers centred (kept as they were if centring lost
-    the grip), the notch pins among them with a contact that can come within ``corner``
-    of its edge's end, whether another contact (a pin on one edge, or two parts'
-    contact) can, and the least margin."""
+    the grip), their least slip margin (mm), and the notch pins among them with a contact
+    within ``corner`` of its edge's end."""
     centred = centre_fingers(problem, picks)
     if check_immobility(problem.matrix(centred)).immobilized:
         picks = centred
     margins, owner = problem.slip_margins(picks, clearance=clearance)
-    lost = owner[margins <= corner]
-    notches = sorted({picks[i][0] for i in lost[lost >= 0] if problem.is_notch(picks[i][0])})
-    least = float(margins.min()) if len(margins) else math.inf
-    return picks, notches, bool(len(lost)) and not notches, least
+    lost = owner[(margins <= corner) & (owner >= 0)]
+    notches = sorted({picks[i][0] for i in lost if problem.is_notch(picks[i][0])})
+    return picks, float(margins.min()) if len(margins) else math.inf, notches
 
 
 def _own_rows(internal: np.ndarray, body: int) -> np.ndarray:

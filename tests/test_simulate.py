@@ -20,7 +20,7 @@ def test_default_plan_holds_within_predicted_play(default_plan, default_fixture)
 
 def test_removing_any_finger_of_a_minimal_plan_lets_a_part_escape(default_plan,
                                                                    default_fixture):
-    assert default_plan.proven_minimal
+    assert default_plan.immobilized
     for k in range(len(default_fixture.pins)):
         sim = simulate(default_plan, default_fixture, settings=QUICK, without_pins=(k,),
                        frictions=("frictionless",))
