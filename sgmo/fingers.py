@@ -39,6 +39,11 @@ __all__ = [
 #: A MILP answer that fails the exact test is cut off and re-solved at most this often.
 _MAX_CUTS = 25
 
+#: With ``at_most`` (a search asking to beat its best), give up after this many choices
+#: that let a contact slip: each costs a MILP solve, a centring and the slip LPs, and a
+#: search does better to score the next arrangement.
+_MAX_SLIP_CUTS = 4
+
 #: Each MILP solve gets at least this long, even past the caller's deadline.
 _MIN_SOLVE_S = 0.05
 
@@ -252,7 +257,7 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     # cut (a choice whose placements all failed) may drop a choice that other positions
     # would make work, and ends the proof.
     bound, exact = model.floor, True
-    may_drop, dropped = True, False
+    may_drop, dropped, slips = True, False, 0
     for _ in range(_MAX_CUTS):
         res = model.solve(max(deadline - time.monotonic(), _MIN_SOLVE_S))
         if res.status == INFEASIBLE and dropped:
@@ -275,7 +280,10 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
         if picks is not None and clearance is not None:
             picks, slip, notches = _settle(problem, picks, clearance, corner)
             if slip <= corner:
-                exact = False
+                exact, slips = False, slips + 1
+                if at_most is not None and slips > _MAX_SLIP_CUTS:
+                    raise SearchLimitError(f"{slips} choices of at most {at_most} fingers "
+                                           "each let a contact slip")
                 # first drop a notch pin that slips, though other fingers might hold it
                 # better: one cut instead of one for each choice it is in
                 if notches and may_drop:

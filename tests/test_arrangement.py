@@ -6,8 +6,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sgmo.arrangement import arrange
-from sgmo.contacts import contact_graph, find_contacts
+from sgmo.arrangement import TIP_OVERLAP, TIP_TO_TIP, arrange, placements
+from sgmo.contacts import contact_graph, find_contacts, shared_length
 from sgmo.geometry import rotation
 from sgmo.objectset import ObjectSet
 from sgmo.planner import PlanOptions, evaluate, plan_object_set
@@ -78,6 +78,38 @@ def object_sets(draw):
 def test_random_sets_arrange_cleanly(object_set):
     _check_arrangement(object_set, arrange([p.polygon for p in object_set.parts],
                                            object_set.tol))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(object_sets())
+def test_every_move_places_without_overlap_and_touching(object_set):
+    """Every placement of every move (the tip-to-tip ones too), not only those the greedy
+    recipe takes, touches along an edge and overlaps nothing."""
+    parts = [p.polygon for p in object_set.parts]
+    tol = object_set.tol
+    for cand in placements(parts[1], [parts[0]], tol, every_move=True):
+        assert cand.polygon.shape.intersection(parts[0].shape).area <= tol.area
+        assert shared_length(cand.polygon, parts[0], tol) > tol.distance
+        assert cand.polygon.area == pytest.approx(parts[1].area)
+
+
+def test_tip_to_tip_overlaps_a_tenth_of_the_edge():
+    s = builtin_set("2-triangles")
+    parts = [p.polygon for p in s.parts]
+    tips = [c for c in placements(parts[1], [parts[0]], s.tol, every_move=True)
+            if c.move == TIP_TO_TIP]
+    assert tips
+    side = float(parts[0].edge_lengths[0])
+    for c in tips:
+        assert shared_length(c.polygon, parts[0], s.tol) == pytest.approx(TIP_OVERLAP * side)
+
+
+def test_two_triangles_tip_to_tip_need_four_pins():
+    """The hourglass: two pins in its waist's notches, one at each end; the reference
+    code's own arrangement needs 5."""
+    plan = plan_object_set(builtin_set("2-triangles"))
+    assert len(plan.fingers) == 4 and plan.proven_minimal and plan.notch_pins == 2
+    assert plan.slip_margin > plan.corner_allowance
 
 
 def _fingerprint(plan):
