@@ -194,12 +194,15 @@ class FingerProblem:
 class FingerSolution:
     """Chosen fingers as ``(candidate index, u)``, whether the count is a proven minimum, and
     the best lower bound on the count for this arrangement and these candidates; with a
-    clearance, also the picks' least slip margin (mm, :meth:`FingerProblem.slip_margins`)."""
+    clearance, also the picks' least slip margin (mm, :meth:`FingerProblem.slip_margins`).
+    ``bound_is_optimum``: the bound is the first-order optimum itself, which no longer
+    solve can raise (the answer has more fingers only because fewer let a contact slip)."""
 
     picks: tuple[tuple[int, float], ...]
     proven: bool
     lower_bound: int
     slip_margin: float | None = None
+    bound_is_optimum: bool = False
 
 
 def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
@@ -256,7 +259,7 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     # Motion cuts hold for every placement, so the MILP's bound stays a proof; a no-good
     # cut (a choice whose placements all failed) may drop a choice that other positions
     # would make work, and ends the proof.
-    bound, exact = model.floor, True
+    bound, exact, optimum = model.floor, True, False
     may_drop, dropped, slips = True, False, 0
     for _ in range(_MAX_CUTS):
         res = model.solve(max(deadline - time.monotonic(), _MIN_SOLVE_S))
@@ -274,6 +277,7 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
             raise SearchLimitError("the finger MILP found no answer within its time")
         if exact:
             bound = max(bound, math.ceil(res.bound - LP_TOL))
+            optimum = res.status == OPTIMAL
         chosen = model.chosen(res.x)
         picks, motions = _place(problem, chosen, rng, res.x)
         slip = None
@@ -294,7 +298,7 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
                 continue
         if picks is not None:
             # the bound came from exact solves only: it holds for every choice
-            return FingerSolution(picks, bound >= len(picks), bound, slip)
+            return FingerSolution(picks, bound >= len(picks), bound, slip, optimum)
         blocked = [model.block(motion) for motion in motions]
         if not any(mask is not None and not mask[chosen].any() for mask in blocked):
             model.cut(chosen)

@@ -236,7 +236,7 @@ def _proved(best: Evaluation, options: PlanOptions) -> FingerSolution | None:
     """The best arrangement's fingers, proven minimal if :attr:`PlanOptions.proof_time`
     allows; a longer solve never replaces them with more fingers."""
     found = best.solution
-    if found is None or found.proven:
+    if found is None or found.proven or found.bound_is_optimum:
         return found
     try:
         again = minimum_fingers(best.problem, time_limit=options.proof_time, seed=options.seed,
