@@ -226,9 +226,10 @@ def minimum_fingers(problem: FingerProblem, *, time_limit: float, seed: int = 0,
     regions (:func:`centre_fingers`) and must keep every contact (pins and the parts' own)
     more than ``corner`` (mm) from its edge's ends within the play
     (:meth:`FingerProblem.slip_margins`). A choice that does not is cut off, or, when one
-    of its notch pins slips, that notch is dropped from the candidates. The MILP's bound
-    from before any such cut still holds for every choice, so an answer that meets it is
-    still proven minimal.
+    of its notch pins slips, that notch is dropped from the candidates (and if the drops
+    leave no answer, the MILP starts again and cuts choices one by one: a notch that slips
+    beside some fingers may hold beside others). The MILP's bound from before any such cut
+    still holds for every choice, so an answer that meets it is still proven minimal.
 
     Parameters
     ----------
