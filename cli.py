@@ -264,8 +264,8 @@ def _replace(staging: Path, out: Path) -> None:
 
 def _slip(plan) -> str:
     if plan.slip_margin > plan.corner_allowance:
-        return f"every pin stays {plan.slip_margin:.2f} mm or more inside its edge"
-    return (f"A PIN CAN REACH ITS EDGE'S ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
+        return f"every contact keeps {plan.slip_margin:.2f} mm or more from its corner"
+    return (f"A CONTACT CAN REACH A ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
             f"mm from it; search longer, --budget)")
 
 
