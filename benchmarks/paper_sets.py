@@ -3,8 +3,8 @@
 Prints one row per built-in paper set: our fingers, the lower bound for our arrangement,
 whether the count is proven minimal, the exact minimum for the reference code's own
 arrangement (point fingers, from issue #4), how many pins sit in notches, the least slip
-margin (how close any contact, pin or part on part, can come to a corner within the play), time and
-footprint.
+margin (how close any contact, pin or part on part, can come to a corner within the
+play), time and footprint.
 
     python benchmarks/paper_sets.py [--budget S] [--seed N]
 """
