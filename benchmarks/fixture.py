@@ -33,7 +33,8 @@ def _grid_plan(rows: int = 4, cols: int = 5, pins: int = 50) -> Plan:
                 finger_radius=2.5, clearance=0.2, immobilized=False, proven_minimal=False,
                 lower_bound=0, paper_fingers=0, paper_immobilized=False, rank=0,
                 dof=3 * len(objects), margin=0.0,
-                torque_length=42.4, quality={}, play={}, free_motion=None,
+                torque_length=42.4, quality={}, play={}, slip_margin=float("inf"),
+                corner_allowance=0.4, free_motion=None,
                 search=SearchStats(0, 0, 0.0, 0.0, True, "-"), plan_s=0.0)
 
 

@@ -171,3 +171,15 @@ def _extrusion_by_layer(gcode: str) -> dict[float, int]:
             if "E" in words and "X" in words and float(words["E"]) > 0:
                 layers[z] = layers.get(z, 0) + 1
     return layers
+
+
+def test_fixture_benchmark_plan_still_builds():
+    """benchmarks/fixture.py makes its Plan by hand: it must keep up with the dataclass."""
+    import importlib.util
+
+    path = Path(__file__).parents[1] / "benchmarks" / "fixture.py"
+    spec = importlib.util.spec_from_file_location("fixture_benchmark", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    plan = module._grid_plan(rows=1, cols=2, pins=4)
+    assert len(plan.fingers) == 4 and len(plan.objects) == 2
