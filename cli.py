@@ -298,7 +298,8 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
            "motions; check it with --simulate, or search longer (--budget)"]
           if plan.clearance > 0 and math.isfinite(play) and play > _LOOSE * plan.clearance
           else []),
-        f"search        {plan.search.evaluated} arrangements scored in "
+        f"search        {plan.search.evaluated} "
+        f"arrangement{'' if plan.search.evaluated == 1 else 's'} scored in "
         f"{plan.search.used_s:.2f} s; best: {plan.search.best}",
         *([] if simulation is None else [_simulation_line(simulation)]),
         "timings       " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in timings.items()),
