@@ -25,7 +25,7 @@ from .immobility import check_immobility, distinct_rows, matrix_rank
 from .lp import INFEASIBLE, OPTIMAL, LinearProgram, LPResult
 from .quality import slides
 from .tolerance import FINGER_BIG_M, LP_TOL, REGION_WEIGHT
-from .wrenches import contact_rows, finger_rows, wrenches
+from .wrenches import contact_rows, finger_rows
 
 __all__ = [
     "FingerProblem",
@@ -157,33 +157,39 @@ class FingerProblem:
         two edges near their common corner, and two parts touching along a short overlap,
         are the cases that need it.
         """
-        queries, rooms, owners = [], [], []
+        # pins: the part's point at the contact moving away from ``toward`` brings the end in
+        bodies, points, directions, rooms, owners = [], [], [], [], []
         for i, seg, u in self.touches(picks):
             toward, gap = seg.to_end(u)
-            # the part's point at the contact moving away from ``toward`` brings the end in
-            queries.append(self._along(seg.body, seg.at(u)[1], -toward))
+            bodies.append(seg.body)
+            points.append(seg.at(u)[1])
+            directions.append(-toward)
             rooms.append(gap)
             owners.append(i)
-        for c in self.contacts:
-            if not np.isfinite(c.room).all():
-                continue
-            point = c.points.mean(axis=0)
-            forward = self._along(c.a, point, c.tangent) - self._along(c.b, point, c.tangent)
-            queries += [forward, -forward]
+        # parts: a's point relative to b's, along b's edge, forward and back
+        sliding = [c for c in self.contacts if np.isfinite(c.room).all()]
+        for c in sliding:
             rooms += list(c.room)
             owners += [-1, -1]
-        if not queries:
+        if not rooms:
             return np.zeros(0), np.zeros(0, dtype=int)
-        slide = slides(self.internal, self.rows(picks), np.array(queries), clearance=clearance)
+        queries = [self._velocities(bodies, points, directions)]
+        if sliding:
+            mid = [c.points.mean(axis=0) for c in sliding]
+            along = [c.tangent for c in sliding]
+            forward = (self._velocities([c.a for c in sliding], mid, along)
+                       - self._velocities([c.b for c in sliding], mid, along))
+            queries.append(np.stack([forward, -forward], axis=1).reshape(-1, forward.shape[1]))
+        slide = slides(self.internal, self.rows(picks), np.vstack(queries), clearance=clearance)
         return np.array(rooms) - slide, np.array(owners)
 
-    def _along(self, body: int, point: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        """The row whose product with a twist is the velocity of ``body``'s material
-        point at ``point`` along the unit ``direction``."""
-        row = np.zeros(self.internal.shape[1])
-        row[3 * body:3 * body + 3] = wrenches(point[None], direction[None],
-                                              self.centroids[body], self.length)[0]
-        return row
+    def _velocities(self, bodies: list[int], points: list, directions: list) -> np.ndarray:
+        """Rows whose product with a twist is the velocity of each body's material point
+        at ``points`` along the unit ``directions``: the finger rows of those points."""
+        if not bodies:
+            return np.zeros((0, self.internal.shape[1]))
+        return finger_rows(np.asarray(bodies), np.asarray(points), np.asarray(directions),
+                           self.centroids, self.length)
 
     def finger_floor(self, rows: int) -> int:
         """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""

@@ -146,9 +146,10 @@ class Plan:
     ``immobilized`` comes only from :func:`sgmo.immobility.check_immobility` on the final
     contacts and fingers. ``quality`` maps ids to the inscribed-ball radius (torque divided
     by ``torque_length``); ``play`` maps ids to (translation mm, rotation rad) under
-    ``clearance``; ``slip_margin`` (mm) is the least distance that any pin contact keeps
-    from its edge's end when the parts shift within that play; the planner keeps it above
-    ``corner_allowance`` (mm, the printed corners' rounding), or says it failed to.
+    ``clearance``; ``slip_margin`` (mm) is the least distance that any contact (a pin's,
+    or two parts') keeps from losing its place when the parts shift within that play; the
+    planner keeps it above ``corner_allowance`` (mm, the printed corners' rounding), or
+    says it failed to.
     ``free_motion`` maps ids to a unit twist ``(vx, vy, w * L)`` when the set
     is not immobilised.
     """
