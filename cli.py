@@ -1,8 +1,9 @@
 """make-gripper: plan, prove and print a static-finger gripper for a set of flat parts.
 
-Exit codes: 0 an immobilised plan and all files written; 3 the best plan found is not
-immobilised (files still written, the summary says why); 2 bad input or usage; 1 a solver
-or geometry failure inside the tool.
+Exit codes: 0 a held plan (immobilised by the whole-set LP, every contact in its place
+within the play) and all files written; 3 the best plan found is not held (files still
+written, the summary and plan.json say why); 2 bad input or an option the plate cannot meet
+(one line, nothing on disk touched); 1 a real fault inside the tool.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import json
 import math
 import multiprocessing
 import os
+import pickle
 import shutil
 import sys
 import tempfile
@@ -26,6 +28,7 @@ from sgmo.errors import InputError, SgmoError
 from sgmo.objectset import ObjectSet, Part, load_object_set
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
+from sgmo.tolerance import DEFAULT_FIT_MM
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED = 0, 1, 2, 3
 
@@ -64,37 +67,62 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 < value < 1_000_000:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number from 1 up")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="make-gripper",
         description="Lay flat parts together, find the fewest static pins that hold them "
                     "all (proved by an exact whole-set LP), and write printable STL/3MF "
                     "files and a plan report.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        epilog="Exit codes: 0 held; 3 not held (files written, the reason named); 2 bad "
+               "input or an option the plate cannot meet (nothing written); 1 an internal "
+               "fault.")
     p.add_argument("input", nargs="?", default=DEFAULT_SET,
                    help="object-set JSON file, or the name of a built-in set (--list-sets)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default: out/<set name>/)")
     p.add_argument("--list-sets", action="store_true", help="print the built-in sets and exit")
-    p.add_argument("--height", type=_positive, default=None,
+    p.add_argument("--height", type=_positive, default=None, metavar="MM",
                    help="part height in mm for every part (default: from the input, 10 mm)")
-    p.add_argument("--pin-diameter", type=_positive, default=5.0, help="pin diameter, mm")
-    p.add_argument("--clearance", type=_non_negative, default=0.2,
-                   help="gap between a printed pin and its part, mm")
-    p.add_argument("--plate-thickness", type=_positive, default=4.0, help="plate thickness, mm")
-    p.add_argument("--margin", type=_positive, default=6.0, help="plate border, mm")
+    p.add_argument("--pin-diameter", type=_positive, default=5.0, metavar="MM",
+                   help="pin diameter in mm (default: 5)")
+    p.add_argument("--clearance", type=_non_negative, default=0.2, metavar="MM",
+                   help="gap between a printed pin and its part in mm (default: 0.2)")
+    p.add_argument("--fit-tolerance", type=_positive, default=DEFAULT_FIT_MM, metavar="MM",
+                   help="outlines this close touch, in mm; the gap they leave stays in the "
+                        f"play (default: {DEFAULT_FIT_MM:g})")
+    p.add_argument("--plate-thickness", type=_positive, default=4.0, metavar="MM",
+                   help="plate thickness in mm (default: 4)")
+    p.add_argument("--margin", type=_positive, default=6.0, metavar="MM",
+                   help="plate border in mm (default: 6)")
     p.add_argument("--mount", choices=["iso9409-50"], default=None,
                    help="add a robot flange bolt pattern at the plate centre")
     p.add_argument("--bed", type=_bed, default=(250.0, 210.0), metavar="WxH",
-                   help="printer bed, mm; a plate that does not fit is refused")
+                   help="printer bed in mm; a plate that does not fit is refused "
+                        "(default: 250x210)")
     p.add_argument("--no-engrave", action="store_true",
                    help="do not engrave part outlines and ids into the plate")
     p.add_argument("--simulate", action="store_true",
                    help="check the printed gripper in MuJoCo (pip install '.[sim]'): shake "
                         "the parts and move the plate, frictionless and with PLA friction")
-    p.add_argument("--budget", type=_positive, default=PlanOptions().budget,
-                   help="seconds for the arrangement search")
-    p.add_argument("--seed", type=int, default=0, help="seed of the arrangement search")
+    p.add_argument("--budget", type=_count, default=PlanOptions().budget, metavar="N",
+                   help="work of the arrangement search, in parts laid: an arrangement of "
+                        "k parts costs k; counted, not timed, so the plan is the same on "
+                        f"any machine (default: {PlanOptions().budget})")
+    p.add_argument("--time-cap", type=_positive, default=PlanOptions().time_cap, metavar="S",
+                   help="safety stop in seconds: planning still running then ends, and "
+                        f"plan.json says so (default: {PlanOptions().time_cap:g})")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the arrangement search (default: 0)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p
 
@@ -131,7 +159,8 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
 
     progress = _progress(not args.quiet and sys.stderr.isatty())
     options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
-                          budget=args.budget, seed=args.seed)
+                          fit=args.fit_tolerance, budget=args.budget, time_cap=args.time_cap,
+                          seed=args.seed)
     with _report_worker() as worker:
         plan = plan_object_set(objects, options=options, progress=progress)
         if progress is not None:
@@ -152,7 +181,7 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
             doc = _write_files(staging, plan, fixture, simulation, args, timings, worker)
     say(_summary(plan, doc["timings"], out, doc.get("simulation")))
     held = simulation is None or simulation.held
-    return EXIT_OK if plan.immobilized and held else EXIT_NOT_IMMOBILIZED
+    return EXIT_OK if plan.held and held else EXIT_NOT_IMMOBILIZED
 
 
 @contextlib.contextmanager
@@ -176,10 +205,14 @@ def _import_report() -> None:
     import fixtures.report  # noqa: F401
 
 
-def _draw_report(plan, fixture, info: dict, *, svg: Path, pdf: Path) -> None:
-    """The report, importing matplotlib only where it is drawn (the worker, if any)."""
+def _draw_report(payload: bytes, *, svg: Path, pdf: Path) -> None:
+    """The report, importing matplotlib only where it is drawn (the worker, if any).
+    ``payload`` is the pickled ``(plan, fixture, info)``: pickled by the caller, at once,
+    because the pool's feeder thread would otherwise pickle the meshes while the main
+    thread writes them (trimesh fills caches as it exports: "dictionary changed size")."""
     from fixtures.report import RunInfo, write_report
 
+    plan, fixture, info = pickle.loads(payload)
     write_report(plan, fixture, RunInfo(**info), svg=svg, pdf=pdf)
 
 
@@ -208,7 +241,8 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
             "timings": {"plan": timings["plan_s"], "fixture (solids)": timings["fixture_s"]},
             "simulation": None if simulation is None else simulation.to_dict()}
     t0 = time.monotonic()
-    report = _run_on(worker, _draw_report, plan, fixture, info, svg=staging / "report.svg",
+    payload = pickle.dumps((plan, fixture, info))
+    report = _run_on(worker, _draw_report, payload, svg=staging / "report.svg",
                      pdf=staging / "report.pdf")
     t1 = time.monotonic()
     write_stl(fixture.plate, staging / "plate.stl")
@@ -263,44 +297,62 @@ def _replace(staging: Path, out: Path) -> None:
 
 
 def _slip(plan) -> str:
+    if math.isnan(plan.slip_margin):
+        return "slip margins not computed"
     if plan.slip_margin > plan.corner_allowance:
         return f"every contact keeps {plan.slip_margin:.2f} mm or more from its corner"
     return (f"A CONTACT CAN REACH A ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
-            f"mm from it; search longer, --budget)")
+            f"mm from it)")
+
+
+def _paper(plan) -> str:
+    if plan.paper_fingers is None:
+        return "paper's Algorithm 3: not computed"
+    verdict = {True: "held", False: "leaves the set free", None: "verdict not computed"}
+    return f"paper's Algorithm 3: {plan.paper_fingers}, {verdict[plan.paper_immobilized]}"
+
+
+def _verdict(plan) -> str:
+    if plan.held:
+        return (f"held          yes (whole-set LP: rank {plan.rank}/{plan.dof}, "
+                f"margin {plan.margin:.3g}; every contact keeps its place)")
+    if not plan.immobilized:
+        # the free motion is scaled to a largest entry of 1: name the parts that move
+        moving = [k for k, v in (plan.free_motion or {}).items()
+                  if max(map(abs, v)) > _MOVING]
+        return (f"held          NO: the whole-set LP finds a free motion of "
+                f"{', '.join(moving) or 'the set'} ({plan.reason}; see report.pdf)")
+    return f"held          NO: {plan.reason}"
 
 
 def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None) -> str:
     n = len(plan.objects)
     play = plan.max_play
+    s = plan.search
     lines = [
         f"set           {plan.name}: {n} parts",
         f"fingers       {len(plan.fingers)} ({plan.notch_pins} in notches; "
         f"lower bound {plan.lower_bound}, "
         f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
-        f"paper's Algorithm 3: {plan.paper_fingers}, "
-        f"{'held' if plan.paper_immobilized else 'leaves the set free'})",
-    ]
-    if plan.immobilized:
-        lines.append(f"immobilised   yes (whole-set LP: rank {plan.rank}/{plan.dof}, "
-                     f"margin {plan.margin:.3g})")
-    else:
-        # the free motion is scaled to a largest entry of 1: name the parts that move
-        moving = [k for k, v in (plan.free_motion or {}).items()
-                  if max(map(abs, v)) > _MOVING]
-        lines.append(f"immobilised   NO: the whole-set LP finds a free motion of "
-                     f"{', '.join(moving) or 'the set'} (see report.pdf)")
-    lines += [
+        f"{_paper(plan)})",
+        _verdict(plan),
+        *([f"reinforced    {plan.reinforced} pins added so that every contact keeps its "
+           "place"] if plan.reinforced else []),
         f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
         f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance; "
         f"{_slip(plan)}"
-        if math.isfinite(play) else "play          unbounded: the parts are not held",
+        if math.isfinite(play) else "play          unbounded or not computed",
         *(["note          a loose grasp: first-order held, but small gaps allow large "
            "motions; check it with --simulate, or search longer (--budget)"]
           if plan.clearance > 0 and math.isfinite(play) and play > _LOOSE * plan.clearance
           else []),
-        f"search        {plan.search.evaluated} "
-        f"arrangement{'' if plan.search.evaluated == 1 else 's'} scored in "
-        f"{plan.search.used_s:.2f} s; best: {plan.search.best}",
+        f"fit           contacts within {plan.fit_tolerance:g} mm; the largest gap closed "
+        f"is {plan.largest_gap:.4f} mm (kept in the play)",
+        f"search        {s.evaluated} arrangement{'' if s.evaluated == 1 else 's'} scored, "
+        f"{s.spent} of {s.budget} parts laid, {s.used_s:.2f} s; best: {s.best}"
+        + ("; STOPPED BY THE SAFETY TIME CAP (--time-cap)" if s.time_capped else ""),
+        *([f"not computed  {', '.join(plan.not_computed)} (the solver failed every way)"]
+          if plan.not_computed else []),
         *([] if simulation is None else [_simulation_line(simulation)]),
         "timings       " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in timings.items()),
         f"files         {out}/ (plan.json, plate.stl, objects/*.stl, gripper.3mf, report.svg, "

@@ -35,7 +35,7 @@ def _grid_plan(rows: int = 4, cols: int = 5, pins: int = 50) -> Plan:
                 dof=3 * len(objects), margin=0.0,
                 torque_length=42.4, quality={}, play={}, slip_margin=float("inf"),
                 corner_allowance=0.4, free_motion=None,
-                search=SearchStats(0, 0, 0.0, 0.0, True, "-"), plan_s=0.0)
+                search=SearchStats(0, 0, 0, 0, 0.0, True, "-"), plan_s=0.0)
 
 
 def main() -> None:

@@ -8,8 +8,9 @@ from __future__ import annotations
 import time
 
 from sgmo.arrangement import arrange
-from sgmo.fingers import allowed_interval, minimum_fingers
+from sgmo.fingers import minimum_fingers
 from sgmo.immobility import check_immobility
+from sgmo.placing import allowed_interval
 from sgmo.planner import PlanOptions, finger_problem, plan_object_set
 from sgmo.quality import play
 from sgmo.sets import builtin_set
@@ -40,7 +41,7 @@ def main() -> None:
         polys = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
         _, problem = finger_problem(polys, s.tol, opts)
         sol, t_fing = _timed(lambda problem=problem: minimum_fingers(
-            problem, time_limit=30.0, clearance=opts.clearance, corner=opts.corner_allowance))
+            problem, nodes=opts.proof_nodes, clearance=opts.clearance, corner=opts.corner_allowance))
         a = problem.matrix(sol.picks)
         _, t_test = _timed(lambda a=a: check_immobility(a), 20)
         _, t_reg = _timed(lambda problem=problem, sol=sol: [

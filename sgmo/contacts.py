@@ -26,7 +26,7 @@ import networkx as nx
 import numpy as np
 
 from .geometry import Polygon, cross2
-from .tolerance import ANGLE_TOL, Tolerances
+from .tolerance import Tolerances
 
 __all__ = [
     "CONTACT_TYPES",
@@ -62,6 +62,10 @@ class Contact:
         direction) and back, before the contact is lost: to the edge's ends for a vertex
         on an edge, until the overlap closes for two edges; ``inf`` for a vertex seated in
         a reflex corner (it leaves the corner only by opening the contact).
+    gaps : (k,) float, mm
+        How far ``a`` stands off ``b`` at each point (0 where they touch or overlap):
+        contacts count within the fit tolerance (:attr:`Tolerances.fit`), and what is left
+        open goes into the play.
     """
 
     type: str
@@ -70,6 +74,11 @@ class Contact:
     points: np.ndarray
     normals: np.ndarray
     room: tuple[float, float] = (np.inf, np.inf)
+    gaps: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.gaps is None:
+            object.__setattr__(self, "gaps", np.zeros(len(self.points)))
 
     @property
     def tangent(self) -> np.ndarray:
@@ -86,14 +95,14 @@ def find_contacts(polygons: list[Polygon], tol: Tolerances) -> list[Contact]:
     polygons : list of Polygon
         Placed outlines in the plate frame, mm.
     tol : Tolerances
-        ``tol.distance`` decides touching.
+        ``tol.fit`` decides touching.
 
     Returns
     -------
     list of Contact, ordered by body pair, then edge-edge, vertex-edge, vertex-inner-vertex.
     """
     boxes = np.array([[*p.vertices.min(axis=0), *p.vertices.max(axis=0)] for p in polygons])
-    eps = tol.distance
+    eps = tol.fit
     contacts: list[Contact] = []
     for i, j in combinations(range(len(polygons)), 2):
         if (boxes[i, :2] > boxes[j, 2:] + eps).any() or (boxes[j, :2] > boxes[i, 2:] + eps).any():
@@ -106,7 +115,7 @@ def _pair_contacts(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> list[C
     along = _collinear_overlaps(p, q, eps)
     out = [
         Contact(EDGE_EDGE, i, j, pts, np.repeat(q.inward_normals[eq][None], 2, axis=0),
-                _overlap_room(p, ep, q, eq))
+                _overlap_room(p, ep, q, eq), _edge_gaps(p, ep, pts))
         for (ep, eq), pts in along.items()
     ]
     out += _vertex_on_edges(p, q, i, j, eps, set(along))
@@ -121,6 +130,13 @@ def _collinear_overlaps(p: Polygon, q: Polygon, eps: float) -> dict[tuple[int, i
     dq = q.edge_vectors / q.edge_lengths[:, None]
     return {(int(ep), int(eq)): q.vertices[eq] + np.outer([lo[ep, eq], hi[ep, eq]], dq[eq])
             for ep, eq in zip(*np.nonzero(hi - lo > eps), strict=True)}
+
+
+def _edge_gaps(p: Polygon, ep: int, points: np.ndarray) -> np.ndarray:
+    """How far ``points`` (on the other part's edge) lie outside ``p`` across its edge
+    ``ep``: a counter-clockwise edge has its interior on the left, so outside is right."""
+    d = p.edge_vectors[ep] / p.edge_lengths[ep]
+    return np.maximum(-cross2(d, points - p.vertices[ep]), 0.0)
 
 
 def _overlap_room(p: Polygon, ep: int, q: Polygon, eq: int) -> tuple[float, float]:
@@ -142,7 +158,9 @@ def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
     ends = np.concatenate([vertices[..., 1:, :], vertices[..., :1, :]], axis=-2)
     d = ends - vertices
     dp = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    anti = (dp @ dq.T) < -np.cos(ANGLE_TOL)
+    # both ends within eps of the line already bound the angle; this only keeps short
+    # edges at a clear slant out
+    anti = (dp @ dq.T) < -np.cos(_FLUSH_ANGLE)
     rel0 = vertices[..., :, None, :] - q.vertices
     rel1 = ends[..., :, None, :] - q.vertices
     across = np.maximum(np.abs(cross2(dq, rel0)), np.abs(cross2(dq, rel1)))
@@ -172,7 +190,8 @@ def _vertex_on_edges(
         if (v, e) in collinear or ((v - 1) % n, e) in collinear:
             continue
         out.append(Contact(VERTEX_EDGE, i, j, p.vertices[[v]], q.inward_normals[[e]],
-                           (float(q.edge_lengths[e] - t[v, e]), float(t[v, e]))))
+                           (float(q.edge_lengths[e] - t[v, e]), float(t[v, e])),
+                           np.array([max(-float(h[v, e]), 0.0)])))
     return out
 
 
@@ -185,8 +204,13 @@ def _vertex_in_reflex(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> lis
             if p.reflex[v]:
                 continue
             normals = q.inward_normals[[(u - 1) % len(q), u]]
-            out.append(Contact(VERTEX_INNER_VERTEX, i, j, q.vertices[[u, u]], normals))
+            out.append(Contact(VERTEX_INNER_VERTEX, i, j, q.vertices[[u, u]], normals,
+                               gaps=np.full(2, float(d[v]))))
     return out
+
+
+#: Edges at a larger angle than this (rad, 3 degrees) are never flush, however short.
+_FLUSH_ANGLE = 0.05
 
 
 def contact_graph(ids: list[str], contacts: list[Contact]) -> nx.Graph:
@@ -212,7 +236,7 @@ def shared_length(p: Polygon | np.ndarray, q: Polygon, tol: Tolerances) -> float
     ``p`` may also be a ``(k, n, 2)`` stack of outlines: then a ``(k,)`` array.
     """
     vertices = p.vertices if isinstance(p, Polygon) else p
-    lo, hi = _overlap_spans(vertices, q, tol.distance)
+    lo, hi = _overlap_spans(vertices, q, tol.fit)
     span = hi - lo
-    total = np.where(span > tol.distance, span, 0.0).sum(axis=(-2, -1))
+    total = np.where(span > tol.fit, span, 0.0).sum(axis=(-2, -1))
     return float(total) if isinstance(p, Polygon) else total

@@ -149,18 +149,30 @@ class Polygon:
         """``(n,)`` bool: the vertex is concave (interior angle above pi)."""
         return self.interior_angles > np.pi + ANGLE_TOL
 
-    @cached_property
-    def symmetry_period(self) -> int:
+    def symmetry_period(self, fit: float) -> int:
         """The smallest cyclic shift of the vertices that maps the polygon onto itself by a
-        rotation (equal edge lengths and angles): vertices ``k`` and ``k + period`` are
-        alike, so placements need try only the first ``period`` (a square: one, not four)."""
+        rotation (edge lengths equal within ``fit`` mm, angles within ``fit`` over the
+        longest edge): vertices ``k`` and ``k + period`` are alike, so placements need try
+        only the first ``period`` (a square: one, not four; a rounded square too).
+        Cached per ``fit``: the arrangement asks for it at every placement."""
+        cache = self._periods
+        if fit not in cache:
+            cache[fit] = self._period(fit)
+        return cache[fit]
+
+    @cached_property
+    def _periods(self) -> dict[float, int]:
+        return {}
+
+    def _period(self, fit: float) -> int:
         n = len(self)
         lengths, angles = self.edge_lengths, self.interior_angles
         scale = float(lengths.max())
+        atol = max(fit, REL_DISTANCE_TOL * scale)
         for shift in range(1, n):
             if n % shift == 0 and np.allclose(np.roll(lengths, shift), lengths,
-                                              atol=REL_DISTANCE_TOL * scale) and np.allclose(
-                    np.roll(angles, shift), angles, atol=ANGLE_TOL):
+                                              atol=atol, rtol=0) and np.allclose(
+                    np.roll(angles, shift), angles, atol=max(atol / scale, ANGLE_TOL), rtol=0):
                 return shift
         return n
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from .errors import SolverError
 from .lp import OPTIMAL, LinearProgram
@@ -48,7 +49,11 @@ def matrix_rank(a: np.ndarray) -> int:
     """Numerical rank with the relative threshold :data:`RANK_TOL`."""
     if a.size == 0:
         return 0
-    sv = np.linalg.svd(a, compute_uv=False)
+    try:
+        sv = np.linalg.svd(a, compute_uv=False)
+    except np.linalg.LinAlgError:
+        # LAPACK's divide and conquer did not converge: the slower QR iteration does
+        sv = scipy.linalg.svd(a, compute_uv=False, lapack_driver="gesvd")
     return int(np.sum(sv > RANK_TOL * max(sv[0], 1.0)))
 
 

@@ -22,16 +22,38 @@ from scipy.sparse import csr_matrix
 
 from .errors import SolverError
 
-__all__ = ["INFEASIBLE", "OPTIMAL", "TIME_LIMIT", "UNBOUNDED", "LPResult", "LinearProgram"]
+__all__ = ["INFEASIBLE", "LIMIT", "OPTIMAL", "TIME_LIMIT", "UNBOUNDED", "LPResult",
+           "LinearProgram"]
 
-OPTIMAL, INFEASIBLE, UNBOUNDED, TIME_LIMIT = "optimal", "infeasible", "unbounded", "time limit"
+OPTIMAL, INFEASIBLE, UNBOUNDED = "optimal", "infeasible", "unbounded"
+#: A MILP stopped at its work limit (nodes): deterministic, the same on any machine.
+LIMIT = "work limit"
+#: A MILP stopped at the safety time cap: the only status that depends on the clock.
+TIME_LIMIT = "time limit"
 
 _STATUS = {
     highspy.HighsModelStatus.kOptimal: OPTIMAL,
     highspy.HighsModelStatus.kInfeasible: INFEASIBLE,
     highspy.HighsModelStatus.kUnbounded: UNBOUNDED,
+    highspy.HighsModelStatus.kSolutionLimit: LIMIT,
+    highspy.HighsModelStatus.kIterationLimit: LIMIT,
     highspy.HighsModelStatus.kTimeLimit: TIME_LIMIT,
 }
+
+#: Ways to solve again when HiGHS ends in a state that is neither an answer nor a proof
+#: (``Unknown``, ``Solve error``, ``Not Set``): nearly parallel rows from rounded inputs
+#: (entries of 1e-9 beside 1) can stall the default dual simplex. Each retry starts from
+#: no basis; the options are restored afterwards, so the next solve is warm again.
+_RETRIES = (
+    {"presolve": "off"},
+    {"presolve": "off", "simplex_strategy": "other"},  # the other simplex
+    {"solver": "ipm", "run_crossover": "on"},
+    {"presolve": "off", "simplex_scale_strategy": 0, "simplex_strategy": "other"},
+)
+
+#: HiGHS's dual and primal simplex strategies.
+_DUAL, _PRIMAL = 1, 4
+
 
 _banner_done = False
 
@@ -59,9 +81,9 @@ def _stdout_closed_once() -> Iterator[None]:
 
 @dataclass(frozen=True)
 class LPResult:
-    """``status`` is one of OPTIMAL, INFEASIBLE, UNBOUNDED, TIME_LIMIT; ``x`` and ``value``
-    are set when optimal, or when the time ran out with a feasible point in hand; ``bound``
-    is the proven lower bound of a MILP's value (``-inf`` when none)."""
+    """``status`` is one of OPTIMAL, INFEASIBLE, UNBOUNDED, LIMIT, TIME_LIMIT; ``x`` and
+    ``value`` are set when optimal, or when a limit stopped a MILP with a feasible point in
+    hand; ``bound`` is the proven lower bound of a MILP's value (``-inf`` when none)."""
 
     status: str
     x: np.ndarray | None
@@ -79,12 +101,21 @@ class LinearProgram:
     col_lo, col_hi : (n,) float
     integer : (n,) bool, optional
         Integer columns (a MILP).
+    primal : bool
+        The model is solved again and again for new objectives only (the play and slip
+        queries): after such a change the last basis stays primal feasible, so the primal
+        simplex goes on from it (twice as fast as HiGHS's default dual simplex here).
     """
 
-    def __init__(self, a, row_lo, row_hi, col_lo, col_hi, *, integer: np.ndarray | None = None):
+    def __init__(self, a, row_lo, row_hi, col_lo, col_hi, *, integer: np.ndarray | None = None,
+                 primal: bool = False):
         with _stdout_closed_once():
             self._h = highspy.Highs()
         self._h.setOptionValue("output_flag", False)
+        # one thread: the same answers whatever the machine's core count or load
+        self._h.setOptionValue("threads", 1)
+        self._simplex = _PRIMAL if primal else _DUAL
+        self._h.setOptionValue("simplex_strategy", self._simplex)
         a = csr_matrix(a)
         self.n = a.shape[1]
         self._h.addVars(self.n, _clip(col_lo), _clip(col_hi))
@@ -109,39 +140,74 @@ class LinearProgram:
         which = np.arange(first, first + len(lo), dtype=np.int32)
         self._h.changeRowsBounds(len(which), which, lo, hi)
 
-    def minimize(self, cost: np.ndarray, *, time_limit: float | None = None,
-                 point: bool = True) -> LPResult:
+    def minimize(self, cost: np.ndarray, *, nodes: int | None = None,
+                 time_cap: float | None = None, point: bool = True) -> LPResult:
         """Solve for ``cost``, starting from the previous basis; ``point=False`` returns
         the optimal value only (copying the solution out costs more than a warm re-solve).
+
+        ``nodes`` bounds a MILP's branch-and-bound nodes (status LIMIT when reached): the
+        work limit that makes answers the same on every machine. ``time_cap`` (s) is a
+        safety stop only (status TIME_LIMIT), for the caller to report.
+
+        A state that is neither an answer nor a proof is solved again another way
+        (:data:`_RETRIES`) before it is an error.
 
         Raises
         ------
         SolverError
-            When HiGHS ends in any state but optimal, infeasible, unbounded or timed out.
+            When every way ends in a state but optimal, infeasible, unbounded or a limit.
         """
         self._h.changeColsCost(self.n, self._cols, np.asarray(cost, dtype=float))
-        if time_limit is not None:
-            self._h.setOptionValue("time_limit", float(max(time_limit, 0.0)))
-        self._h.run()
-        model_status = self._h.getModelStatus()
-        if model_status == highspy.HighsModelStatus.kUnboundedOrInfeasible:
-            # presolve could not tell; without it the simplex can
-            self._h.setOptionValue("presolve", "off")
-            self._h.run()
-            model_status = self._h.getModelStatus()
-        status = _STATUS.get(model_status)
+        if nodes is not None:
+            self._h.setOptionValue("mip_max_nodes", int(max(nodes, 1)))
+        if time_cap is not None:
+            self._h.setOptionValue("time_limit", float(max(time_cap, 0.0)))
+        status = self._run()
+        for retry in _RETRIES:
+            if status is not None:
+                break
+            status = self._run_with(retry)
         if status is None:
-            raise SolverError(f"HiGHS: {self._h.modelStatusToString(model_status)}")
+            name = self._h.modelStatusToString(self._h.getModelStatus())
+            raise SolverError(f"HiGHS: {name} (after {len(_RETRIES)} other ways)")
         info = self._h.getInfo()
         bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else -np.inf
         found = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
-        feasible = status == OPTIMAL or (status == TIME_LIMIT and found)
+        feasible = status == OPTIMAL or (status in (LIMIT, TIME_LIMIT) and found)
         if not feasible:
             return LPResult(status, None, None, bound)
         if not point:
             return LPResult(status, None, float(info.objective_function_value), bound)
         x = np.array(self._h.getSolution().col_value)
         return LPResult(status, x, float(np.asarray(cost) @ x), bound)
+
+    def _run(self) -> str | None:
+        """One solve; the status name, or ``None`` for a state that answers nothing."""
+        self._h.run()
+        model_status = self._h.getModelStatus()
+        if model_status == highspy.HighsModelStatus.kUnboundedOrInfeasible:
+            # presolve could not tell; without it the simplex can
+            return self._run_with({"presolve": "off"})
+        return _STATUS.get(model_status)
+
+    def _run_with(self, options: dict[str, object]) -> str | None:
+        saved = {k: _option(self._h, k) for k in options}
+        other = _DUAL if self._simplex == _PRIMAL else _PRIMAL
+        for k, v in options.items():
+            self._h.setOptionValue(k, other if v == "other" else v)
+        self._h.clearSolver()
+        try:
+            self._h.run()
+            return _STATUS.get(self._h.getModelStatus())
+        finally:
+            for k, v in saved.items():
+                self._h.setOptionValue(k, v)
+
+
+def _option(h: highspy.Highs, name: str) -> object:
+    """An option's value (highspy returns ``(status, value)`` in some versions)."""
+    value = h.getOptionValue(name)
+    return value[1] if isinstance(value, tuple) else value
 
 
 def _clip(values) -> np.ndarray:

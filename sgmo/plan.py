@@ -51,17 +51,20 @@ class PlacedObject:
 
 @dataclass(frozen=True)
 class ContactRecord:
-    """A classified inter-object contact; ``normals`` (unit) point into ``b``."""
+    """A classified inter-object contact; ``normals`` (unit) point into ``b``; ``gaps``
+    (mm) how far it stands open at each point (0: touching; a fit closed within the fit
+    tolerance keeps its gap, and the play includes it)."""
 
     type: str
     a: str
     b: str
     points: tuple[tuple[float, float], ...]
     normals: tuple[tuple[float, float], ...]
+    gaps: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": self.type, "a": self.a, "b": self.b, "points": _pts(self.points),
-                "normals": _pts(self.normals)}
+                "normals": _pts(self.normals), "gaps_mm": list(self.gaps)}
 
 
 @dataclass(frozen=True)
@@ -122,14 +125,20 @@ class FingerRecord:
 
 @dataclass(frozen=True)
 class SearchStats:
-    """What the arrangement search did."""
+    """What the arrangement search did: ``candidates`` generated, ``evaluated`` scored,
+    ``budget`` and ``spent`` in parts laid (the unit of ``--budget``), ``used_s`` seconds
+    (reported, never decisive), ``exhausted`` (every candidate the moves make was tried),
+    the ``best`` recipe, and ``time_capped``: the safety clock stopped work, so this plan
+    may differ on a faster machine."""
 
     candidates: int
     evaluated: int
-    budget_s: float
+    budget: int
+    spent: int
     used_s: float
     exhausted: bool
     best: str
+    time_capped: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -177,6 +186,11 @@ class Plan:
     search: SearchStats
     plan_s: float
     graph_edges: tuple[tuple[str, str, tuple[str, ...]], ...] = field(default=())
+    fit_tolerance: float = 0.0
+    largest_gap: float = 0.0
+    reinforced: int = 0
+    unheld: dict[str, str] = field(default_factory=dict)
+    not_computed: tuple[str, ...] = ()
 
     @property
     def min_quality(self) -> float:
@@ -186,6 +200,26 @@ class Plan:
     def notch_pins(self) -> int:
         """How many pins sit in a notch, touching two edges."""
         return sum(f.notch is not None for f in self.fingers)
+
+    @property
+    def held(self) -> bool:
+        """Immobilised (the whole-set test) and every contact keeps its place within the
+        play (slip margin above the corner allowance): what exit code 0 promises."""
+        return self.immobilized and self.slip_margin > self.corner_allowance
+
+    @property
+    def reason(self) -> str:
+        """Why the plan is not held, in one line ('' when it is)."""
+        if self.held:
+            return ""
+        if self.unheld:
+            return "; ".join(f"{pid}: {why}" for pid, why in self.unheld.items())
+        if not self.immobilized:
+            return "the whole-set LP finds a free motion"
+        if math.isnan(self.slip_margin):
+            return "the slip margins could not be computed"
+        return (f"a contact can slip within the play: {self.slip_margin:.2f} mm from its "
+                f"corner, the allowance is {self.corner_allowance:g} mm")
 
     @property
     def max_play(self) -> float:
@@ -206,7 +240,14 @@ class Plan:
             "fingers": [f.to_dict() for f in self.fingers],
             "finger_radius": self.finger_radius,
             "immobilized": self.immobilized,
+            "held": self.held,
+            "not_held_because": self.reason or None,
+            "unheld_parts": dict(self.unheld),
             "proven_minimal": self.proven_minimal,
+            "reinforced_pins": self.reinforced,
+            "fit_tolerance_mm": self.fit_tolerance,
+            "largest_closed_gap_mm": self.largest_gap,
+            "not_computed": list(self.not_computed),
             "lower_bound": self.lower_bound,
             "paper_algorithm3": {"fingers": self.paper_fingers,
                                  "immobilized": self.paper_immobilized},
@@ -227,5 +268,5 @@ class Plan:
 
 
 def _finite(value: float) -> float | None:
-    """JSON has no infinity: unbounded play is ``null``."""
+    """JSON has no infinity or NaN: unbounded or not computed is ``null``."""
     return value if math.isfinite(value) else None

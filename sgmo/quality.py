@@ -16,7 +16,7 @@ from .errors import SolverError
 from .immobility import matrix_rank
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
 
-__all__ = ["body_qualities", "inscribed_radius", "play", "slides"]
+__all__ = ["body_qualities", "farthest", "inscribed_radius", "play", "slides"]
 
 #: In-plane directions (radians) along which the translation play is maximised; the
 #: largest of them is within cos(pi/8) = 0.92 of the true largest translation.
@@ -48,11 +48,12 @@ def body_qualities(matrix: np.ndarray) -> np.ndarray:
     return out
 
 
-def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length: float
-         ) -> np.ndarray:
+def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length: float,
+         gaps: np.ndarray | None = None) -> np.ndarray:
     """``(N, 2)`` linearised play of each body: largest translation (mm) and rotation (rad).
 
-    Inter-object rows stay ``>= 0``; each finger row becomes ``>= -clearance`` (the pin is
+    Inter-object rows stay ``>= -gaps`` (0 where they touch; a fit left open within the
+    fit tolerance keeps its gap); each finger row becomes ``>= -clearance`` (the pin is
     printed that far from its edge). Twists are ``(vx, vy, w * L)`` in mm.
 
     Returns ``inf`` entries when the set is not immobilised (the polytope is unbounded).
@@ -63,7 +64,7 @@ def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length:
         When HiGHS fails on a bounded LP.
     """
     n = internal.shape[1] // 3
-    lp = _play_lp(internal, fingers, clearance)
+    lp = _play_lp(internal, fingers, clearance, gaps)
     out = np.zeros((n, 2))
     for b in range(n):
         out[b, 0] = max(_largest(lp, _in_block(b, n, [np.cos(a), np.sin(a), 0.0]))
@@ -74,7 +75,7 @@ def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length:
 
 
 def slides(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray, *,
-           clearance: float) -> np.ndarray:
+           clearance: float, gaps: np.ndarray | None = None) -> np.ndarray:
     """``(q,)`` largest value of each query row ``q . t`` (mm) over the same polytope as
     :func:`play`: with ``q = W(p, d; body)``, how far the body's material point ``p`` can
     move along the unit direction ``d`` within the play. ``inf`` when unbounded.
@@ -84,16 +85,36 @@ def slides(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray, *,
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    lp = _play_lp(internal, fingers, clearance)
+    lp = _play_lp(internal, fingers, clearance, gaps)
     return np.array([_largest(lp, q) for q in queries])
 
 
-def _play_lp(internal: np.ndarray, fingers: np.ndarray, clearance: float) -> LinearProgram:
+def farthest(internal: np.ndarray, fingers: np.ndarray, query: np.ndarray, *,
+             clearance: float, gaps: np.ndarray | None = None) -> np.ndarray | None:
+    """The ``(3N,)`` twist of the play polytope (:func:`play`) that maximises
+    ``query . t``: the motion behind a slide of :func:`slides`; ``None`` when unbounded.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
+    res = _play_lp(internal, fingers, clearance, gaps).minimize(-query)
+    if res.status == UNBOUNDED:
+        return None
+    if res.status != OPTIMAL:
+        raise SolverError(f"play LP ended {res.status}")
+    return res.x
+
+
+def _play_lp(internal: np.ndarray, fingers: np.ndarray, clearance: float,
+             gaps: np.ndarray | None) -> LinearProgram:
     rows = np.vstack([internal, fingers])
-    lo = np.concatenate([np.zeros(len(internal)), np.full(len(fingers), -clearance)])
+    inner = np.zeros(len(internal)) if gaps is None else -np.asarray(gaps, dtype=float)
+    lo = np.concatenate([inner, np.full(len(fingers), -clearance)])
     n = internal.shape[1]
     return LinearProgram(rows, lo, np.full(len(rows), np.inf), np.full(n, -np.inf),
-                         np.full(n, np.inf))
+                         np.full(n, np.inf), primal=True)
 
 
 def _in_block(body: int, n: int, direction: list[float]) -> np.ndarray:

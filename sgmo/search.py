@@ -11,12 +11,11 @@ distinct shapes (0 is Algorithm 2's own choice). Candidates come in this order:
 3. random restarts (another root, order and choices), and their neighbours when they win.
 
 Each candidate is scored by the exact planner (:func:`sgmo.planner.evaluate`). The same
-seed gives the same sequence; a larger budget only scores more of it.
+seed gives the same sequence on every machine; a larger budget only scores more of it.
 """
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass, replace
 from functools import partial
@@ -24,6 +23,7 @@ from functools import partial
 import numpy as np
 
 from .arrangement import Placement, arrange, placements, root_pair
+from .effort import SafetyClock
 from .geometry import Polygon, Pose
 from .tolerance import Tolerances
 
@@ -70,14 +70,14 @@ class ArrangementSearch:
     tol : Tolerances
     seed : int
         Seeds the random restarts.
-    deadline : float
-        ``time.monotonic()`` after which laying a candidate raises
+    clock : SafetyClock, optional
+        The safety cap: once it has run out, laying a candidate raises
         :class:`sgmo.errors.SearchLimitError` (the greedy one is always completed).
     """
 
     def __init__(self, parts: list[Polygon], tol: Tolerances, *, seed: int,
-                 deadline: float = math.inf):
-        self.parts, self.tol, self.deadline = parts, tol, deadline
+                 clock: SafetyClock | None = None):
+        self.parts, self.tol, self.clock = parts, tol, clock
         self.rng = np.random.default_rng(seed)
         self.restarts = 0
         self.visited: list[set[tuple[float, ...]]] = [set() for _ in range(len(parts) + 1)]
@@ -86,14 +86,22 @@ class ArrangementSearch:
         self.first = True
 
     def next(self) -> tuple[Recipe, list[Pose]]:
-        """The next recipe and its poses."""
+        """The next recipe and its poses.
+
+        Raises
+        ------
+        InfeasibleError
+            Round-off left some part of this recipe no place (the next recipe may do).
+        SearchLimitError
+            The safety clock ran out.
+        """
         recipe = self.queue.popleft() if self.queue else self._restart()
-        deadline = math.inf if self.first else self.deadline
+        clock = None if self.first else self.clock
         self.first = False
         made: dict[int, int] = {}
         poses = arrange(self.parts, self.tol, order=None if recipe.order is None else
                         list(recipe.order), root=recipe.root, width=_TOP,
-                        choose=partial(self._choose, recipe, made), deadline=deadline,
+                        choose=partial(self._choose, recipe, made), clock=clock,
                         every_move=recipe.every_move)
         if recipe.explore is not None:
             choices = tuple(made.get(d, 0) for d in range(len(self.parts)))
@@ -153,7 +161,8 @@ class ArrangementSearch:
         if root[2] is None and n > 1 and rng.random() < 0.5:
             child = next(k for k in order if k != root[0])
             cands = placements(parts[child], [parts[root[0]]], self.tol)
-            root = (root[0], Pose(), child, cands[int(rng.integers(len(cands)))].pose)
+            if cands:
+                root = (root[0], Pose(), child, cands[int(rng.integers(len(cands)))].pose)
         return Recipe(f"restart {self.restarts}", root, order,
                       explore=float(rng.uniform(0.2, 0.8)), every_move=bool(rng.random() < 0.5))
 

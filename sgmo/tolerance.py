@@ -13,7 +13,9 @@ import numpy as np
 
 __all__ = [
     "ANGLE_TOL",
+    "DEFAULT_FIT_MM",
     "FINGER_BIG_M",
+    "FIT_ANGLE",
     "LP_TOL",
     "RANK_TOL",
     "REGION_WEIGHT",
@@ -40,6 +42,19 @@ LP_TOL = 1e-7
 RANK_TOL = 1e-9
 
 
+#: Physical, mm: outlines that come within this of each other touch (the fit tolerance,
+#: ``--fit-tolerance``). Real coordinates never fit exactly: a CAD export or a JSON rounded
+#: to 3 decimals leaves gaps and overlaps of ~1e-3 mm where parts are stacked; a printer
+#: resolves ~0.05 mm. 0.01 mm sits between: every round-off misfit closes, no designed gap
+#: does. A gap that closes is kept in the play (:attr:`sgmo.contacts.Contact.gaps`).
+DEFAULT_FIT_MM = 0.01
+
+#: Physical, rad: vertex angles and edge directions this close are equal when parts are
+#: fitted together (1 mrad turns a 10 mm edge by the fit tolerance); also the resolution
+#: of angles in the stacking order, so a rounded copy of a set stacks like its exact twin.
+FIT_ANGLE = 1e-3
+
+
 @dataclass(frozen=True)
 class Tolerances:
     """Tolerances for one object set.
@@ -52,16 +67,21 @@ class Tolerances:
         depend on the arrangement, so qualities of different arrangements compare.
     size : float, mm
         The sum of the parts' bounding-box diagonals: bounds any arrangement's extent.
+    fit : float, mm
+        The physical fit tolerance (:data:`DEFAULT_FIT_MM`); never below :attr:`distance`.
     """
 
     length: float
     size: float
+    fit: float = DEFAULT_FIT_MM
 
     @classmethod
-    def for_polygons(cls, polygons: list[np.ndarray]) -> Tolerances:
+    def for_polygons(cls, polygons: list[np.ndarray], *, fit: float = DEFAULT_FIT_MM
+                     ) -> Tolerances:
         """Tolerances for polygons given as ``(n, 2)`` vertex arrays in mm."""
         diameters = [float(np.linalg.norm(np.ptp(p, axis=0))) for p in polygons]
-        return cls(length=max(diameters), size=float(sum(diameters)))
+        size = float(sum(diameters))
+        return cls(length=max(diameters), size=size, fit=max(fit, REL_DISTANCE_TOL * size))
 
     @property
     def distance(self) -> float:

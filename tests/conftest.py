@@ -42,7 +42,7 @@ def default_plan():
     from sgmo.planner import plan_object_set
     from sgmo.sets import DEFAULT_SET, builtin_set
 
-    return plan_object_set(builtin_set(DEFAULT_SET), options=PlanOptions(budget=0.3))
+    return plan_object_set(builtin_set(DEFAULT_SET), options=PlanOptions())
 
 
 @pytest.fixture(scope="session")

@@ -48,7 +48,7 @@ def test_fig5e_apexes_fill_the_notch():
     apexes = [q for q in placed[1:]
               if np.min(np.linalg.norm(q.vertices - corner, axis=1)) < s.tol.distance]
     assert len(apexes) == 3
-    ev = evaluate(parts, poses, s.tol, PlanOptions(), time_limit=10.0)
+    ev = evaluate(parts, poses, s.tol, PlanOptions())
     assert ev.solution is not None and len(ev.solution.picks) == 4 and ev.solution.proven
 
 
@@ -107,8 +107,8 @@ def test_tip_to_tip_overlaps_a_tenth_of_the_edge():
 def test_two_triangles_tip_to_tip_need_four_pins():
     """The hourglass: two pins in its waist's notches, one at each end; the reference
     code's own arrangement needs 5."""
-    plan = plan_object_set(builtin_set("2-triangles"), options=PlanOptions(budget=5.0))
-    assert plan.search.exhausted  # the whole stream scored, whatever the machine's speed
+    plan = plan_object_set(builtin_set("2-triangles"), options=PlanOptions(budget=1000))
+    assert plan.search.exhausted  # every candidate of the stream scored
     assert len(plan.fingers) == 4 and plan.proven_minimal and plan.notch_pins == 2
     assert plan.slip_margin > plan.corner_allowance
 
@@ -118,17 +118,21 @@ def _fingerprint(plan):
         (f.object, f.edge, round(f.s, 6)) for f in plan.fingers]
 
 
-def test_same_seed_same_plan():
-    s = builtin_set("2-triangles")
-    opts = PlanOptions(budget=5.0, seed=3)
+@pytest.mark.parametrize("name", ["2-triangles", "10-triangles"])
+def test_same_seed_same_plan(name):
+    """The budget is counted work: the same plan whether or not the search finished (10
+    triangles stop on the budget, long before the stream ends)."""
+    s = builtin_set(name)
+    opts = PlanOptions(seed=3)
     a, b = plan_object_set(s, options=opts), plan_object_set(s, options=opts)
-    assert a.search.exhausted and b.search.exhausted  # deterministic only when finished
+    assert not a.search.time_capped
+    assert a.search.spent == b.search.spent and a.search.evaluated == b.search.evaluated
     assert _fingerprint(a) == _fingerprint(b)
 
 
 @pytest.mark.parametrize("name", ["3-squares", "5-triangles"])
 def test_larger_budget_never_more_fingers(name):
     s = builtin_set(name)
-    small = plan_object_set(s, options=PlanOptions(budget=0.01))
-    large = plan_object_set(s, options=PlanOptions(budget=1.0))
+    small = plan_object_set(s, options=PlanOptions(budget=1))
+    large = plan_object_set(s, options=PlanOptions(budget=200))
     assert large.immobilized and len(large.fingers) <= len(small.fingers)

@@ -25,7 +25,7 @@ SET = "3-triangles"
 @pytest.fixture(scope="module")
 def run_cli(tmp_path_factory):
     out = tmp_path_factory.mktemp("cli") / "three"
-    code = main([SET, "--out", str(out), "--quiet", "--budget", "0.2"])
+    code = main([SET, "--out", str(out), "--quiet", "--budget", "30"])
     return code, out
 
 
@@ -90,7 +90,7 @@ def test_plan_json_contract(run_cli):
 def test_rerun_replaces_files(run_cli):
     _, out = run_cli
     (out / "stale.txt").write_text("old")
-    assert main(["2-triangles", "--out", str(out), "--quiet", "--budget", "0.05"]) == EXIT_OK
+    assert main(["2-triangles", "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
     assert not (out / "stale.txt").exists()
     assert (out / "plan.json").exists()
 
@@ -98,10 +98,10 @@ def test_rerun_replaces_files(run_cli):
 def test_as_a_subprocess(tmp_path):
     exe = shutil.which("make-gripper")
     cmd = [exe] if exe else [sys.executable, "-m", "cli"]
-    run = subprocess.run([*cmd, "3-squares", "--out", str(tmp_path / "o"), "--budget", "0.2"],
+    run = subprocess.run([*cmd, "3-squares", "--out", str(tmp_path / "o"), "--budget", "30"],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == EXIT_OK, run.stderr
-    assert "fingers" in run.stdout and "immobilised   yes" in run.stdout
+    assert "fingers" in run.stdout and "held          yes" in run.stdout
     assert "Running HiGHS" not in run.stdout
     assert (tmp_path / "o" / "plate.stl").exists()
 
@@ -169,7 +169,7 @@ def test_missing_file(tmp_path, capsys):
 def test_out_that_is_a_file_is_refused_and_kept(tmp_path, capsys):
     target = tmp_path / "plan.json"
     target.write_text("mine")
-    assert main(["2-triangles", "--out", str(target), "--budget", "0.05"]) == EXIT_USAGE
+    assert main(["2-triangles", "--out", str(target), "--budget", "4"]) == EXIT_USAGE
     assert "not a folder" in capsys.readouterr().err
     assert target.read_text() == "mine"
 
@@ -177,7 +177,7 @@ def test_out_that_is_a_file_is_refused_and_kept(tmp_path, capsys):
 def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys):
     blocker = tmp_path / "blocker"
     blocker.write_text("a file where a folder would have to be")
-    code = main(["2-triangles", "--out", str(blocker / "o"), "--budget", "0.05"])
+    code = main(["2-triangles", "--out", str(blocker / "o"), "--budget", "4"])
     assert code == EXIT_USAGE
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "cannot write" in err and "Traceback" not in err
@@ -195,7 +195,7 @@ def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("precious")
-    code = main(["2-triangles", "--out", str(out), "--bed", "30x30", "--budget", "0.05"])
+    code = main(["2-triangles", "--out", str(out), "--bed", "30x30", "--budget", "4"])
     assert code == EXIT_USAGE
     assert "does not fit" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
@@ -216,6 +216,6 @@ def test_report_drawn_in_turn_where_fork_is_not_used(tmp_path, monkeypatch):
 
     monkeypatch.setattr(cli.sys, "platform", "win32")
     out = tmp_path / "serial"
-    assert main([SET, "--out", str(out), "--quiet", "--budget", "0.05"]) == EXIT_OK
+    assert main([SET, "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
     for name in FILES:
         assert (out / name).stat().st_size > 0

@@ -126,7 +126,7 @@ def test_mount_holes_are_drilled_when_they_fit():
     from sgmo.planner import PlanOptions, plan_object_set
 
     big = ObjectSet.from_vertices("slab", {"slab": [[0, 0], [120, 0], [120, 80], [0, 80]]})
-    plan = plan_object_set(big, options=PlanOptions(budget=0.1))
+    plan = plan_object_set(big, options=PlanOptions(budget=10))
     fx = build_fixture(plan, options=FixtureOptions(mount="iso9409-50"))
     assert len(fx.holes) == 5
     material = _slice(fx.plate, 0.5 * fx.options.plate_thickness)

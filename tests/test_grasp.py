@@ -6,17 +6,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sgmo.errors import InfeasibleError
-from sgmo.fingers import allowed_interval, counting_bound, minimum_fingers
+from sgmo.fingers import minimum_fingers
 from sgmo.geometry import Pose
 from sgmo.immobility import check_immobility
+from sgmo.placing import allowed_interval
 from sgmo.planner import PlanOptions
+from sgmo.problem import counting_bound
 
 from .conftest import independently_immobilised, polygon, problem_of, square
 
 
 def _fewest(polys, options=None):
     _, problem, _ = problem_of(polys, options)
-    return problem, minimum_fingers(problem, time_limit=20.0)
+    return problem, minimum_fingers(problem, nodes=4000)
 
 
 def test_single_rectangle_needs_four():
@@ -52,7 +54,7 @@ def _hexagon_of_triangles():
 def test_closed_hexagon_of_triangles_cannot_be_held():
     _, problem, _ = problem_of(_hexagon_of_triangles())
     with pytest.raises(InfeasibleError):
-        minimum_fingers(problem, time_limit=10.0)
+        minimum_fingers(problem, nodes=4000)
     # every outer edge fingered at two points: the triangles still slide together
     picks = tuple((k, u) for k in range(len(problem.segments)) for u in (0.2, 0.8))
     verdict = check_immobility(problem.matrix(picks))

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 import shapely
 
-from sgmo.fingers import FingerProblem, minimum_fingers
+from sgmo.fingers import minimum_fingers
 from sgmo.planner import PlanOptions, plan_object_set
+from sgmo.problem import FingerProblem
 from sgmo.sets import builtin_set
 
 from .conftest import independently_immobilised, polygon, problem_of, square
@@ -63,7 +64,7 @@ def test_notch_pins_save_a_finger_on_ten_squares():
     _, problem, _ = problem_of([polygon(o.vertices) for o in plan.objects])
     plain = FingerProblem.build(problem.contacts, problem.segments, [], problem.centroids,
                                 problem.length, problem.components)
-    without = minimum_fingers(plain, time_limit=20.0, clearance=plan.clearance,
+    without = minimum_fingers(plain, nodes=4000, clearance=plan.clearance,
                               corner=plan.corner_allowance)
     assert len(plan.fingers) < len(without.picks)
     ids = [o.id for o in plan.objects]
@@ -89,7 +90,7 @@ def test_notch_pins_save_a_finger_on_ten_squares():
 def test_slip_margin_shrinks_linearly_with_clearance():
     polys = [square(40.0), square(40.0, x=40.0, y=20.0)]
     _, problem, _ = problem_of(polys)
-    sol = minimum_fingers(problem, time_limit=10.0)
+    sol = minimum_fingers(problem, nodes=4000)
     m0, _ = problem.slip_margins(sol.picks, clearance=0.0)
     m1, _ = problem.slip_margins(sol.picks, clearance=0.1)
     m2, _ = problem.slip_margins(sol.picks, clearance=0.2)
@@ -116,7 +117,7 @@ def test_parts_on_a_short_overlap_must_not_slide_off_each_other():
     is the contact's whole room; with clearance the parts' slide eats into it."""
     polys = [square(40.0), square(40.0, x=40.0, y=38.5)]
     _, problem, _ = problem_of(polys)
-    sol = minimum_fingers(problem, time_limit=10.0)
+    sol = minimum_fingers(problem, nodes=4000)
     m0, owner = problem.slip_margins(sol.picks, clearance=0.0)
     inter = owner == -1
     assert inter.sum() == 2  # one edge-edge contact, either way

@@ -1,0 +1,207 @@
+"""One arrangement's finger problem: its contact rows and the candidate fingers.
+
+grasp-math.md, "Contacts, linearised" and "Fingers along an edge": the inter-object rows of
+an arrangement, and for every candidate (a stretch of an edge where a pin fits, or a notch
+where one pin touches two edges) the two rows between which its own row lies. Also the
+counting bound of "Lower bound", and the slip margins of "Play under clearance".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .candidates import Notch, Segment
+from .contacts import Contact
+from .immobility import distinct_rows, matrix_rank
+from .quality import slides
+from .wrenches import contact_rows, finger_rows
+
+__all__ = ["FingerProblem", "counting_bound", "own_rows"]
+
+
+@dataclass(frozen=True, eq=False)
+class FingerProblem:
+    """The rows of one arrangement and its candidate fingers.
+
+    Candidate ``k`` is stretch ``segments[k]`` for ``k < K`` (a finger at ``u`` on it has
+    the row ``(1 - u) ends[k, 0] + u ends[k, 1]``) and notch ``notches[k - K]`` after them
+    (a pin with both rows ``ends[k, 0]`` and ``ends[k, 1]``, each with its own weight).
+
+    Attributes
+    ----------
+    internal : (m, 3N) float
+        Inter-object contact rows.
+    segments : list of Segment
+        Where pins fit along an edge (``K`` of them).
+    notches : list of Notch
+        Where one pin touches two edges.
+    ends : (K + J, 2, 3N) float
+        The two rows of each candidate.
+    end_bodies : (K + J, 2) int
+        The body each of those rows acts on.
+    components : list of list of int
+        Bodies of each connected part of the contact graph.
+    centroids : (N, 2) float, mm
+        The bodies' reference points.
+    length : float, mm
+        The torque scale of the rows.
+    contacts : list of Contact
+        The inter-object contacts that ``internal`` writes as rows.
+    gaps : (m,) float, mm
+        How far each inter-object row's contact stands open (:attr:`Contact.gaps`: a fit
+        within the fit tolerance counts as touching); the play keeps it (a row may go
+        down to ``-gap``), so the parts' real freedom is never understated.
+    """
+
+    internal: np.ndarray
+    segments: list[Segment]
+    notches: list[Notch]
+    ends: np.ndarray
+    end_bodies: np.ndarray
+    components: list[list[int]]
+    centroids: np.ndarray
+    length: float
+    contacts: list[Contact]
+    gaps: np.ndarray
+
+    @classmethod
+    def build(cls, contacts: list[Contact], segments: list[Segment], notches: list[Notch],
+              centroids: np.ndarray, length: float, components: list[list[int]]
+              ) -> FingerProblem:
+        """Rows of the contacts and of every candidate; ``centroids`` ``(N, 2)`` mm,
+        ``length`` the torque scale."""
+        n_cols = 3 * len(centroids)
+        internal = contact_rows(contacts, centroids, length)
+        if segments:
+            bodies = np.repeat([s.body for s in segments], 2)
+            points = np.vstack([np.array([s.p0, s.p1]) for s in segments])
+            normals = np.repeat(np.array([s.normal for s in segments]), 2, axis=0)
+            ends = finger_rows(bodies, points, normals, centroids, length)
+            ends = ends.reshape(len(segments), 2, n_cols)
+            end_bodies = bodies.reshape(-1, 2)
+        else:
+            ends, end_bodies = np.zeros((0, 2, n_cols)), np.zeros((0, 2), dtype=int)
+        if notches:
+            pairs = np.array([n.ends for n in notches])  # (J, 2, [stretch, end])
+            ends = np.concatenate([ends, ends[pairs[..., 0], pairs[..., 1]]])
+            end_bodies = np.concatenate([end_bodies, end_bodies[pairs[..., 0], pairs[..., 1]]])
+        gaps = np.concatenate([c.gaps for c in contacts]) if contacts else np.zeros(0)
+        return cls(internal, segments, notches, ends, end_bodies, components,
+                   np.asarray(centroids, dtype=float), length, contacts, gaps)
+
+    @property
+    def n_bodies(self) -> int:
+        return self.internal.shape[1] // 3
+
+    def is_notch(self, k: int) -> bool:
+        return k >= len(self.segments)
+
+    def rows(self, picks: tuple[tuple[int, float], ...]) -> np.ndarray:
+        """Rows of fingers ``(candidate index, u)``: one per finger on a stretch (W is
+        linear along it), two per notch pin (``u`` unused)."""
+        out = [self.ends[k] if self.is_notch(k) else
+               ((1.0 - u) * self.ends[k, 0] + u * self.ends[k, 1])[None] for k, u in picks]
+        return np.vstack(out) if out else np.zeros((0, self.internal.shape[1]))
+
+    def matrix(self, picks: tuple[tuple[int, float], ...]) -> np.ndarray:
+        """The whole-set matrix: inter-object rows, then finger rows."""
+        return np.vstack([self.internal, self.rows(picks)])
+
+    def touches(self, picks: tuple[tuple[int, float], ...]
+                ) -> list[tuple[int, Segment, float]]:
+        """``(pick index, stretch, u)`` of every contact of the picks: a notch pin's two
+        are the ends of two stretches."""
+        out = []
+        for i, (k, u) in enumerate(picks):
+            if self.is_notch(k):
+                out += [(i, self.segments[j], float(end))
+                        for j, end in self.notches[k - len(self.segments)].ends]
+            else:
+                out.append((i, self.segments[k], u))
+        return out
+
+    def slip_margins(self, picks: tuple[tuple[int, float], ...], *, clearance: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """How far every contact keeps its place when the parts shift within the play that
+        ``clearance`` leaves (grasp-math.md, "Play"), mm: for each pin contact, its
+        distance to the nearer end of its edge minus the largest slide of the part toward
+        that end; for each inter-object contact, its :attr:`Contact.room` either way minus
+        the largest slide of ``a`` along ``b`` that way (:func:`sgmo.quality.slides`).
+        Also the index of each margin's pick, ``-1`` for an inter-object contact.
+
+        A contact at or below 0 can slip off a corner, or two parts off each other, a
+        change of contact that the first-order test cannot see; a notch pin, tangent to
+        two edges near their common corner, and two parts touching along a short overlap,
+        are the cases that need it.
+        """
+        rooms, owners, queries = self.slip_queries(picks)
+        if not len(rooms):
+            return rooms, owners
+        slide = slides(self.internal, self.rows(picks), queries, clearance=clearance,
+                       gaps=self.gaps)
+        return rooms - slide, owners
+
+    def slip_queries(self, picks: tuple[tuple[int, float], ...]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rooms (mm), owners and query rows of :meth:`slip_margins`: a margin is its
+        room less the largest ``query . t`` over the play."""
+        # pins: the part's point at the contact moving away from ``toward`` brings the end in
+        bodies, points, directions, rooms, owners = [], [], [], [], []
+        for i, seg, u in self.touches(picks):
+            toward, gap = seg.to_end(u)
+            bodies.append(seg.body)
+            points.append(seg.at(u)[1])
+            directions.append(-toward)
+            rooms.append(gap)
+            owners.append(i)
+        # parts: a's point relative to b's, along b's edge, forward and back
+        sliding = [c for c in self.contacts if np.isfinite(c.room).all()]
+        for c in sliding:
+            rooms += list(c.room)
+            owners += [-1, -1]
+        queries = [self._velocities(bodies, points, directions)]
+        if sliding:
+            mid = [c.points.mean(axis=0) for c in sliding]
+            along = [c.tangent for c in sliding]
+            forward = (self._velocities([c.a for c in sliding], mid, along)
+                       - self._velocities([c.b for c in sliding], mid, along))
+            queries.append(np.stack([forward, -forward], axis=1).reshape(-1, forward.shape[1]))
+        return np.array(rooms, dtype=float), np.array(owners, dtype=int), np.vstack(queries)
+
+    def _velocities(self, bodies: list[int], points: list, directions: list) -> np.ndarray:
+        """Rows whose product with a twist is the velocity of each body's material point
+        at ``points`` along the unit ``directions``: the finger rows of those points."""
+        if not bodies:
+            return np.zeros((0, self.internal.shape[1]))
+        return finger_rows(np.asarray(bodies), np.asarray(points), np.asarray(directions),
+                           self.centroids, self.length)
+
+    def least_fingers(self) -> int:
+        """The counting bound of the whole set, in fingers: no choice has fewer."""
+        return self.finger_floor(counting_bound(self.internal, list(range(self.n_bodies))))
+
+    def finger_floor(self, rows: int) -> int:
+        """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
+        return max(-(-rows // 2), rows - len(self.notches))
+
+
+def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
+    """``max(4, 3n - rank, 3n + 1 - rows)`` for the bodies' own rows (grasp-math.md,
+    "Lower bound"): finger rows that any placement needs, whatever the candidates (as many
+    fingers without notch pins; see :meth:`FingerProblem.finger_floor`)."""
+    cols = np.concatenate([np.arange(3 * b, 3 * b + 3) for b in bodies])
+    rest = np.setdiff1d(np.arange(internal.shape[1]), cols)
+    own = internal[np.all(internal[:, rest] == 0, axis=1)][:, cols] if len(internal) else \
+        np.zeros((0, len(cols)))
+    n = 3 * len(bodies)
+    return max(4, n - matrix_rank(own), n + 1 - distinct_rows(own))
+
+
+def own_rows(internal: np.ndarray, body: int) -> np.ndarray:
+    """Distinct rows of inter-object contacts on ``body``, restricted to its 3 columns:
+    what its neighbours, held fixed, do to it."""
+    block = internal[:, 3 * body:3 * body + 3]
+    block = block[np.abs(block).sum(axis=1) > 0]
+    return np.unique(block, axis=0) if len(block) else np.zeros((0, 3))
