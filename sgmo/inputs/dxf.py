@@ -1,0 +1,244 @@
+"""Read flat parts from a DXF drawing (R12 and later) with ezdxf.
+
+Contract: the modelspace, seen from above (+z; z is dropped), becomes one
+:class:`~sgmo.inputs.outline.Outline` per closed loop that is not inside another loop, with
+the loops directly inside it as holes (even-odd nesting: a loop inside a hole is a part
+again). Coordinates are converted to mm by ``$INSUNITS`` (inch, mm, cm, m; unset or 0 is
+read as mm and said so in ``healed``). Curves are sampled so that the true curve is within
+the chord error (mm) of each chord.
+
+Outline entities: LINE, ARC, CIRCLE, ELLIPSE, SPLINE, LWPOLYLINE and 2D/3D POLYLINE (with
+bulges), also inside block references (INSERT, exploded). Open LINE/ARC/SPLINE/polyline
+chains are joined end to end where their ends meet within
+:data:`~sgmo.inputs.rings.JOIN_TOL_MM`. Other entities (TEXT, DIMENSION, HATCH, POINT,
+meshes, ...) are ignored and counted in ``healed``.
+
+Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
+unsupported units, arcs outside planes parallel to XY, open chains, and outlines without
+area or crossing themselves or each other.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+from ezdxf.entities import DXFGraphic
+from ezdxf.math import OCS, Vec3, bulge_center
+from ezdxf.units import unit_name
+
+from ..errors import InputError
+from .outline import ReadResult
+from .rings import Piece, arc_points, assemble, check_chord_error, common_circle
+
+__all__ = ["read_dxf"]
+
+#: ``$INSUNITS`` codes accepted, and the size of one drawing unit in mm.
+INSUNITS_TO_MM = {1: 25.4, 4: 1.0, 5: 10.0, 6: 1000.0}
+
+#: An OCS whose normal has a z component within this of +-1 is parallel to XY. ezdxf
+#: normalises extrusion vectors, so only round-off (~1e-16) separates them from (0, 0, 1).
+PLANAR_TOL = 1e-9
+
+#: Minimum chords between two knots of a SPLINE (ezdxf's default) before refining to the
+#: chord error.
+SPLINE_MIN_SEGMENTS = 4
+
+
+def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
+    """Read every part in a DXF file's modelspace.
+
+    Parameters
+    ----------
+    path : Path
+    chord_error : float, mm
+        The most a sampled curve may deviate from its chords.
+
+    Returns
+    -------
+    ReadResult
+        Outlines in mm without names or heights; ``healed`` notes unitless drawings,
+        ignored entities and joined chain ends.
+
+    Raises
+    ------
+    InputError
+        See the module docstring.
+    """
+    check_chord_error(chord_error)
+    source = str(path)
+    doc = _open(path)
+    scale, healed = _unit_scale(doc, source=source)
+    pieces: list[Piece] = []
+    ignored: Counter[str] = Counter()
+    for entity in _flatten(doc.modelspace()):
+        piece = _piece(entity, chord_error=chord_error / scale, source=source)
+        if piece is None:
+            ignored[entity.dxftype()] += 1
+        else:
+            pieces.append(_scaled(piece, scale))
+    if ignored:
+        healed.append("ignored " + ", ".join(f"{n} {kind}" for kind, n in sorted(ignored.items())))
+    if not pieces:
+        what = f" (only {', '.join(sorted(ignored))})" if ignored else ""
+        raise InputError(f"no outline entities in the modelspace{what}", source=source)
+    outlines, joined = assemble(pieces, source=source, open_chains="error")
+    return ReadResult(outlines, tuple(healed) + joined)
+
+
+def _open(path: Path) -> ezdxf.document.Drawing:
+    """The document, or an InputError saying why the file cannot be one."""
+    source = str(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
+    if size == 0:
+        raise InputError("the file is empty", source=source)
+    if not ezdxf.is_dxf_file(source):
+        raise InputError("not a DXF file", source=source)
+    try:
+        return ezdxf.readfile(source)
+    except OSError as exc:
+        raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
+    except ezdxf.DXFError as exc:
+        raise InputError(f"broken DXF structure ({exc})", source=source) from None
+
+
+def _unit_scale(doc: ezdxf.document.Drawing, *, source: str) -> tuple[float, list[str]]:
+    """mm per drawing unit, and a note when the drawing gives no unit."""
+    code = int(doc.header.get("$INSUNITS", 0))
+    if code == 0:
+        return 1.0, ["no drawing units ($INSUNITS): read as mm"]
+    if code not in INSUNITS_TO_MM:
+        raise InputError(f"unsupported drawing units $INSUNITS = {code} ({unit_name(code)}); "
+                         "use mm, cm, m or inches", source=source)
+    return INSUNITS_TO_MM[code], []
+
+
+def _flatten(entities: Iterable[DXFGraphic]) -> Iterator[DXFGraphic]:
+    """The entities with block references (INSERT, MINSERT) replaced by their content.
+
+    Only INSERT is exploded: a DIMENSION or LEADER also has virtual LINEs, which are
+    annotation, not outline.
+    """
+    for entity in entities:
+        if entity.dxftype() != "INSERT":
+            yield entity
+            continue
+        inserts = entity.multi_insert() if entity.mcount > 1 else [entity]
+        for insert in inserts:
+            yield from _flatten(insert.virtual_entities())
+
+
+def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | None:
+    """The entity as a piece in drawing units, or ``None`` if it is not outline."""
+    kind = entity.dxftype()
+    if kind == "LINE":
+        pts = _xy([entity.dxf.start, entity.dxf.end])
+        return Piece(pts, np.zeros(1, dtype=bool))
+    if kind in ("ARC", "CIRCLE"):
+        return _arc(entity, chord_error=chord_error, source=source)
+    if kind == "ELLIPSE":
+        return _ellipse(entity, chord_error=chord_error)
+    if kind == "SPLINE":
+        pts = _xy(entity.construction_tool().flattening(chord_error, SPLINE_MIN_SEGMENTS))
+        return Piece(pts, np.ones(len(pts) - 1, dtype=bool))
+    if kind == "LWPOLYLINE":
+        xyb = np.array(list(entity.get_points("xyb")), dtype=float).reshape(-1, 3)
+        return _polyline(xyb, closed=entity.closed, ocs=_ocs(entity, source=source),
+                         elevation=entity.dxf.elevation, chord_error=chord_error)
+    if kind == "POLYLINE" and (entity.is_2d_polyline or entity.is_3d_polyline):
+        vertices = list(entity.vertices)
+        xyb = np.array([(*v.dxf.location.vec2, v.dxf.bulge) for v in vertices]).reshape(-1, 3)
+        if entity.is_3d_polyline:  # WCS vertices, no bulges
+            return _polyline(xyb, closed=entity.is_closed, ocs=OCS(), elevation=0.0,
+                             chord_error=chord_error)
+        return _polyline(xyb, closed=entity.is_closed, ocs=_ocs(entity, source=source),
+                         elevation=entity.dxf.elevation.z, chord_error=chord_error)
+    return None
+
+
+def _xy(points: Iterable[Vec3]) -> np.ndarray:
+    """WCS points seen from above, ``(n, 2)``."""
+    return np.array([(p.x, p.y) for p in points], dtype=float).reshape(-1, 2)
+
+
+def _ocs(entity: DXFGraphic, *, source: str) -> OCS:
+    """The entity's object coordinate system; its plane must be parallel to XY, where a
+    projected arc stays an arc."""
+    ocs = entity.ocs()
+    if abs(abs(ocs.uz.z) - 1.0) > PLANAR_TOL:
+        raise InputError(f"a {entity.dxftype()} lies in a plane tilted out of XY",
+                         source=source)
+    return ocs
+
+
+def _arc(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
+    """An ARC or a CIRCLE (a closed piece)."""
+    ocs = _ocs(entity, source=source)
+    center, radius = entity.dxf.center, float(entity.dxf.radius)
+    if entity.dxftype() == "CIRCLE":
+        start, sweep = 0.0, 2.0 * math.pi
+    else:
+        start = math.radians(entity.dxf.start_angle)
+        # DXF arcs run counter-clockwise in their OCS; equal angles are a full circle.
+        sweep = math.radians((entity.dxf.end_angle - entity.dxf.start_angle) % 360.0 or 360.0)
+    local = arc_points(center.vec2, radius, start, sweep, chord_error=chord_error)
+    pts = _xy(ocs.points_to_wcs(Vec3(x, y, center.z) for x, y in local))
+    if sweep == 2.0 * math.pi:
+        pts[-1] = pts[0]
+    c = ocs.to_wcs(center)
+    return Piece(pts, np.ones(len(pts) - 1, dtype=bool), circle=(c.x, c.y, radius))
+
+
+def _ellipse(entity: DXFGraphic, *, chord_error: float) -> Piece:
+    """An ELLIPSE (WCS); a round one carries its circle."""
+    tool = entity.construction_tool()
+    pts = _xy(tool.flattening(chord_error))
+    circle = None
+    if math.isclose(abs(entity.dxf.ratio), 1.0) and abs(abs(tool.extrusion.z) - 1) <= PLANAR_TOL:
+        circle = (tool.center.x, tool.center.y, tool.major_axis.magnitude)
+    return Piece(pts, np.ones(len(pts) - 1, dtype=bool), circle=circle)
+
+
+def _polyline(xyb: np.ndarray, *, closed: bool, ocs: OCS, elevation: float,
+              chord_error: float) -> Piece:
+    """A polyline's vertices ``(x, y, bulge)`` in its OCS as one piece; a bulge ``b`` on
+    vertex ``k`` makes edge ``k`` an arc of ``4 atan(b)`` radians, counter-clockwise if
+    ``b > 0``."""
+    n = len(xyb)
+    chunks, flags, circles = [xyb[:1, :2]], [], []
+    for k in range(n if closed else n - 1):
+        p, q, bulge = xyb[k, :2], xyb[(k + 1) % n, :2], xyb[k, 2]
+        if np.array_equal(p, q):  # a repeated vertex, e.g. the closing one
+            continue
+        if bulge == 0:
+            seg, circle = np.array([p, q]), None
+        else:
+            center = np.array(bulge_center(p, q, bulge))
+            radius = float(np.linalg.norm(p - center))
+            start = math.atan2(p[1] - center[1], p[0] - center[0])
+            seg = arc_points(center, radius, start, 4.0 * math.atan(bulge),
+                             chord_error=chord_error)
+            seg[-1] = q
+            circle = (*center, radius)
+        chunks.append(seg[1:])
+        flags.append(np.full(len(seg) - 1, bulge != 0))
+        circles.append(circle)
+    local = np.concatenate(chunks)
+    pts = _xy(ocs.points_to_wcs(Vec3(x, y, elevation) for x, y in local))
+    smooth = np.concatenate(flags) if flags else np.zeros(0, dtype=bool)
+    wcs_circles = [None if c is None else (*_xy([ocs.to_wcs(Vec3(c[0], c[1], 0))])[0], c[2])
+                   for c in circles]
+    return Piece(pts, smooth, circle=common_circle(wcs_circles))
+
+
+def _scaled(piece: Piece, scale: float) -> Piece:
+    """The piece in mm."""
+    circle = None if piece.circle is None else tuple(scale * v for v in piece.circle)
+    return Piece(scale * piece.points, piece.smooth, circle, piece.name)

@@ -1,0 +1,364 @@
+"""Read 3D meshes (STL, 3MF, OBJ, PLY; STEP through the ``step`` extra) as flat parts.
+
+Contract
+--------
+Every connected body of the file is one part. A part is laid on its largest resting face:
+coplanar faces are grouped by plane, and of the planes that support the convex hull (the part
+can stand on them) the one touched by the largest mesh area wins; ``up='x'|'y'|'z'`` instead
+turns that axis of the file upwards. The part is then moved so that it rests on z = 0.
+
+Its outline is the silhouette seen from above, the union of the projected triangles, so a
+through-hole is a hole of the outline and a blind hole is not. Gaps narrower than the chord
+error (round-off between triangles) are closed and the rings simplified so that the outline
+stays within the chord error of the silhouette. Coordinates are mm (3MF units converted; STL,
+OBJ and PLY carry none and are taken as mm), the exterior counter-clockwise and holes
+clockwise, as :mod:`sgmo.inputs.outline` states. ``height`` is the z extent and ``solid`` the
+healed triangles in the outline's frame.
+
+``smooth[k]`` marks outline edges that are chords of a curve. Rule: the outline turns by less
+than :data:`SOFT_TURN` at both ends of the edge, and the edge is at most
+:data:`CHORD_LENGTH_RATIO` times as long as its shorter neighbour (a tessellated curve is a
+run of similar short chords; a straight edge tangent to a fillet is far longer than the
+fillet's chords). ``circle`` is set when the exterior is a uniformly sampled circle within the
+chord error (:func:`fit_circle`).
+
+Messy files are healed as a CAD program would (vertices merged, degenerate and duplicate
+faces dropped, winding made consistent, small holes filled); each repair is one phrase of
+``ReadResult.healed``. An open mesh is read through its silhouette.
+
+Raises
+------
+InputError
+    One line: unsupported extension, unreadable or empty file, a NaN coordinate, a part with
+    no volume or no area seen from above, a bad option, or STEP without the extra.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import shapely
+import trimesh
+from lxml import etree
+from shapely.geometry import MultiPolygon
+from shapely.geometry import Polygon as ShapelyPolygon
+from shapely.geometry.polygon import orient
+
+from ..errors import InputError
+from ..geometry import cross2
+from .outline import Outline, ReadResult
+
+__all__ = [
+    "CHORD_LENGTH_RATIO",
+    "MESH_SUFFIXES",
+    "MIN_CIRCLE_VERTICES",
+    "REL_ROUNDOFF",
+    "SOFT_TURN",
+    "fit_circle",
+    "read_mesh",
+]
+
+#: File name endings read here; STEP needs the optional extra.
+MESH_SUFFIXES = (".stl", ".3mf", ".obj", ".ply", ".step", ".stp")
+
+#: Formats that store shared vertices: duplicates there are a defect worth reporting. STL
+#: (a triangle soup) and a STEP tessellation (one patch per face) always repeat vertices.
+_INDEXED_SUFFIXES = (".3mf", ".obj", ".ply")
+
+#: Round-off relative to the part size. STL and 3MF store float32 (2**-24 ~ 6e-8 relative);
+#: 1e-6 also covers our rotation, and stays far below any designed feature (1 µm on 1 m).
+#: Numerical only: the physical tolerance is the caller's chord error.
+REL_ROUNDOFF = 1e-6
+
+#: Hull triangles whose normals differ by less than this angle (rad) lie in one plane. qhull
+#: splits a flat face into triangles whose normals differ by round-off (~1e-6 rad for thin
+#: float32 triangles); a designed draft angle is above 0.1 degree (1.7e-3 rad).
+_PLANE_ANGLE = 1e-4
+
+#: The outline turning less than this (rad) at a vertex is no designed corner. 30 degrees is
+#: the usual CAD "auto smooth" angle: a 12-gon turns by 30 degrees, a tessellated curve less.
+SOFT_TURN = math.radians(30.0)
+
+#: A chord of a curve is at most this many times as long as its shorter neighbour.
+CHORD_LENGTH_RATIO = 2.0
+
+#: Fewer exterior vertices than this are a polygon, not a circle (a 24-gon sampled to 0.01 mm
+#: has a radius under 1.2 mm).
+MIN_CIRCLE_VERTICES = 24
+
+#: The edges of a sampled circle subtend 2 pi / n each, within this fraction (a flat or a
+#: notch on a round part spans far more than one sample).
+_CIRCLE_SPACING_SPREAD = 0.5
+
+#: The part's axis that ``up`` turns to +z, as a rotation of the file's frame.
+_UP_ROTATIONS = {
+    "z": np.eye(3),
+    "x": np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
+    "y": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
+}
+
+#: What the mesh libraries raise on a malformed file (trimesh lets its parsers' errors out).
+_READ_ERRORS = (ValueError, LookupError, OSError, struct.error, zipfile.BadZipFile,
+                etree.LxmlError)
+
+
+def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -> ReadResult:
+    """Read every body of a mesh or STEP file as a part lying flat.
+
+    Parameters
+    ----------
+    path : Path
+        ``.stl``, ``.3mf``, ``.obj``, ``.ply``, or ``.step`` / ``.stp`` (with the extra).
+    up : {'x', 'y', 'z'} or None
+        The file's axis that points up; ``None`` lays each part on its largest resting face.
+    chord_error : float, mm
+        Largest distance from the outline to the silhouette, and the STEP tessellation error.
+
+    Returns
+    -------
+    ReadResult
+        One :class:`Outline` per body, in file order, and the repairs made.
+    """
+    path = Path(path)
+    source = str(path)
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise InputError(f"unsupported extension {path.suffix!r} (use one of "
+                         f"{', '.join(MESH_SUFFIXES)})", source=source)
+    if up is not None and up not in _UP_ROTATIONS:
+        raise InputError(f"up must be one of x, y, z, not {up!r}", source=source)
+    if not (chord_error > 0 and math.isfinite(chord_error)):
+        raise InputError(f"chord error must be a positive length, not {chord_error!r}",
+                         source=source)
+
+    if suffix in (".step", ".stp"):
+        from .step import tessellate_step  # imports OpenCASCADE only when STEP is read
+
+        geometries = tessellate_step(path, chord_error=chord_error)
+    else:
+        geometries = _load_meshes(path)
+
+    healed: list[str] = []
+    outlines: list[Outline] = []
+    flat_bodies = 0
+    for name, mesh in geometries:
+        bodies = _heal(mesh, report_merges=suffix in _INDEXED_SUFFIXES, healed=healed)
+        for k, body in enumerate(bodies):
+            if _is_flat(body):
+                flat_bodies += 1
+                continue
+            body_name = f"{name}-{k + 1}" if name and len(bodies) > 1 else name
+            outlines.append(_outline(body, name=body_name, up=up, chord_error=chord_error,
+                                     healed=healed, source=source))
+    if not outlines:
+        raise InputError("has no volume (every body is flat)", source=source)
+    if flat_bodies:
+        healed.append(f"dropped {flat_bodies} flat bod{'y' if flat_bodies == 1 else 'ies'} "
+                      "with no volume")
+    return ReadResult(outlines=tuple(outlines), healed=tuple(healed))
+
+
+def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
+    """Every triangle mesh of the file placed in the file's frame, mm, unprocessed."""
+    source = str(path)
+    try:
+        scene = trimesh.load(path, force="scene", process=False)
+        # 3MF states its unit; STL, OBJ and PLY state none and are taken as mm
+        scale = 1.0 if scene.units is None else trimesh.units.unit_conversion(scene.units, "mm")
+    except _READ_ERRORS as exc:
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        kind = path.suffix.lstrip(".").upper()
+        raise InputError(f"is not a readable {kind} file ({detail})", source=source) from exc
+    meshes = []
+    for node in scene.graph.nodes_geometry:
+        transform, key = scene.graph[node]
+        geometry = scene.geometry[key]
+        if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
+            continue  # points and lines of an OBJ are no part
+        mesh = geometry.copy()
+        mesh.apply_transform(transform)
+        mesh.apply_scale(scale)
+        if not np.all(np.isfinite(mesh.vertices)):
+            raise InputError("has a NaN or infinite coordinate", source=source)
+        # trimesh names a single nameless mesh after the file: that is no name the file gives
+        meshes.append((None if key == path.name else str(key), mesh))
+    if not meshes:
+        raise InputError("has no triangles (empty or not a mesh file)", source=source)
+    return meshes
+
+
+def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
+          ) -> list[trimesh.Trimesh]:
+    """Repair ``mesh`` in place as a CAD import would and split it into connected bodies."""
+    n_vertices = len(mesh.vertices)
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
+    if report_merges and len(mesh.vertices) < n_vertices:
+        healed.append(f"merged {n_vertices - len(mesh.vertices)} duplicate vertices")
+    for keep, what in ((mesh.nondegenerate_faces(), "degenerate"),
+                       (_unique_mask(mesh), "duplicate")):
+        if not keep.all():
+            healed.append(f"removed {int((~keep).sum())} {what} faces")
+            mesh.update_faces(keep)
+    mesh.remove_unreferenced_vertices()
+
+    winding = mesh.faces.copy()
+    trimesh.repair.fix_normals(mesh, multibody=True)
+    flipped = int((winding != mesh.faces).any(axis=1).sum())
+    if flipped:
+        healed.append(f"flipped {flipped} inward-facing faces")
+
+    n_faces = len(mesh.faces)
+    if not mesh.is_watertight:
+        watertight = trimesh.repair.fill_holes(mesh)
+        if len(mesh.faces) > n_faces:
+            healed.append(f"filled holes in the surface with {len(mesh.faces) - n_faces} faces")
+        if not watertight:
+            healed.append("the surface stays open: outline taken from its silhouette")
+    return mesh.split(only_watertight=False)
+
+
+def _unique_mask(mesh: trimesh.Trimesh) -> np.ndarray:
+    """``True`` for the first of each set of faces on the same three vertices."""
+    keep = np.zeros(len(mesh.faces), dtype=bool)
+    keep[mesh.unique_faces()] = True
+    return keep
+
+
+def _is_flat(body: trimesh.Trimesh) -> bool:
+    """The body lies in one plane (no volume): its thinnest principal extent is round-off."""
+    centred = body.vertices - body.vertices.mean(axis=0)
+    axes = np.linalg.svd(centred, full_matrices=False)[2]
+    extents = np.ptp(centred @ axes.T, axis=0)
+    return bool(extents[-1] <= REL_ROUNDOFF * extents[0])
+
+
+def _outline(body: trimesh.Trimesh, *, name: str | None, up: str | None, chord_error: float,
+             healed: list[str], source: str) -> Outline:
+    """Lay one body flat and take its outline from above."""
+    size = float(np.linalg.norm(np.ptp(body.vertices, axis=0)))
+    rotation = _UP_ROTATIONS[up] if up else _lay_flat_rotation(body, size=size)
+    vertices = body.vertices @ rotation.T
+    vertices[:, 2] -= vertices[:, 2].min()
+    height = float(vertices[:, 2].max())
+
+    polygon = _silhouette(vertices, body.faces, closed=body.is_watertight,
+                          chord_error=chord_error, size=size, healed=healed, source=source)
+    exterior = np.asarray(polygon.exterior.coords)[:-1]
+    holes = tuple(np.asarray(ring.coords)[:-1] for ring in polygon.interiors)
+    circle = fit_circle(exterior, chord_error=chord_error)
+    smooth = np.ones(len(exterior), dtype=bool) if circle else _smooth_edges(exterior)
+    return Outline(name=name, exterior=exterior, holes=holes, smooth=smooth, circle=circle,
+                   height=height, solid=(vertices, np.asarray(body.faces, dtype=np.int64)))
+
+
+def _lay_flat_rotation(body: trimesh.Trimesh, *, size: float) -> np.ndarray:
+    """The rotation that turns the body's largest resting face down onto z = 0.
+
+    Candidate planes are the convex hull's faces grouped by normal (a part can only rest on a
+    supporting plane). A plane scores the area of the mesh faces lying in it, ties going to
+    the plane the file already rests on. A hull plane holds at most its own area of mesh
+    faces, so planes are scored from the largest hull area down until none can win.
+    """
+    hull = body.convex_hull
+    vertices, faces = body.vertices, body.faces
+    face_areas = body.area_faces
+    on_plane_tol = REL_ROUNDOFF * size
+    best_contact, best_normal = -1.0, np.array([0.0, 0.0, -1.0])
+    for normal, hull_area in _hull_planes(hull):
+        if hull_area < best_contact * (1.0 - REL_ROUNDOFF):
+            break
+        heights = vertices @ normal
+        on_plane = heights >= heights.max() - on_plane_tol
+        contact = float(face_areas[on_plane[faces].all(axis=1)].sum())
+        # areas within round-off are a tie, which goes to the plane most like the file's bottom
+        tie = abs(contact - best_contact) <= REL_ROUNDOFF * max(contact, best_contact)
+        if (normal[2] < best_normal[2]) if tie else contact > best_contact:
+            best_contact, best_normal = contact, normal
+    return trimesh.geometry.align_vectors(best_normal, [0.0, 0.0, -1.0])[:3, :3]
+
+
+def _hull_planes(hull: trimesh.Trimesh) -> list[tuple[np.ndarray, float]]:
+    """The hull's face planes as (outward unit normal, area), largest area first.
+
+    On a convex hull the triangles of one plane are edge-connected, so a plane is a connected
+    component of the adjacency graph cut at edges that bend by :data:`_PLANE_ANGLE` or more.
+    """
+    flat = hull.face_adjacency[hull.face_adjacency_angles < _PLANE_ANGLE]
+    labels = trimesh.graph.connected_component_labels(flat, node_count=len(hull.faces))
+    areas = np.bincount(labels, weights=hull.area_faces)
+    weighted = hull.face_normals * hull.area_faces[:, None]
+    sums = np.column_stack([np.bincount(labels, weights=weighted[:, i]) for i in range(3)])
+    normals = sums / np.linalg.norm(sums, axis=1, keepdims=True)
+    return [(normals[i], float(areas[i])) for i in np.argsort(-areas)]
+
+
+def _silhouette(vertices: np.ndarray, faces: np.ndarray, *, closed: bool, chord_error: float,
+                size: float, healed: list[str], source: str) -> ShapelyPolygon:
+    """The union of the triangles seen from above, closed, simplified and oriented.
+
+    ``closed``: the faces bound a solid with outward normals, so the upward-facing ones alone
+    cover its silhouette (every vertical line through the solid leaves it upwards).
+    """
+    triangles = vertices[faces][:, :, :2]
+    edges = vertices[faces[:, 1:]] - vertices[faces[:, :1]]
+    normals = np.cross(edges[:, 0], edges[:, 1])
+    # vertical triangles project to zero-area slivers, which only slow the union down
+    seen = (normals[:, 2] if closed else np.abs(normals[:, 2])) > (
+        REL_ROUNDOFF * np.linalg.norm(normals, axis=1))
+    shape = shapely.union_all(shapely.polygons(triangles[seen]))
+    # closing by half the chord error fills round-off gaps and slivers between triangles;
+    # mitred joins keep the corners sharp
+    gap = chord_error / 2
+    shape = shape.buffer(gap, join_style="mitre").buffer(-gap, join_style="mitre")
+    pieces = list(shape.geoms) if isinstance(shape, MultiPolygon) else [shape]
+    pieces = [p for p in pieces if not p.is_empty and p.area > (REL_ROUNDOFF * size) ** 2]
+    if not pieces:
+        raise InputError("a part has no area seen from above (all faces vertical)",
+                         source=source)
+    if len(pieces) > 1:
+        healed.append(f"kept the largest of {len(pieces)} pieces seen from above that join "
+                      "only through vertical faces")
+    polygon = max(pieces, key=lambda p: p.area)
+    # the closing did at most half the chord error, the simplification does the other half
+    polygon = polygon.simplify(chord_error / 2, preserve_topology=True)
+    return orient(polygon, 1.0)
+
+
+def fit_circle(ring: np.ndarray, *, chord_error: float) -> tuple[float, float, float] | None:
+    """``(cx, cy, r)`` if ``ring`` is a sampled circle, else ``None``.
+
+    A circle: at least :data:`MIN_CIRCLE_VERTICES` vertices, each within ``chord_error`` of
+    the least-squares circle, around it once, with every edge subtending ``2 pi / n`` within
+    :data:`_CIRCLE_SPACING_SPREAD`.
+    """
+    n = len(ring)
+    if n < MIN_CIRCLE_VERTICES:
+        return None
+    x, y = ring[:, 0], ring[:, 1]
+    # Kasa fit: x^2 + y^2 = 2 cx x + 2 cy y + c is linear in (cx, cy, c)
+    lhs = np.column_stack([2 * x, 2 * y, np.ones(n)])
+    (cx, cy, c), *_ = np.linalg.lstsq(lhs, x * x + y * y, rcond=None)
+    r = math.sqrt(c + cx * cx + cy * cy)
+    if np.abs(np.hypot(x - cx, y - cy) - r).max() > chord_error:
+        return None
+    angles = np.unwrap(np.arctan2(y - cy, x - cx))
+    steps = np.diff(np.append(angles, angles[0] + 2 * np.pi))
+    if not np.allclose(steps, 2 * np.pi / n, rtol=_CIRCLE_SPACING_SPREAD, atol=0.0):
+        return None
+    return float(cx), float(cy), float(r)
+
+
+def _smooth_edges(ring: np.ndarray) -> np.ndarray:
+    """``smooth[k]`` for edge ``k`` of a counter-clockwise ring (rule in the module doc)."""
+    edges = np.roll(ring, -1, axis=0) - ring
+    lengths = np.linalg.norm(edges, axis=1)
+    before = np.roll(edges, 1, axis=0)
+    # turn[k]: the direction change at vertex k, from edge k - 1 to edge k
+    turn = np.abs(np.arctan2(cross2(before, edges), np.einsum("ij,ij->i", before, edges)))
+    soft = turn < SOFT_TURN
+    shorter_neighbour = np.minimum(np.roll(lengths, 1), np.roll(lengths, -1))
+    return soft & np.roll(soft, -1) & (lengths <= CHORD_LENGTH_RATIO * shorter_neighbour)

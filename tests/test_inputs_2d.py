@@ -1,0 +1,412 @@
+"""DXF and SVG readers: round trips against closed forms, the shared cases, bad files."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shapely.geometry import Polygon as ShapelyPolygon
+
+from sgmo.errors import InputError
+from sgmo.inputs.dxf import read_dxf
+from sgmo.inputs.rings import arc_points, sample_curve
+from sgmo.inputs.svg import read_svg
+
+DATA = Path(__file__).parent / "data" / "cad"
+
+#: Closed forms hold to 0.1 %; a 0.001 mm chord error keeps sampling ~100x below that.
+FINE = 1e-3
+REL = 1e-3
+
+
+def area(outline) -> float:
+    return ShapelyPolygon(outline.exterior, outline.holes).area
+
+
+def perimeter(ring: np.ndarray) -> float:
+    return ShapelyPolygon(ring).length
+
+
+def ccw(ring: np.ndarray) -> bool:
+    return ShapelyPolygon(ring).exterior.is_ccw
+
+
+def check_outline(outline, *, area_mm2: float, perimeter_mm: float) -> None:
+    """Closed-form area (with holes) and exterior perimeter, orientation, flags aligned."""
+    assert area(outline) == pytest.approx(area_mm2, rel=REL)
+    assert perimeter(outline.exterior) == pytest.approx(perimeter_mm, rel=REL)
+    assert ccw(outline.exterior)
+    assert all(not ccw(h) for h in outline.holes)
+    assert outline.smooth.shape == (len(outline.exterior),)
+    assert outline.height is None
+    assert not np.allclose(outline.exterior[0], outline.exterior[-1])
+
+
+# --- DXF -------------------------------------------------------------------------------------
+
+STADIUM_L, STADIUM_R = 30.0, 6.0
+STADIUM_AREA = 2 * STADIUM_R * STADIUM_L + math.pi * STADIUM_R**2
+STADIUM_PERIMETER = 2 * STADIUM_L + 2 * math.pi * STADIUM_R
+#: A stadium as (x, y, bulge): two straight edges, two half circles (bulge 1 = 180 deg).
+STADIUM_XYB = [(0, 0, 0), (STADIUM_L, 0, 1), (STADIUM_L, 2 * STADIUM_R, 0),
+               (0, 2 * STADIUM_R, 1)]
+
+
+def dxf_file(tmp_path: Path, draw, *, version: str = "R2010", units: int | None = 4) -> Path:
+    doc = ezdxf.new(version)
+    if units is not None:
+        doc.header["$INSUNITS"] = units
+    draw(doc.modelspace())
+    path = tmp_path / "part.dxf"
+    doc.saveas(path)
+    return path
+
+
+def test_lwpolyline_with_bulges_and_a_circle_hole(tmp_path):
+    def draw(msp):
+        msp.add_lwpolyline(STADIUM_XYB, format="xyb", close=True)
+        msp.add_circle((STADIUM_L / 2, STADIUM_R), 2.0)
+
+    result = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE)
+    (part,) = result.outlines
+    check_outline(part, area_mm2=STADIUM_AREA - math.pi * 4.0,
+                  perimeter_mm=STADIUM_PERIMETER)
+    assert len(part.holes) == 1 and part.circle is None and part.name is None
+    assert np.count_nonzero(~part.smooth) == 2  # the two straight edges
+    assert result.healed == ()
+
+
+def test_line_arc_chain_with_round_off_gaps_is_joined(tmp_path):
+    gap = 1e-6
+
+    def draw(msp):
+        msp.add_line((0, gap), (STADIUM_L, -gap))
+        msp.add_arc((STADIUM_L, STADIUM_R), STADIUM_R, -90, 90)
+        msp.add_line((STADIUM_L + gap, 2 * STADIUM_R), (0, 2 * STADIUM_R + gap))
+        msp.add_arc((0, STADIUM_R), STADIUM_R, 90, 270)
+
+    result = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE)
+    (part,) = result.outlines
+    check_outline(part, area_mm2=STADIUM_AREA, perimeter_mm=STADIUM_PERIMETER)
+    assert np.count_nonzero(~part.smooth) == 2
+    (note,) = result.healed
+    assert note.startswith("joined 4 chain ends") and "1e-06" in note
+
+
+def test_circle_is_reported_as_circle(tmp_path):
+    result = read_dxf(dxf_file(tmp_path, lambda msp: msp.add_circle((5, -3), 10.0)),
+                      chord_error=FINE)
+    (part,) = result.outlines
+    check_outline(part, area_mm2=math.pi * 100, perimeter_mm=2 * math.pi * 10)
+    assert part.circle == pytest.approx((5, -3, 10))
+    assert part.smooth.all()
+    # Every vertex on the circle; the chord midpoints within the chord error of it.
+    r = np.linalg.norm(part.exterior - [5, -3], axis=1)
+    mid = 0.5 * (part.exterior + np.roll(part.exterior, -1, axis=0))
+    assert np.allclose(r, 10) and (10 - np.linalg.norm(mid - [5, -3], axis=1)).max() <= FINE
+
+
+def test_two_half_arcs_make_a_circle(tmp_path):
+    def draw(msp):
+        msp.add_arc((0, 0), 4.0, 0, 180)
+        msp.add_arc((0, 0), 4.0, 180, 360)
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw)).outlines
+    assert part.circle == pytest.approx((0, 0, 4))
+
+
+def test_ellipse(tmp_path):
+    def draw(msp):
+        msp.add_ellipse((1, 2), major_axis=(0, 8), ratio=0.5)
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
+    a, b = 8.0, 4.0
+    h = ((a - b) / (a + b)) ** 2  # Ramanujan's perimeter, exact to ~1e-7 here
+    check_outline(part, area_mm2=math.pi * a * b,
+                  perimeter_mm=math.pi * (a + b) * (1 + 3 * h / (10 + math.sqrt(4 - 3 * h))))
+    assert part.smooth.all() and part.circle is None
+
+
+def test_spline_closed_by_a_line(tmp_path):
+    # A clamped quadratic B-spline on 3 points is the parabola y = 2x - x^2/10, 0 <= x <= 20.
+    def draw(msp):
+        msp.add_open_spline([(0, 0), (10, 20), (20, 0)], degree=2)
+        msp.add_line((20, 0), (0, 0))
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
+    arc_length = 5 * (2 * math.sqrt(5) + math.asinh(2))
+    check_outline(part, area_mm2=400 / 3, perimeter_mm=arc_length + 20)
+    assert np.count_nonzero(~part.smooth) == 1
+
+
+def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
+    def draw(msp):
+        msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)
+
+    result = read_dxf(dxf_file(tmp_path, draw, version="R12", units=None), chord_error=FINE)
+    (part,) = result.outlines
+    check_outline(part, area_mm2=STADIUM_AREA, perimeter_mm=STADIUM_PERIMETER)
+    assert any("$INSUNITS" in note and "mm" in note for note in result.healed)
+
+
+@pytest.mark.parametrize(("code", "mm"), [(1, 25.4), (5, 10.0), (6, 1000.0)])
+def test_insunits_scale_to_mm(tmp_path, code, mm):
+    def draw(msp):
+        msp.add_lwpolyline([(0, 0), (1, 0), (1, 2), (0, 2)], close=True)
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw, units=code)).outlines
+    check_outline(part, area_mm2=2 * mm**2, perimeter_mm=6 * mm)
+    assert not part.smooth.any()
+
+
+def test_even_odd_nesting_and_ignored_entities(tmp_path):
+    def draw(msp):
+        for side in (40, 30, 20, 10):  # nested squares: part, hole, part, hole
+            o = (40 - side) / 2
+            msp.add_lwpolyline([(o, o), (o + side, o), (o + side, o + side), (o, o + side)],
+                               close=True)
+        msp.add_text("label")
+        msp.add_point((100, 100))
+
+    result = read_dxf(dxf_file(tmp_path, draw))
+    assert sorted(area(o) for o in result.outlines) == pytest.approx([400 - 100, 1600 - 900])
+    assert all(len(o.holes) == 1 for o in result.outlines)
+    assert result.healed == ("ignored 1 POINT, 1 TEXT",)
+
+
+def test_block_references_are_exploded(tmp_path):
+    def draw(msp):
+        block = msp.doc.blocks.new("PART")
+        block.add_lwpolyline([(0, 0), (10, 0), (10, 5), (0, 5)], close=True)
+        msp.add_blockref("PART", (0, 0))
+        msp.add_blockref("PART", (20, 0), dxfattribs={"xscale": 2, "yscale": 2})
+
+    result = read_dxf(dxf_file(tmp_path, draw))
+    assert sorted(area(o) for o in result.outlines) == pytest.approx([50, 200])
+
+
+def test_mirrored_arc_keeps_its_place(tmp_path):
+    # Extrusion (0, 0, -1) mirrors x: the OCS centre (-5, 0) is (5, 0) in the world.
+    def draw(msp):
+        msp.add_circle((-5, 0), 2.0, dxfattribs={"extrusion": (0, 0, -1)})
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw)).outlines
+    assert part.circle == pytest.approx((5, 0, 2))
+    assert ccw(part.exterior)
+
+
+@pytest.mark.parametrize(("name", "expected_area"), [("link", None), ("disc", math.pi * 144)])
+def test_shared_cases_match_their_twins(name, expected_area):
+    result = read_dxf(DATA / f"{name}.dxf")
+    (twin,) = json.loads((DATA / f"{name}.twin.json").read_text())["objects"]
+    (part,) = result.outlines
+    twin_shape = ShapelyPolygon(twin["vertices"], twin.get("holes", []))
+    assert area(part) == pytest.approx(twin_shape.area, rel=REL)
+    assert perimeter(part.exterior) == pytest.approx(twin_shape.exterior.length, rel=REL)
+    assert len(part.holes) == len(twin.get("holes", []))
+    if expected_area is not None:
+        assert part.circle == pytest.approx((0, 0, 12))
+
+
+# --- DXF bad files ---------------------------------------------------------------------------
+
+def _bowtie(msp):
+    msp.add_lwpolyline([(0, 0), (10, 10), (10, 0), (0, 10)], close=True)
+
+
+def _open_polylines(msp):
+    msp.add_lwpolyline([(0, 0), (10, 0), (10, 10)])
+    msp.add_lwpolyline([(0, 10), (0, 1)])
+
+
+@pytest.mark.parametrize(("draw", "units", "problem"), [
+    (_bowtie, 4, "crosses itself"),
+    (_open_polylines, 4, "4 open ends remain"),
+    (lambda msp: msp.add_lwpolyline([(0, 0), (10, 0), (5, 0)], close=True), 4,
+     "encloses no area"),
+    (lambda msp: msp.add_circle((0, 0), 1), 2, "$INSUNITS = 2 (Feet)"),
+    (lambda msp: msp.add_text("only a label"), 4, "no outline entities"),
+    (lambda msp: None, 4, "no outline entities"),
+])
+def test_bad_dxf_drawings(tmp_path, draw, units, problem):
+    path = dxf_file(tmp_path, draw, units=units)
+    with pytest.raises(InputError) as info:
+        read_dxf(path)
+    assert problem in info.value.problem and info.value.source == str(path)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(("content", "problem"), [
+    (b"", "the file is empty"),
+    (b"hello\nthis is not a drawing\n", "not a DXF file"),
+    (b"  0\nSECTION\n  2\nENTITIES\n  0\nLINE\n 10\nnot-a-number\n", "broken DXF"),
+])
+def test_unreadable_dxf_files(tmp_path, content, problem):
+    path = tmp_path / "bad.dxf"
+    path.write_bytes(content)
+    with pytest.raises(InputError) as info:
+        read_dxf(path)
+    assert problem in info.value.problem
+
+
+def test_missing_files_and_bad_chord_error(tmp_path):
+    with pytest.raises(InputError, match="cannot read the file"):
+        read_dxf(tmp_path / "missing.dxf")
+    with pytest.raises(InputError, match="cannot read the file"):
+        read_svg(tmp_path / "missing.svg")
+    with pytest.raises(InputError, match="chord error"):
+        read_dxf(DATA / "disc.dxf", chord_error=0.0)
+
+
+# --- SVG -------------------------------------------------------------------------------------
+
+def svg_file(tmp_path: Path, body: str, *, size: str = 'width="100mm" height="50mm"',
+             view_box: str = "0 0 100 50") -> Path:
+    path = tmp_path / "part.svg"
+    path.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" '
+                    f'xmlns:xlink="http://www.w3.org/1999/xlink" {size} viewBox="{view_box}">'
+                    f"{body}</svg>")
+    return path
+
+
+def test_svg_rect_is_flipped_to_y_up(tmp_path):
+    (part,) = read_svg(svg_file(tmp_path, '<rect id="r" x="10" y="5" width="30" height="20"/>')
+                       ).outlines
+    check_outline(part, area_mm2=600, perimeter_mm=100)
+    assert part.name == "r" and not part.smooth.any() and part.circle is None
+    # The top edge y = 5 (down) lies 5 mm below the top of the 50 mm page.
+    assert part.exterior[:, 1].max() == pytest.approx(45)
+
+
+def test_svg_circle_ids_and_image_ignored(tmp_path):
+    body = ('<circle id="c" cx="20" cy="20" r="10"/><ellipse cx="60" cy="20" rx="8" ry="4"/>'
+            '<image x="0" y="0" width="10" height="10" xlink:href="photo.png"/>'
+            '<text x="1" y="1">label</text>')
+    result = read_svg(svg_file(tmp_path, body), chord_error=FINE)
+    circle, ellipse = sorted(result.outlines, key=lambda o: o.exterior[:, 0].min())
+    check_outline(circle, area_mm2=math.pi * 100, perimeter_mm=2 * math.pi * 10)
+    assert circle.name == "c" and circle.circle == pytest.approx((20, 30, 10), abs=1e-6)
+    assert ellipse.name is None and ellipse.circle is None and ellipse.smooth.all()
+    assert area(ellipse) == pytest.approx(math.pi * 32, rel=REL)
+    assert result.healed == ("ignored 1 images, 1 texts",)
+
+
+def test_svg_path_with_arcs_and_a_hole(tmp_path):
+    r, length = STADIUM_R, STADIUM_L
+    d = (f"M 10 10 L {10 + length} 10 A {r} {r} 0 0 1 {10 + length} {10 + 2 * r} "
+         f"L 10 {10 + 2 * r} A {r} {r} 0 0 1 10 10 Z "
+         f"M 20 14 h 4 v 4 h -4 Z")
+    (part,) = read_svg(svg_file(tmp_path, f'<path id="slot" d="{d}"/>'), chord_error=FINE
+                       ).outlines
+    check_outline(part, area_mm2=STADIUM_AREA - 16, perimeter_mm=STADIUM_PERIMETER)
+    assert len(part.holes) == 1 and np.count_nonzero(~part.smooth) == 2
+
+
+@pytest.mark.parametrize(("size", "mm_per_unit"), [
+    ('width="100mm" height="50mm"', 1.0), ('width="10cm" height="5cm"', 1.0),
+    ('width="200mm" height="100mm"', 2.0), ('width="4in" height="2in"', 1.016),
+    ('width="288pt" height="144pt"', 1.016), ('width="384px" height="192px"', 1.016),
+    ("", 25.4 / 96),
+])
+def test_svg_size_and_view_box_scale(tmp_path, size, mm_per_unit):
+    path = svg_file(tmp_path, '<rect x="10" y="10" width="20" height="10"/>', size=size)
+    (part,) = read_svg(path).outlines
+    check_outline(part, area_mm2=200 * mm_per_unit**2, perimeter_mm=60 * mm_per_unit)
+
+
+def test_svg_transforms(tmp_path):
+    body = ('<g transform="translate(50 25) rotate(30)"><rect x="-5" y="-5" width="10" '
+            'height="10"/></g><circle id="big" cx="10" cy="10" r="2" '
+            'transform="scale(2) rotate(10)"/>')
+    result = read_svg(svg_file(tmp_path, body), chord_error=FINE)
+    square, circle = sorted(result.outlines, key=lambda o: o.circle is not None)
+    check_outline(square, area_mm2=100, perimeter_mm=40)
+    centre = 2 * np.array([[math.cos(0.1745329), -math.sin(0.1745329)],
+                           [math.sin(0.1745329), math.cos(0.1745329)]]) @ [10, 10]
+    assert circle.circle == pytest.approx((centre[0], 50 - centre[1], 4), abs=1e-5)
+    assert area(circle) == pytest.approx(math.pi * 16, rel=REL)
+
+
+def test_svg_open_strokes_are_ignored_and_joined_subpaths_kept(tmp_path):
+    body = ('<polyline points="0,0 10,0 10,10" fill="none" stroke="black"/>'
+            '<line x1="50" y1="0" x2="60" y2="0"/>'
+            '<path id="two-halves" d="M 20 20 L 40 20 L 40 30"/>'
+            '<path id="two-halves" d="M 40 30 L 20 30 L 20 20"/>')
+    result = read_svg(svg_file(tmp_path, body))
+    (part,) = result.outlines
+    assert area(part) == pytest.approx(200) and part.name == "two-halves"
+    assert result.healed == ("ignored open strokes with 4 loose ends",)
+
+
+def test_svg_element_with_several_parts_gets_numbered_names(tmp_path):
+    d = "M 0 0 h 10 v 10 h -10 Z M 20 0 h 10 v 10 h -10 Z"
+    result = read_svg(svg_file(tmp_path, f'<path id="pair" d="{d}"/>'))
+    assert sorted(o.name for o in result.outlines) == ["pair-1", "pair-2"]
+
+
+def test_shared_two_parts_svg():
+    result = read_svg(DATA / "two-parts.svg", chord_error=FINE)
+    parts = {o.name: o for o in result.outlines}
+    assert set(parts) == {"rounded-triangle", "tab"}
+    check_outline(parts["tab"], area_mm2=800, perimeter_mm=120)
+    # The rounded triangle: the polygon through its arc ends plus the three circular
+    # segments (r = 5, minor arcs bulging outwards).
+    ends = np.array([[10, 50], [40, 50], [44, 43], [29, 15], [21, 15], [6, 43]], float)
+    chords = [np.linalg.norm(ends[k] - ends[k - 1]) for k in (2, 4, 0)]
+    angles = [2 * math.asin(c / 10) for c in chords]
+    segments = sum(12.5 * (a - math.sin(a)) for a in angles)
+    straight = sum(np.linalg.norm(ends[k + 1] - ends[k]) for k in (0, 2, 4))
+    check_outline(parts["rounded-triangle"],
+                  area_mm2=ShapelyPolygon(ends).area + segments,
+                  perimeter_mm=straight + 5 * sum(angles))
+
+
+# --- SVG bad files ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("content", "problem"), [
+    ("", "the file is empty"),
+    ("<html><body>no drawing</body></html>", "not an SVG file"),
+    ('<svg xmlns="http://www.w3.org/2000/svg"><rect width="1"', "not an SVG file"),
+    ('<svg xmlns="http://www.w3.org/2000/svg"><line x1="0" y1="0" x2="9" y2="9"/></svg>',
+     "no closed outline"),
+    ('<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 10 10 L 10 0 L 0 10 Z"/>'
+     "</svg>", "crosses itself"),
+    ('<svg xmlns="http://www.w3.org/2000/svg"><rect width="10" height="10"/>'
+     '<rect x="5" y="5" width="10" height="10"/></svg>', "outlines 1 and 2 cross"),
+])
+def test_bad_svg_files(tmp_path, content, problem):
+    path = tmp_path / "bad.svg"
+    path.write_text(content)
+    with pytest.raises(InputError) as info:
+        read_svg(path)
+    assert problem in info.value.problem and "\n" not in str(info.value)
+
+
+# --- sampling --------------------------------------------------------------------------------
+
+@settings(max_examples=40, deadline=None)
+@given(radius=st.floats(0.05, 5000), error=st.floats(1e-4, 1.0),
+       sweep=st.floats(0.1, 2 * math.pi))
+def test_arc_chords_stay_within_the_chord_error(radius, error, sweep):
+    pts = arc_points((0, 0), radius, 0.3, sweep, chord_error=error)
+    mid = 0.5 * (pts[1:] + pts[:-1])
+    assert (radius - np.linalg.norm(mid, axis=1)).max() <= error * (1 + 1e-9)
+    assert np.allclose(np.linalg.norm(pts, axis=1), radius)
+
+
+@settings(max_examples=20, deadline=None)
+@given(a=st.floats(1, 100), ratio=st.floats(0.05, 1), error=st.floats(1e-3, 0.5))
+def test_sampled_curve_stays_within_the_chord_error(a, ratio, error):
+    def ellipse(t):
+        return np.column_stack([a * np.cos(2 * np.pi * t), a * ratio * np.sin(2 * np.pi * t)])
+
+    pts = sample_curve(ellipse, chord_error=error)
+    dense = shapely.points(ellipse(np.linspace(0, 1, 4001)))
+    assert shapely.distance(ShapelyPolygon(pts).exterior, dense).max() <= error

@@ -1,0 +1,229 @@
+"""The mesh reader: round trips through trimesh-made files, the shared nut case, bad files."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sgmo.errors import InputError
+from sgmo.inputs.mesh import read_mesh
+
+DATA = Path(__file__).parent / "data" / "cad"
+CHORD = 0.01
+
+
+def write(mesh: trimesh.Trimesh, path: Path) -> Path:
+    mesh.export(path)
+    return path
+
+
+def area_and_perimeter(exterior, holes=()) -> tuple[float, float]:
+    polygon = shapely.Polygon(exterior, list(holes))
+    return polygon.area, polygon.length
+
+
+def box(extents=(30.0, 20.0, 10.0)) -> trimesh.Trimesh:
+    return trimesh.creation.box(extents=extents)
+
+
+def assert_conventions(outline) -> None:
+    """Exterior counter-clockwise, holes clockwise, solid resting on z = 0."""
+    assert shapely.LinearRing(outline.exterior).is_ccw
+    assert all(not shapely.LinearRing(h).is_ccw for h in outline.holes)
+    assert len(outline.smooth) == len(outline.exterior)
+    vertices, faces = outline.solid
+    assert vertices[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+    assert vertices[:, 2].max() == pytest.approx(outline.height)
+    assert faces.shape[1] == 3
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".3mf", ".obj", ".ply"])
+def test_box_round_trip(tmp_path, suffix):
+    result = read_mesh(write(box(), tmp_path / f"box{suffix}"))
+    (outline,) = result.outlines
+    area, perimeter = area_and_perimeter(outline.exterior)
+    assert area == pytest.approx(600.0, rel=1e-9)
+    assert perimeter == pytest.approx(100.0, rel=1e-9)
+    assert outline.height == pytest.approx(10.0)
+    assert sorted(np.ptp(outline.exterior, axis=0)) == pytest.approx([20.0, 30.0])
+    assert outline.holes == () and outline.circle is None and not outline.smooth.any()
+    assert result.healed == ()
+    assert_conventions(outline)
+
+
+def test_cylinder_is_a_circle(tmp_path):
+    # 128 sections: the mesh's own sag, 10 (1 - cos(pi / 128)) = 0.003 mm, is under the chord
+    cylinder = trimesh.creation.cylinder(radius=10.0, height=5.0, sections=128)
+    (outline,) = read_mesh(write(cylinder, tmp_path / "cyl.stl"), chord_error=CHORD).outlines
+    cx, cy, r = outline.circle
+    assert math.hypot(cx, cy) < CHORD and abs(r - 10.0) < CHORD
+    area, _ = area_and_perimeter(outline.exterior)
+    assert area == pytest.approx(math.pi * 100.0, rel=1e-3)
+    assert outline.smooth.all() and outline.height == pytest.approx(5.0)
+
+
+def test_through_hole_is_a_hole(tmp_path):
+    plate = box().difference(trimesh.creation.cylinder(radius=4.0, height=20.0, sections=64))
+    (outline,) = read_mesh(write(plate, tmp_path / "plate.stl")).outlines
+    (hole,) = outline.holes
+    assert outline.circle is None and not outline.smooth.any()
+    assert len(hole) == 64
+    area, _ = area_and_perimeter(outline.exterior, outline.holes)
+    hole_area = 0.5 * 64 * 16.0 * math.sin(2 * math.pi / 64)
+    assert area == pytest.approx(600.0 - hole_area, rel=1e-6)  # manifold3d works in float32
+    assert_conventions(outline)
+
+
+def test_box_on_its_side_is_laid_flat(tmp_path):
+    path = write(box((30.0, 10.0, 20.0)), tmp_path / "side.stl")
+    (outline,) = read_mesh(path).outlines
+    assert area_and_perimeter(outline.exterior) == pytest.approx((600.0, 100.0))
+    assert outline.height == pytest.approx(10.0)
+    assert_conventions(outline)
+
+
+@pytest.mark.parametrize(("up", "area", "height"), [("z", 300.0, 20.0), ("y", 600.0, 10.0),
+                                                    ("x", 200.0, 30.0)])
+def test_up_overrides_the_resting_face(tmp_path, up, area, height):
+    path = write(box((30.0, 10.0, 20.0)), tmp_path / "side.stl")
+    (outline,) = read_mesh(path, up=up).outlines
+    assert area_and_perimeter(outline.exterior)[0] == pytest.approx(area)
+    assert outline.height == pytest.approx(height)
+    assert_conventions(outline)
+
+
+def test_two_bodies_are_two_parts(tmp_path):
+    pair = trimesh.util.concatenate([box(), box((10.0, 10.0, 10.0)).apply_translation((50, 0, 0))])
+    outlines = read_mesh(write(pair, tmp_path / "two.stl")).outlines
+    assert sorted(area_and_perimeter(o.exterior)[0] for o in outlines) == pytest.approx([100, 600])
+
+
+def test_open_box_is_healed(tmp_path):
+    mesh = box()
+    mesh.update_faces(np.arange(2, 12))  # one side (two triangles) removed
+    result = read_mesh(write(mesh, tmp_path / "open.stl"))
+    assert area_and_perimeter(result.outlines[0].exterior) == pytest.approx((600.0, 100.0))
+    assert any("filled" in phrase for phrase in result.healed)
+
+
+def test_open_tube_is_read_from_its_silhouette(tmp_path):
+    cup = trimesh.creation.cylinder(radius=10.0, height=5.0, sections=128)
+    cup.update_faces(cup.face_normals[:, 2] < 0.5)  # no lid: a hole too large to fill
+    result = read_mesh(write(cup, tmp_path / "cup.stl"))
+    assert any("open" in phrase for phrase in result.healed)
+    assert result.outlines[0].circle is not None
+
+
+def test_messy_indexed_mesh_is_healed(tmp_path):
+    mesh = box()
+    faces = mesh.faces.copy()
+    faces[:3] = faces[:3, ::-1]  # three inward-facing faces
+    vertices = mesh.vertices[faces.ravel()]  # every vertex repeated
+    path = tmp_path / "messy.obj"
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in vertices)
+                    + "".join(f"f {3 * k + 1} {3 * k + 2} {3 * k + 3}\n" for k in range(12)))
+    result = read_mesh(path)
+    assert area_and_perimeter(result.outlines[0].exterior) == pytest.approx((600.0, 100.0))
+    assert any("merged" in p for p in result.healed) and any("flipped" in p for p in result.healed)
+
+
+def test_nut_matches_its_twin():
+    (outline,) = read_mesh(DATA / "nut.stl").outlines
+    twin = json.loads((DATA / "nut.twin.json").read_text())["objects"][0]
+    expected = area_and_perimeter(twin["vertices"], twin["holes"])
+    assert area_and_perimeter(outline.exterior, outline.holes) == pytest.approx(expected, rel=1e-3)
+    assert len(outline.holes) == 1 and len(outline.exterior) == 6
+    assert outline.height == pytest.approx(6.0)
+    assert_conventions(outline)
+
+
+@settings(max_examples=20, deadline=None)
+@given(extents=st.tuples(*[st.floats(1.0, 100.0)] * 3),
+       quaternion=st.tuples(*[st.floats(-1.0, 1.0)] * 4).filter(lambda q: np.linalg.norm(q) > 0.1))
+def test_any_turned_box_lies_on_its_largest_face(tmp_path_factory, extents, quaternion):
+    mesh = box(extents)
+    mesh.apply_transform(trimesh.transformations.quaternion_matrix(quaternion))
+    path = write(mesh, tmp_path_factory.mktemp("turned") / "box.stl")
+    (outline,) = read_mesh(path).outlines
+    small, middle, large = sorted(extents)
+    # STL stores float32: the turned corners move by ~1e-7 relative
+    assert area_and_perimeter(outline.exterior)[0] == pytest.approx(middle * large, rel=1e-5)
+    assert outline.height == pytest.approx(small, rel=1e-5)
+
+
+def test_step_without_the_extra_says_how_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "OCP", None)  # makes every `import OCP...` fail
+    path = tmp_path / "part.step"
+    path.write_text("ISO-10303-21;\n")
+    with pytest.raises(InputError, match=r"pip install '\.\[step\]'") as info:
+        read_mesh(path)
+    assert "\n" not in str(info.value)
+
+
+def test_step_round_trip(tmp_path):
+    pytest.importorskip("OCP", reason="the optional step extra (cadquery-ocp) is not installed")
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+    from OCP.IFSelect import IFSelect_RetDone
+    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+
+    plate = BRepPrimAPI_MakeBox(30.0, 20.0, 10.0).Shape()
+    pin = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(15, 10, -1), gp_Dir(0, 0, 1)), 5.0, 12.0).Shape()
+    writer = STEPControl_Writer()
+    writer.Transfer(BRepAlgoAPI_Cut(plate, pin).Shape(), STEPControl_AsIs)
+    path = tmp_path / "plate.step"
+    assert writer.Write(str(path)) == IFSelect_RetDone
+
+    (outline,) = read_mesh(path, chord_error=CHORD).outlines
+    (hole,) = outline.holes
+    area, _ = area_and_perimeter(outline.exterior, outline.holes)
+    assert area == pytest.approx(600.0 - 25.0 * math.pi, rel=1e-3)
+    assert outline.height == pytest.approx(10.0)
+    radii = np.hypot(*(hole - [15.0, 10.0]).T)
+    assert np.all(np.abs(radii - 5.0) <= CHORD)
+
+
+@pytest.mark.parametrize(("name", "content", "message"), [
+    ("garbage.stl", bytes(range(256)) * 3, "no triangles"),
+    ("empty.stl", b"", "no triangles"),
+    ("garbage.3mf", b"PK not really a zip", "not a readable 3MF"),
+    ("broken.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "not a readable OBJ"),
+    ("part.igs", b"", "unsupported extension"),
+])
+def test_bad_files_are_refused_in_one_line(tmp_path, name, content, message):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(InputError, match=message) as info:
+        read_mesh(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
+
+
+def test_flat_mesh_is_refused(tmp_path):
+    sheet = trimesh.Trimesh([[0, 0, 0], [10, 0, 0], [10, 0, 5], [0, 0, 5]], [[0, 1, 2], [0, 2, 3]])
+    with pytest.raises(InputError, match="no volume"):
+        read_mesh(write(sheet, tmp_path / "sheet.stl"))
+
+
+def test_all_vertical_faces_have_no_area_from_above(tmp_path):
+    tube = trimesh.creation.cylinder(radius=10.0, height=5.0, sections=32)
+    tube.update_faces(np.abs(tube.face_normals[:, 2]) < 0.5)  # side wall only
+    with pytest.raises(InputError, match="no area seen from above"):
+        read_mesh(write(tube, tmp_path / "tube.stl"), up="z")
+
+
+def test_bad_options_are_refused(tmp_path):
+    path = write(box(), tmp_path / "box.stl")
+    with pytest.raises(InputError, match="up must be"):
+        read_mesh(path, up="w")
+    with pytest.raises(InputError, match="chord error"):
+        read_mesh(path, chord_error=0.0)
