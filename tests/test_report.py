@@ -1,3 +1,4 @@
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -13,8 +14,23 @@ INFO = RunInfo({"pin diameter": "5 mm"}, ("plan.json", "plate.stl"), {"plan": 0.
 @pytest.fixture(scope="module")
 def report(default_plan, default_fixture, tmp_path_factory):
     folder = tmp_path_factory.mktemp("report")
-    write_report(default_plan, default_fixture, INFO, svg=folder / "r.svg", pdf=folder / "r.pdf")
+    write_report(default_plan, default_fixture, INFO, svg=folder / "r.svg", pdf=folder / "r.pdf",
+                 png=folder / "preview.png")
     return folder
+
+
+@pytest.fixture(scope="module")
+def squares():
+    from fixtures import FixtureOptions, build_fixture
+    from sgmo.planner import plan_object_set
+    from sgmo.sets import builtin_set
+
+    plan = plan_object_set(builtin_set("20-squares"))
+    return plan, build_fixture(plan, options=FixtureOptions(mount="iso9409-50"))
+
+
+def _pages(path) -> int:
+    return len(re.findall(rb"/Type\s*/Page(?!s)", path.read_bytes()))
 
 
 def test_svg_has_one_mark_per_finger(report, default_plan):
@@ -23,9 +39,34 @@ def test_svg_has_one_mark_per_finger(report, default_plan):
     assert sorted(ids) == sorted(f"finger-{k}" for k in range(len(default_plan.fingers)))
 
 
-def test_pdf_has_three_pages(report):
-    pages = re.findall(rb"/Type\s*/Page(?!s)", (report / "r.pdf").read_bytes())
-    assert len(pages) == 3
+def test_pdf_has_two_pages(report):
+    assert _pages(report / "r.pdf") == 2
+
+
+def test_twenty_parts_with_a_mount_take_two_identical_pages(squares, tmp_path):
+    plan, fixture = squares
+    for run in ("a", "b"):
+        write_report(plan, fixture, INFO, svg=tmp_path / f"{run}.svg", pdf=tmp_path / f"{run}.pdf")
+    assert _pages(tmp_path / "a.pdf") <= 2
+    assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
+
+
+def test_a_set_left_free_is_reported(default_plan, tmp_path):
+    """Two fingers fewer: the report says so and draws the free motion."""
+    from fixtures import build_fixture
+
+    free = dataclasses.replace(
+        default_plan, fingers=default_plan.fingers[:-2], immobilized=False,
+        proven_minimal=False, play={k: (float("inf"),) * 2 for k in default_plan.play},
+        free_motion={o.id: (1.0, 0.0, 0.0) for o in default_plan.objects})
+    write_report(free, build_fixture(free), INFO, svg=tmp_path / "r.svg",
+                 pdf=tmp_path / "r.pdf")
+    assert "NOT IMMOBILISED" in (tmp_path / "r.svg").read_text()
+    assert _pages(tmp_path / "r.pdf") == 2
+
+
+def test_preview_png_is_written(report):
+    assert (report / "preview.png").read_bytes().startswith(b"\x89PNG")
 
 
 @pytest.mark.skipif(shutil.which("pdftoppm") is None,
@@ -34,11 +75,11 @@ def test_pdftoppm_renders_every_page(report):
     run = subprocess.run(["pdftoppm", "-png", "-r", "30", str(report / "r.pdf"),
                           str(report / "page")], capture_output=True, timeout=120)
     assert run.returncode == 0
-    assert len(list(report.glob("page-*.png"))) == 3
+    assert len(list(report.glob("page-*.png"))) == 2
 
 
 def test_same_plan_gives_identical_bytes(report, default_plan, default_fixture, tmp_path):
     write_report(default_plan, default_fixture, INFO, svg=tmp_path / "r.svg",
-                 pdf=tmp_path / "r.pdf")
-    assert (tmp_path / "r.svg").read_bytes() == (report / "r.svg").read_bytes()
-    assert (tmp_path / "r.pdf").read_bytes() == (report / "r.pdf").read_bytes()
+                 pdf=tmp_path / "r.pdf", png=tmp_path / "preview.png")
+    for name in ("r.svg", "r.pdf", "preview.png"):
+        assert (tmp_path / name).read_bytes() == (report / name).read_bytes(), name

@@ -1,0 +1,89 @@
+"""The 3D preview: a deterministic PNG that shows the plate where the plate is."""
+
+import time
+
+import matplotlib.image
+import numpy as np
+import pytest
+import shapely
+
+from fixtures.preview import (
+    PLATE_COLOUR,
+    preview_pixels,
+    project,
+    render_preview,
+    shade,
+)
+
+SIZE = (1200, 900)
+
+
+@pytest.fixture(scope="module")
+def picture(default_plan, default_fixture, tmp_path_factory):
+    path = tmp_path_factory.mktemp("preview") / "preview.png"
+    t0 = time.monotonic()
+    render_preview(default_fixture, default_plan, path, size_px=SIZE)
+    return path, time.monotonic() - t0
+
+
+def _image(path) -> np.ndarray:
+    return (matplotlib.image.imread(path)[:, :, :3] * 255).round().astype(int)
+
+
+def test_png_exists_with_the_asked_size_and_is_not_blank(picture):
+    path, _ = picture
+    image = _image(path)
+    assert image.shape == (SIZE[1], SIZE[0], 3)
+    white = (image == 255).all(axis=2).mean()
+    assert 0.1 < white < 0.9, "the picture is empty or has no background"
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 50, "no shading"
+
+
+def test_corner_is_background(picture):
+    image = _image(picture[0])
+    assert (image[2, 2] == 255).all() and (image[-3, -3] == 255).all()
+
+
+def _visible_plate_point(plan, fixture) -> np.ndarray:
+    """A point of the plate's top nearest its centre that no part or pin hides: outside
+    the screen silhouettes of every prism standing on the plate (bottom and top
+    footprints projected, their hull: the parts and pins here are convex)."""
+    t = fixture.options.plate_thickness
+    prisms = [(shapely.Polygon(o.vertices), o.height) for o in plan.objects]
+    prisms += [(shapely.Point(p.center).buffer(p.radius), p.z[1] - t) for p in fixture.pins]
+    hidden = []
+    for footprint, height in prisms:
+        ring = np.asarray(footprint.exterior.coords)
+        both = np.vstack([np.column_stack([ring, np.full(len(ring), z)])
+                          for z in (t, t + height)])
+        hidden.append(shapely.MultiPoint(project(both)).convex_hull)
+    hidden = shapely.union_all(hidden).buffer(1.0)
+    top = fixture.outline.buffer(-2.0)
+    grid = shapely.points(np.stack(np.meshgrid(*[np.linspace(a, b, 80) for a, b in zip(
+        top.bounds[:2], top.bounds[2:], strict=True)]), axis=-1).reshape(-1, 2))
+    grid = grid[shapely.contains(top, grid)]
+    screen = shapely.points(project(np.column_stack([shapely.get_coordinates(grid),
+                                                     np.full(len(grid), t)])))
+    free = grid[~shapely.intersects(hidden, screen)]
+    assert len(free), "no plate seen between the parts"
+    centre = top.centroid
+    best = free[np.argmin(shapely.distance(free, centre))]
+    return np.array([best.x, best.y, t])
+
+
+def test_plate_colour_where_the_plate_is(picture, default_plan, default_fixture):
+    point = _visible_plate_point(default_plan, default_fixture)
+    col, row = preview_pixels(default_fixture, default_plan, point, size_px=SIZE)[0]
+    pixel = _image(picture[0])[round(row), round(col)]
+    expected = np.round(255 * np.array(shade(PLATE_COLOUR, np.array([0.0, 0.0, 1.0]))))
+    assert np.abs(pixel - expected).max() <= 3, (pixel, expected)
+
+
+def test_same_plan_gives_identical_png(picture, default_plan, default_fixture, tmp_path):
+    render_preview(default_fixture, default_plan, tmp_path / "again.png", size_px=SIZE)
+    assert (tmp_path / "again.png").read_bytes() == picture[0].read_bytes()
+
+
+def test_preview_is_quick(picture):
+    # well under a second on a laptop; a loose bound against a slow shared runner
+    assert picture[1] < 3.0
