@@ -26,7 +26,7 @@ from pathlib import Path
 from fixtures.errors import FixtureError
 from sgmo.errors import InputError, SgmoError
 from sgmo.objectset import ObjectSet, Part, load_object_set
-from sgmo.planner import PlanOptions, plan_object_set
+from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import DEFAULT_FIT_MM
 
@@ -115,9 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="check the printed gripper in MuJoCo (pip install '.[sim]'): shake "
                         "the parts and move the plate, frictionless and with PLA friction")
     p.add_argument("--budget", type=_count, default=PlanOptions().budget, metavar="N",
-                   help="work of the arrangement search, in parts laid: an arrangement of "
-                        "k parts costs k; counted, not timed, so the plan is the same on "
-                        f"any machine (default: {PlanOptions().budget})")
+                   help="work of the arrangement search in work units: one a simplex "
+                        f"iteration, {VERTEX_WORK} a vertex of a part laid; counted, not "
+                        "timed, so the "
+                        "plan is the same on any machine and under any load (default: "
+                        f"{PlanOptions().budget})")
     p.add_argument("--time-cap", type=_positive, default=PlanOptions().time_cap, metavar="S",
                    help="safety stop in seconds: planning still running then ends, and "
                         f"plan.json says so (default: {PlanOptions().time_cap:g})")
@@ -158,8 +160,12 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
     from fixtures import FixtureOptions, build_fixture
 
     progress = _progress(not args.quiet and sys.stderr.isatty())
+    # the plate is the parts' box, a pin's width beyond it and the border: the arrangement
+    # keeps to what the bed leaves for the parts
+    border = 2.0 * (args.margin + args.pin_diameter + args.clearance)
     options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
                           fit=args.fit_tolerance, budget=args.budget, time_cap=args.time_cap,
+                          extent=(args.bed[0] - border, args.bed[1] - border),
                           seed=args.seed)
     with _report_worker() as worker:
         plan = plan_object_set(objects, options=options, progress=progress)
@@ -205,7 +211,7 @@ def _import_report() -> None:
     import fixtures.report  # noqa: F401
 
 
-def _draw_report(payload: bytes, *, svg: Path, pdf: Path) -> None:
+def _draw_report(payload: bytes, *, svg: Path, pdf: Path, png: Path) -> None:
     """The report, importing matplotlib only where it is drawn (the worker, if any).
     ``payload`` is the pickled ``(plan, fixture, info)``: pickled by the caller, at once,
     because the pool's feeder thread would otherwise pickle the meshes while the main
@@ -213,7 +219,7 @@ def _draw_report(payload: bytes, *, svg: Path, pdf: Path) -> None:
     from fixtures.report import RunInfo, write_report
 
     plan, fixture, info = pickle.loads(payload)
-    write_report(plan, fixture, RunInfo(**info), svg=svg, pdf=pdf)
+    write_report(plan, fixture, RunInfo(**info), svg=svg, pdf=pdf, png=png)
 
 
 def _run_on(worker: ProcessPoolExecutor | None, fn: Callable, *args, **kwargs) -> Future:
@@ -230,7 +236,7 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
     from fixtures.export import write_3mf, write_stl
 
     files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
-             "gripper.3mf", "report.svg", "report.pdf"]
+             "gripper.3mf", "report.svg", "report.pdf", "preview.png"]
     settings = {"pin diameter": f"{args.pin_diameter:g} mm",
                 "clearance": f"{args.clearance:g} mm",
                 "plate thickness": f"{args.plate_thickness:g} mm",
@@ -243,7 +249,7 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
     t0 = time.monotonic()
     payload = pickle.dumps((plan, fixture, info))
     report = _run_on(worker, _draw_report, payload, svg=staging / "report.svg",
-                     pdf=staging / "report.pdf")
+                     pdf=staging / "report.pdf", png=staging / "preview.png")
     t1 = time.monotonic()
     write_stl(fixture.plate, staging / "plate.stl")
     for pid, mesh in fixture.parts.items():
@@ -349,14 +355,14 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         f"fit           contacts within {plan.fit_tolerance:g} mm; the largest gap closed "
         f"is {plan.largest_gap:.4f} mm (kept in the play)",
         f"search        {s.evaluated} arrangement{'' if s.evaluated == 1 else 's'} scored, "
-        f"{s.spent} of {s.budget} parts laid, {s.used_s:.2f} s; best: {s.best}"
+        f"{s.spent} of {s.budget} work units, {s.used_s:.2f} s; best: {s.best}"
         + ("; STOPPED BY THE SAFETY TIME CAP (--time-cap)" if s.time_capped else ""),
         *([f"not computed  {', '.join(plan.not_computed)} (the solver failed every way)"]
           if plan.not_computed else []),
         *([] if simulation is None else [_simulation_line(simulation)]),
         "timings       " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in timings.items()),
         f"files         {out}/ (plan.json, plate.stl, objects/*.stl, gripper.3mf, report.svg, "
-        "report.pdf)",
+        "report.pdf, preview.png)",
     ]
     return "\n".join(lines)
 

@@ -6,16 +6,21 @@ arrangement (point fingers, from issue #4), how many pins sit in notches, the le
 margin (how close any contact, pin or part on part, can come to a corner within the
 play), time and footprint.
 
-    python benchmarks/paper_sets.py [--budget S] [--seed N]
+    python benchmarks/paper_sets.py [--budget UNITS] [--seed N] [--sets DIR]
+
+With ``--sets DIR`` (e.g. tests/data/cases/robust) the sets are read from
+``DIR/<name>*.json`` instead: their rounded, turned and inch twins.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import shapely
 
+from sgmo.objectset import load_object_set
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.sets import builtin_set, builtin_set_names
 
@@ -31,38 +36,51 @@ REFERENCE = {
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--budget", type=float, default=PlanOptions().budget)
+    ap.add_argument("--budget", type=int, default=PlanOptions().budget)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--sets", type=Path, default=None)
     args = ap.parse_args()
-    print(f"budget {args.budget:g} s per set, seed {args.seed}, 5 mm pins, 0.2 mm clearance")
-    head = (f"{'set':36s} {'N':>3s} {'ours':>4s} {'bound':>5s} {'proven':>6s} {'ref':>4s} "
+    print(f"budget {args.budget} work units per set, seed {args.seed}, 5 mm pins, "
+          "0.2 mm clearance")
+    head = (f"{'set':44s} {'N':>3s} {'ours':>4s} {'bound':>5s} {'proven':>6s} {'ref':>4s} "
             f"{'vs ref':>7s} {'held':>5s} {'notch':>5s} {'slip mm':>7s} {'time s':>7s} "
             f"{'footprint mm2':>14s} {'scored':>6s} "
             f"{'Alg. 3 (held?)':>14s}")
     print(head)
     print("-" * len(head))
     fewer = same = more = 0
-    for name in builtin_set_names():
-        if name not in REFERENCE:
-            continue
-        s = builtin_set(name)
+    for name, s in _sets(args.sets):
         t = time.perf_counter()
         plan = plan_object_set(s, options=PlanOptions(budget=args.budget, seed=args.seed))
         dt = time.perf_counter() - t
-        ours, ref = len(plan.fingers), REFERENCE[name]
+        ours, ref = len(plan.fingers), REFERENCE[name.split("@")[0]]
         verdict = "fewer" if ours < ref else "same" if ours == ref else "MORE"
         fewer += ours < ref
         same += ours == ref
         more += ours > ref
         hull = shapely.MultiPoint([v for o in plan.objects for v in o.vertices]).convex_hull
-        print(f"{name:36s} {len(s.parts):3d} {ours:4d} {plan.lower_bound:5d} "
+        print(f"{name:44s} {len(s.parts):3d} {ours:4d} {plan.lower_bound:5d} "
               f"{'yes' if plan.proven_minimal else 'no':>6s} {ref:4d} {verdict:>7s} "
-              f"{'yes' if plan.immobilized else 'NO':>5s} {plan.notch_pins:5d} "
+              f"{'yes' if plan.held else 'NO':>5s} {plan.notch_pins:5d} "
               f"{plan.slip_margin:7.2f} {dt:7.2f} {hull.area:14.0f} "
               f"{plan.search.evaluated:6d} "
-              f"{plan.paper_fingers:>8d} ({'yes' if plan.paper_immobilized else 'NO'})")
+              f"{plan.paper_fingers or 0:>8d} ({'yes' if plan.paper_immobilized else 'NO'})")
     print("-" * len(head))
     print(f"fewer than the reference on {fewer} sets, the same on {same}, more on {more}")
+
+
+def _sets(folder: Path | None):
+    """``(name, set)`` of every paper set, built in or read from ``folder``'s twins."""
+    for name in builtin_set_names():
+        if name not in REFERENCE:
+            continue
+        if folder is None:
+            yield name, builtin_set(name)
+            continue
+        for path in sorted(folder.glob(f"{name}-*.json")):
+            twin = path.stem[len(name) + 1:]
+            if twin in ("rounded", "turned", "inches", "x0.5"):
+                yield f"{name}@{twin}", load_object_set(path)
 
 
 if __name__ == "__main__":

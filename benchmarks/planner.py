@@ -41,7 +41,8 @@ def main() -> None:
         polys = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
         _, problem = finger_problem(polys, s.tol, opts)
         sol, t_fing = _timed(lambda problem=problem: minimum_fingers(
-            problem, nodes=opts.proof_nodes, clearance=opts.clearance, corner=opts.corner_allowance))
+            problem, nodes=opts.proof_nodes, clearance=opts.clearance,
+            corner=opts.corner_allowance))
         a = problem.matrix(sol.picks)
         _, t_test = _timed(lambda a=a: check_immobility(a), 20)
         _, t_reg = _timed(lambda problem=problem, sol=sol: [

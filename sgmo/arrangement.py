@@ -28,6 +28,7 @@ the next one.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -87,14 +88,16 @@ class Placement:
         tightest concavity, the most boundary shared with the parts already placed, then
         the fewest vertices landing on outline vertices: "edge aligned preferably to an
         edge with non equal length" (Algorithm 2, line 6), so that steps and new
-        concavities form (bricks rather than a grid, whose rows slide).
+        concavities form (bricks rather than a grid, whose rows slide); last, the part
+        nearest the middle of the outline, so that the set grows compact and its plate
+        fits a printer's bed.
     """
 
     pose: Pose
     polygon: Polygon
     move: str
     slack: float
-    key: tuple[int, float, float, float, int]
+    key: tuple[int, int, int, int, int, int]
 
 
 def _direction(v: np.ndarray) -> float:
@@ -176,7 +179,8 @@ def _vertex_frames(part: Polygon, tol: Tolerances) -> Iterator[tuple[int, float,
 
 def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
                outline: Polygon | None = None, limit: int | None = None,
-               every_move: bool = False) -> list[Placement]:
+               every_move: bool = False, extent: tuple[float, float] | None = None
+               ) -> list[Placement]:
     """Non-overlapping placements of ``part`` (its own frame) against ``placed``.
 
     Parameters
@@ -188,6 +192,9 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
     every_move : bool
         Take up to ``limit`` of each move, not only of the preferred ones: a search can
         then lay a brick (edge-to-edge at a middle) where a concavity would also fit.
+    extent : (width, height), mm, optional
+        Only placements that keep the whole set's bounding box within this (the plate
+        must fit the printer's bed).
 
     Returns
     -------
@@ -197,10 +204,26 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
     found: list[Placement] = []
     for tier in _tiers(part, outline, tol):
         room = None if limit is None else limit - (0 if every_move else len(found))
-        found += _keep_clear(part, placed, outline, tier, tol, room)
+        found += _keep_clear(part, placed, outline, _within(tier, part, outline, extent),
+                             tol, room)
         if limit is not None and len(found) >= limit and not every_move:
             break
     return found
+
+
+def _within(tier: list[tuple[Pose, str, float, float]], part: Polygon, outline: Polygon,
+            extent: tuple[float, float] | None) -> list[tuple[Pose, str, float, float]]:
+    """The candidates of ``tier`` that keep the set's bounding box within ``extent``."""
+    if extent is None or not tier:
+        return tier
+    lo, hi = outline.vertices.min(axis=0), outline.vertices.max(axis=0)
+    keep = []
+    for cand in tier:
+        moved = cand[0].apply(part.vertices)
+        size = np.maximum(hi, moved.max(axis=0)) - np.minimum(lo, moved.min(axis=0))
+        if size[0] <= extent[0] and size[1] <= extent[1]:
+            keep.append(cand)
+    return keep
 
 
 def _tiers(part: Polygon, outline: Polygon, tol: Tolerances
@@ -370,17 +393,24 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
     canonical = np.sort(grid[..., 0] + 1j * grid[..., 1], axis=1)
     _, first = np.unique(canonical, axis=0, return_index=True)
     first = np.sort(first)
+    # keying every placement costs placements x part edges x outline edges: for curved
+    # outlines (a 96-gon against a 200-edge union: 1e9) take an even, fixed sample
+    room = max(1, _KEYING_WORK // (len(part) * len(outline)))
+    if len(first) > room:
+        first = first[np.linspace(0, len(first) - 1, room).round().astype(int)]
     shared = shared_length(stack[first], outline, tol)
     near = np.linalg.norm(stack[first][:, :, None, :] - outline.vertices, axis=-1)
     flush = (near.min(axis=2) <= fit).sum(axis=1)
+    centre = outline.vertices.mean(axis=0)
     ranked = []
     for j, f in enumerate(first):
         if shared[j] > fit:
             pose, move, slack, alpha = found[f]
             steps = _length_step(np.array([shared[j]]), tol)[0]
+            reach = float(np.linalg.norm(stack[f].mean(axis=0) - centre))
             rank = (_MOVE_RANK[move], int(_angle_step(alpha)),
                     int(_angle_step(slack)) if np.isfinite(slack) else 0, -int(steps),
-                    int(flush[j]))
+                    int(flush[j]), int(_length_step(np.array([reach]), tol)[0]))
             ranked.append(Placement(pose, Polygon(stack[f]), move, slack, rank))
     ranked.sort(key=lambda c: c.key)
     tree = shapely.STRtree([p.shape for p in placed])
@@ -407,14 +437,22 @@ def _overlaps(regions: np.ndarray, tol: Tolerances) -> bool:
     return False
 
 
-def apart(parts: list[Polygon], gap: float) -> list[Pose]:
-    """Poses that lay the parts in a row, ``gap`` mm apart, none touching another: the
-    arrangement of last resort, held whenever each part alone can be."""
-    poses, x = [], 0.0
-    for p in parts:
-        lo, hi = p.vertices.min(axis=0), p.vertices.max(axis=0)
-        poses.append(Pose(float(x - lo[0]), float(-lo[1])))
-        x += float(hi[0] - lo[0]) + gap
+def apart(parts: list[Polygon], gap: float, *, width: float | None = None) -> list[Pose]:
+    """Poses that lay the parts in rows, ``gap`` mm apart, none touching another: the
+    arrangement of last resort, held whenever each part alone can be. Rows are filled
+    left to right up to ``width`` (mm; default: what makes the whole about square), in
+    the input's order (shelf packing), so that the plate fits a printer's bed as a single
+    row of parts would not."""
+    sizes = [np.ptp(p.vertices, axis=0) for p in parts]
+    square = math.sqrt(sum((w + gap) * (h + gap) for w, h in sizes))
+    width = max(max(float(w) for w, _ in sizes), square if width is None else width)
+    poses, x, y, row = [], 0.0, 0.0, 0.0
+    for p, (w, h) in zip(parts, sizes, strict=True):
+        if x > 0 and x + w > width:
+            x, y, row = 0.0, y + row + gap, 0.0
+        lo = p.vertices.min(axis=0)
+        poses.append(Pose(float(x - lo[0]), float(y - lo[1])))
+        x, row = x + float(w) + gap, max(row, float(h))
     return poses
 
 
@@ -423,6 +461,10 @@ def footprint(polygons: list[Polygon]) -> float:
     return float(shapely.MultiPoint(np.vstack([p.vertices for p in polygons])).convex_hull.area)
 
 
+#: At most this many (placement, part edge, outline edge) triples are keyed in one move
+#: (:func:`_keep_clear`): ~0.3 s; the built-in sets stay far below it.
+_KEYING_WORK = 4_000_000
+
 #: Rank of each move: the paper's order of preference (section IV), then ours.
 _MOVE_RANK = {VERTEX_IN_CONCAVITY: 0, EDGE_INTO_CONCAVITY: 1, EDGE_TO_EDGE: 2, TIP_TO_TIP: 3}
 
@@ -430,7 +472,8 @@ _MOVE_RANK = {VERTEX_IN_CONCAVITY: 0, EDGE_INTO_CONCAVITY: 1, EDGE_TO_EDGE: 2, T
 def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = None,
             choose: Callable[[list[Placement], list[Polygon]], Placement] | None = None,
             width: int = 1, root: tuple[int, Pose, int | None, Pose | None] | None = None,
-            clock: SafetyClock | None = None, every_move: bool = False) -> list[Pose]:
+            clock: SafetyClock | None = None, every_move: bool = False,
+            extent: tuple[float, float] | None = None) -> list[Pose]:
     """Stack every part (the paper's Algorithm 2) and return one pose per part.
 
     Parameters
@@ -452,6 +495,9 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
         A result of :func:`root_pair` to start from; default: Algorithm 1.
     clock : SafetyClock, optional
         The safety cap; laying stops when it has run out.
+    extent : (width, height), mm, optional
+        Keep the set's bounding box within this where any placement can (see
+        :func:`placements`); where none can, the best unbounded one is taken.
 
     Raises
     ------
@@ -477,7 +523,8 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
             raise SearchLimitError("the safety time cap stopped the arrangement")
         outline = _outline(_shrink(grown, tol), placed, tol)
         cands = placements(parts[k], placed, tol, outline=outline, limit=width,
-                           every_move=every_move)
+                           every_move=every_move, extent=extent) or placements(
+            parts[k], placed, tol, outline=outline, limit=width, every_move=every_move)
         if not cands:
             raise InfeasibleError(f"found no place for part {k}")
         chosen = choose(cands, placed) if choose is not None else cands[0]

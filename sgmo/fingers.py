@@ -22,6 +22,7 @@ import numpy as np
 
 from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError
+from .immobility import check_immobility
 from .lp import INFEASIBLE, OPTIMAL, TIME_LIMIT
 from .milp import FingerMilp
 from .placing import place_fingers, settle
@@ -36,15 +37,16 @@ _MAX_CUTS = 25
 
 #: Give up cutting after this many choices that let a contact slip, and reinforce the
 #: first instead: each costs a MILP solve, a centring and the slip LPs, all growing with
-#: the set. :data:`_SLIP_WORK` divided by the number of parts, at least 1 (6 triangles:
-#: 16 cuts, 50 parts: 2); with ``at_most`` (a search asking to beat its best) at most 4.
+#: the set. :data:`_SLIP_WORK` divided by the number of parts, at least 1, at most a
+#: third of :data:`_MAX_CUTS` (6 triangles: 8 cuts, 50 parts: 2); with ``at_most`` (a
+#: search asking to beat its best) at most :data:`_MAX_SLIP_CUTS`.
 _MAX_SLIP_CUTS = 4
 _SLIP_WORK = 100
 
 #: Positions (fractions of a stretch) at which :func:`reinforce` tries a pin, and how many
 #: of the pins that cut the worst slide deepest it compares by the slide they leave.
-_REINFORCE_AT = (0.25, 0.5, 0.75)
-_LOOK_AHEAD = 6
+_REINFORCE_AT = (0.1, 0.3, 0.5, 0.7, 0.9)
+_LOOK_AHEAD = 8
 
 
 @dataclass(frozen=True)
@@ -72,12 +74,14 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     With ``clearance``, every answer has its sliding fingers centred in their allowed
     regions and must keep every contact (pins and the parts' own) more than ``corner``
     (mm) from its edge's ends within the play (:meth:`FingerProblem.slip_margins`). A choice
-    that does not is cut off, or, when one of its notch pins slips, that notch is dropped
-    from the candidates (and if the drops leave no answer, the MILP starts again and cuts
-    choices one by one: a notch that slips beside some fingers may hold beside others).
+    that does not is cut off, or, when one of its pins slips, that pin's candidate (its
+    stretch, or its notch) is dropped (and if the drops leave no answer, the MILP starts
+    again and cuts choices one by one: a pin that slips beside some fingers may hold
+    beside others).
     The MILP's bound from before any such cut still holds for every choice, so an answer
-    that meets it is still proven minimal. When the cuts run out, the first choice that
-    held to first order is reinforced with pins until its contacts keep their places.
+    that meets it is still proven minimal. When the cuts run out, the choice that held to
+    first order and slipped least is reinforced with pins until its contacts keep their
+    places.
 
     Parameters
     ----------
@@ -109,11 +113,10 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
         return found
     room = None if at_most is None or hunt.slipped is None else at_most - len(hunt.slipped)
     if hunt.slipped is not None and clearance is not None and (room is None or room > 0):
-        picks, slip = reinforce(problem, hunt.slipped, clearance=clearance, corner=corner,
-                                most=room)
-        if slip > corner:
-            return FingerSolution(picks, False, hunt.bound, slip, hunt.optimum,
-                                  len(picks) - len(hunt.slipped))
+        picks, slip, added = reinforce(problem, hunt.slipped, clearance=clearance,
+                                       corner=corner, most=room)
+        if slip > corner and (at_most is None or len(picks) <= at_most):
+            return FingerSolution(picks, False, hunt.bound, slip, hunt.optimum, added)
     if hunt.infeasible:
         limit = "" if at_most is None else f" with at most {at_most} fingers"
         raise InfeasibleError(f"no choice of fingers on the free edges{limit} "
@@ -126,9 +129,9 @@ class _Hunt:
     """The loop of :func:`minimum_fingers`: solve, place, test, cut.
 
     ``exact`` stays true while every cut so far is valid for every placement (motion cuts
-    only): the MILP's bound is then a proof. ``dropping``: a notch pin that slips is
-    forbidden outright (phase one); once that leaves nothing, the model starts again and
-    cuts choices one by one (phase two).
+    only): the MILP's bound is then a proof. ``dropping``: the candidate of a pin that
+    slips is forbidden outright (phase one); once that leaves nothing, the model starts
+    again and cuts choices one by one (phase two).
     """
 
     def __init__(self, problem: FingerProblem, *, at_most: int | None, nodes: int, seed: int,
@@ -138,10 +141,10 @@ class _Hunt:
         self.model = FingerMilp(problem, at_most)
         self.bound, self.optimum, self.exact = self.model.floor, False, True
         self.dropping, self.dropped, self.slips = True, False, 0
-        self.slip_cuts = max(1, _SLIP_WORK // problem.n_bodies)
-        if at_most is not None:
-            self.slip_cuts = min(self.slip_cuts, _MAX_SLIP_CUTS)
+        self.slip_cuts = max(1, min(_SLIP_WORK // problem.n_bodies,
+                                    _MAX_SLIP_CUTS if at_most is not None else _MAX_CUTS // 3))
         self.slipped: tuple[tuple[int, float], ...] | None = None
+        self.slipped_by = -math.inf
         self.infeasible = False
         self.why = ""
 
@@ -187,22 +190,23 @@ class _Hunt:
             return None
         slip = None
         if clearance is not None:
-            picks, slip, notches = settle(self.problem, picks, clearance, corner)
+            picks, slip, slipping = settle(self.problem, picks, clearance, corner)
             if slip <= corner:
-                self._slipped(picks, chosen, notches)
+                self._slipped(picks, slip, chosen, slipping)
                 return None
         # the bound came from exact solves only: it holds for every choice
         return FingerSolution(picks, self.bound >= len(picks), self.bound, slip, self.optimum)
 
-    def _slipped(self, picks: tuple[tuple[int, float], ...], chosen: np.ndarray,
-                 notches: list[int]) -> None:
-        if self.slipped is None:
-            self.slipped = picks
+    def _slipped(self, picks: tuple[tuple[int, float], ...], slip: float,
+                 chosen: np.ndarray, slipping: list[int]) -> None:
+        # keep the choice that slips least: the best start for reinforce()
+        if self.slipped is None or slip > self.slipped_by:
+            self.slipped, self.slipped_by = picks, slip
         self.exact, self.slips = False, self.slips + 1
-        # first drop a notch pin that slips, though other fingers might hold it better:
-        # one cut instead of one for each choice it is in
-        if notches and self.dropping:
-            self.model.forbid(notches)
+        # first drop the candidates of pins that slip, though other fingers might hold
+        # them better: one cut instead of one for each choice they are in
+        if slipping and self.dropping:
+            self.model.forbid(slipping)
             self.dropped = True
         else:
             self.model.cut(chosen)
@@ -210,34 +214,47 @@ class _Hunt:
 
 def reinforce(problem: FingerProblem, picks: tuple[tuple[int, float], ...], *,
               clearance: float, corner: float, most: int | None = None
-              ) -> tuple[tuple[tuple[int, float], ...], float]:
+              ) -> tuple[tuple[tuple[int, float], ...], float, int]:
     """Add pins to immobilising ``picks`` until every contact keeps more than ``corner``
     (mm) from its edge's end within the play, or ``most`` pins (default: one per body, at
-    least 4) have been added. Returns the picks and their least slip margin.
+    least 4) have been added. Returns the picks, their least slip margin and how many pins
+    were added.
 
-    Each step finds the worst margin's slide and the twist ``t`` of the play polytope that
-    realises it (:func:`sgmo.quality.farthest`). With a pin, ``row . t >= -clearance`` must
-    hold, so a pin with ``row . t`` far below ``-clearance`` cuts that twist off; of the
+    Each step looks at the worst margin. Where it is a pin's own contact (a pin near the
+    end of a short edge) and the others hold the set without it, that pin goes. Otherwise
+    the step finds the twist ``t`` of the play polytope that realises the worst slide
+    (:func:`sgmo.quality.farthest`): with a pin, ``row . t >= -clearance`` must hold, so a
+    pin with ``row . t`` far below ``-clearance`` cuts that twist off; of the
     :data:`_LOOK_AHEAD` pins that cut it deepest, the one that leaves the smallest slide
-    is added (the polytope is degenerate: another twist often slides as far). Adding rows
-    only shrinks the play, so no margin gets worse and the set stays immobilised.
+    is added (the polytope is degenerate: another twist often slides as far). The set
+    stays immobilised throughout.
     """
     most = max(4, problem.n_bodies) if most is None else most
     options = [(k, u) for k in range(len(problem.segments)) for u in _REINFORCE_AT]
     option_rows = problem.rows(tuple(options))
-    picks = tuple(picks)
-    for _ in range(most):
+    picks, added, tried = tuple(picks), 0, set()
+    while True:
         _, _, queries = problem.slip_queries(picks)
-        margins, _ = problem.slip_margins(picks, clearance=clearance)
+        margins, owners = problem.slip_margins(picks, clearance=clearance)
         if not len(margins) or margins.min() > corner:
             break
-        pick = _reinforcement(problem, picks, queries[int(np.argmin(margins))], options,
-                              option_rows, clearance)
+        worst = int(np.argmin(margins))
+        pin = int(owners[worst])
+        if pin >= 0 and picks[pin] not in tried:
+            tried.add(picks[pin])
+            rest = picks[:pin] + picks[pin + 1:]
+            if check_immobility(problem.matrix(rest)).immobilized:
+                picks = rest
+                continue
+        if added >= most:
+            break
+        pick = _reinforcement(problem, picks, queries[worst], options, option_rows,
+                              clearance)
         if pick is None:
             break
-        picks = (*picks, pick)
+        picks, added = (*picks, pick), added + 1
     margins, _ = problem.slip_margins(picks, clearance=clearance)
-    return picks, float(margins.min()) if len(margins) else math.inf
+    return picks, float(margins.min()) if len(margins) else math.inf, added
 
 
 def _reinforcement(problem: FingerProblem, picks: tuple[tuple[int, float], ...],
@@ -248,9 +265,9 @@ def _reinforcement(problem: FingerProblem, picks: tuple[tuple[int, float], ...],
     t = farthest(problem.internal, rows, query, clearance=clearance, gaps=problem.gaps)
     if t is None:
         return None
-    used = {k for k, _ in picks}
+    # a second pin on a stretch is fine (two pins at once touch an edge at two points)
     score = option_rows @ t
-    score[[j for j, (k, _) in enumerate(options) if k in used]] = np.inf
+    score[[j for j, option in enumerate(options) if option in picks]] = np.inf
     deepest = [int(j) for j in np.argsort(score, kind="stable")[:_LOOK_AHEAD]
                if score[j] < -clearance]
     if not deepest:

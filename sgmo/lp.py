@@ -23,7 +23,7 @@ from scipy.sparse import csr_matrix
 from .errors import SolverError
 
 __all__ = ["INFEASIBLE", "LIMIT", "OPTIMAL", "TIME_LIMIT", "UNBOUNDED", "LPResult",
-           "LinearProgram"]
+           "LinearProgram", "iterations"]
 
 OPTIMAL, INFEASIBLE, UNBOUNDED = "optimal", "infeasible", "unbounded"
 #: A MILP stopped at its work limit (nodes): deterministic, the same on any machine.
@@ -56,6 +56,16 @@ _DUAL, _PRIMAL = 1, 4
 
 
 _banner_done = False
+
+#: Simplex iterations of every solve in this process so far (:func:`iterations`).
+_iterations = 0
+
+
+def iterations() -> int:
+    """Simplex iterations (LPs, and the LPs inside MILPs) this process has done: the
+    planner's measure of work, the same on every machine and under any load (HiGHS is
+    deterministic on one thread), unlike seconds."""
+    return _iterations
 
 
 @contextlib.contextmanager
@@ -183,7 +193,7 @@ class LinearProgram:
 
     def _run(self) -> str | None:
         """One solve; the status name, or ``None`` for a state that answers nothing."""
-        self._h.run()
+        self._solve()
         model_status = self._h.getModelStatus()
         if model_status == highspy.HighsModelStatus.kUnboundedOrInfeasible:
             # presolve could not tell; without it the simplex can
@@ -197,11 +207,19 @@ class LinearProgram:
             self._h.setOptionValue(k, other if v == "other" else v)
         self._h.clearSolver()
         try:
-            self._h.run()
+            self._solve()
             return _STATUS.get(self._h.getModelStatus())
         finally:
             for k, v in saved.items():
                 self._h.setOptionValue(k, v)
+
+
+    def _solve(self) -> None:
+        global _iterations
+        self._h.run()
+        info = self._h.getInfo()
+        _iterations += max(int(info.simplex_iteration_count), 0) + max(
+            int(info.ipm_iteration_count), 0)
 
 
 def _option(h: highspy.Highs, name: str) -> object:

@@ -122,12 +122,12 @@ def centre_fingers(problem: FingerProblem, picks: tuple[tuple[int, float], ...],
 def settle(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float,
             corner: float) -> tuple[tuple[tuple[int, float], ...], float, list[int]]:
     """The picks with their sliding fingers centred (kept as they were if centring lost
-    the grip), their least slip margin (mm), and the notch pins among them with a contact
-    within ``corner`` of its edge's end."""
+    the grip), their least slip margin (mm), and the candidates among them (stretches and
+    notches) with a contact that comes within ``corner`` of its edge's end."""
     centred = centre_fingers(problem, picks)
     if check_immobility(problem.matrix(centred)).immobilized:
         picks = centred
     margins, owner = problem.slip_margins(picks, clearance=clearance)
     lost = owner[(margins <= corner) & (owner >= 0)]
-    notches = sorted({picks[i][0] for i in lost if problem.is_notch(picks[i][0])})
-    return picks, float(margins.min()) if len(margins) else math.inf, notches
+    slipping = sorted({picks[i][0] for i in lost})
+    return picks, float(margins.min()) if len(margins) else math.inf, slipping

@@ -126,7 +126,8 @@ class FingerRecord:
 @dataclass(frozen=True)
 class SearchStats:
     """What the arrangement search did: ``candidates`` generated, ``evaluated`` scored,
-    ``budget`` and ``spent`` in parts laid (the unit of ``--budget``), ``used_s`` seconds
+    ``budget`` and ``spent`` in work units (simplex iterations, and 30 a vertex laid: the
+    unit of ``--budget``), ``used_s`` seconds
     (reported, never decisive), ``exhausted`` (every candidate the moves make was tried),
     the ``best`` recipe, and ``time_capped``: the safety clock stopped work, so this plan
     may differ on a faster machine."""

@@ -29,6 +29,7 @@ from .errors import (
 )
 from .fingers import FingerSolution, minimum_fingers
 from .geometry import Polygon, Pose, clean_vertices
+from .lp import iterations
 from .objectset import ObjectSet
 from .plan import Plan, SearchStats
 from .problem import FingerProblem
@@ -37,7 +38,8 @@ from .record import assemble
 from .search import ArrangementSearch, signature
 from .tolerance import DEFAULT_FIT_MM, Tolerances
 
-__all__ = ["Evaluation", "PlanOptions", "evaluate", "finger_problem", "plan_object_set"]
+__all__ = ["VERTEX_WORK", "Evaluation", "PlanOptions", "evaluate", "finger_problem",
+           "plan_object_set"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,13 +55,18 @@ class PlanOptions:
         meets the printed corner's rounding and can roll off it).
     fit : the fit tolerance (:data:`sgmo.tolerance.DEFAULT_FIT_MM`): outlines this close
         touch; the gap they leave stays in the play.
-    budget : work of the arrangement search, in parts laid: laying an arrangement of N
-        parts costs N, whether it is new (and scored) or a repeat; the greedy arrangement
-        is always scored. Counted, not timed, so the plan is the same on any machine.
+    budget : work of the arrangement search, in work units: one for each simplex
+        iteration of its LPs and MILPs (:func:`sgmo.lp.iterations`), and
+        :data:`VERTEX_WORK` for each vertex of each part laid, new arrangement or repeat. The search
+        stops once it has spent the budget (the greedy arrangement is always scored).
+        Counted, not timed, so the plan is the same on any machine and under any load.
     nodes : branch-and-bound nodes of each finger MILP solve in the search.
     proof_nodes : nodes of the final solve that tries to prove the count minimal.
     time_cap : a safety stop, s: work still running this long after the start ends, and
         the plan says so (``search.time_capped``). The one clock in the planner.
+    extent : (width, height) mm or None: arrangements keep their bounding box within it
+        where they can (the printer's bed less the plate's border and the pins), and
+        parts held apart are laid in rows no wider.
     seed : seeds the search and the finger placement.
     """
 
@@ -68,10 +75,11 @@ class PlanOptions:
     end_margin: float = 1.0
     corner_allowance: float = 0.4
     fit: float = DEFAULT_FIT_MM
-    budget: int = 120
+    budget: int = 8000
     nodes: int = 400
     proof_nodes: int = 4000
     time_cap: float = 120.0
+    extent: tuple[float, float] | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -111,8 +119,15 @@ class Evaluation:
 
 def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOptions
                    ) -> tuple[list[Contact], FingerProblem]:
-    """Contacts of placed polygons and the finger problem they pose (rows, candidates)."""
-    contacts = find_contacts(polygons, tol)
+    """Contacts of placed polygons and the finger problem they pose (rows, candidates).
+
+    A contact between parts that a slide of less than ``end_margin + corner_allowance``
+    would lose (a vertex that near its edge's end, an overlap that short) is left out:
+    pins keep that far from corners, and no grip keeps so short a contact in place
+    within the play; the proof then does not lean on it (it can only help the parts).
+    """
+    short = options.end_margin + options.corner_allowance
+    contacts = [c for c in find_contacts(polygons, tol) if min(c.room) >= short]
     centroids = np.array([p.centroid for p in polygons])
     graph = contact_graph([str(k) for k in range(len(polygons))], contacts)
     components = [sorted(c) for c in nx.connected_components(graph)]
@@ -153,7 +168,7 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
 def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: SafetyClock,
             progress: Callable[[int, float], None] | None) -> tuple[Evaluation, SearchStats]:
     """Score the candidates of :class:`sgmo.search.ArrangementSearch` until the budget
-    (parts laid) is spent, telling it of every improvement so that it searches around it.
+    (work units) is spent, telling it of every improvement so that it searches around it.
 
     The greedy arrangement is always scored. A later candidate replaces the best only with
     a better key, so equal counts keep the earlier plan. A candidate whose parts cannot
@@ -163,15 +178,16 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: 
     seen: set[tuple[float, ...]] = set()
     best: Evaluation | None = None
     generated = evaluated = spent = 0
-    n = len(parts)
-    search = ArrangementSearch(parts, tol, seed=options.seed, clock=clock)
+    n, vertices = len(parts), sum(len(p) for p in parts)
+    search = ArrangementSearch(parts, tol, seed=options.seed, clock=clock,
+                               extent=options.extent)
     exhausted = True
     for _ in range(_MAX_CANDIDATES):
-        if best is not None and (spent + n > options.budget or clock.expired()):
+        if best is not None and (spent >= options.budget or clock.expired()):
             exhausted = False
             break
         # every arrangement laid costs its parts, scored or not (a repeat is not scored)
-        generated, spent = generated + 1, spent + n
+        generated, spent = generated + 1, spent + VERTEX_WORK * vertices
         try:
             recipe, poses = search.next()
         except (InfeasibleError, SearchLimitError):
@@ -182,9 +198,10 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: 
         seen.add(key)
         # after the first, only a strictly better count can win: ask HiGHS for just that
         cap = None if best is None or best.solution is None else int(best.fingers) - 1
+        before = iterations()
         ev = evaluate(parts, poses, tol, options, label=recipe.label, at_most=cap,
                       clock=clock)
-        evaluated += 1
+        evaluated, spent = evaluated + 1, spent + iterations() - before
         if best is None or ev.key() < best.key():
             if best is not None:
                 search.improved(recipe)
@@ -195,9 +212,7 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: 
         raise SearchLimitError("no arrangement of the parts could be laid")
     if best.solution is None or best.fingers > 4 * n:
         # held apart, each part needs 4 or more: only then can apart be better
-        gap = 4.0 * options.reach + 2.0 * options.end_margin
-        spread = evaluate(parts, apart(parts, gap), tol, options, clock=clock,
-                          label="apart (each part held on its own)")
+        spread = _apart(parts, tol, options, clock)
         evaluated += 1
         if spread.key() < best.key():
             best = spread
@@ -206,8 +221,63 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: 
     return best, stats
 
 
+def _apart(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: SafetyClock
+           ) -> Evaluation:
+    """The parts in a row, none touching (:func:`sgmo.arrangement.apart`), each held by its
+    own fewest pins: every part is solved on its own (a small problem each, and the slip
+    cuts of one part never cut another's choice), then the picks are joined."""
+    gap = 4.0 * options.reach + 2.0 * options.end_margin
+    poses = apart(parts, gap, width=None if options.extent is None else options.extent[0])
+    polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
+    contacts, problem = finger_problem(polygons, tol, options)
+    label = "apart (each part held on its own)"
+    solutions = []
+    for body, poly in enumerate(polygons):
+        _, alone = finger_problem([poly], tol, options)
+        try:
+            solutions.append((body, alone, minimum_fingers(
+                alone, nodes=options.nodes, seed=options.seed, clearance=options.clearance,
+                corner=options.corner_allowance, clock=clock)))
+        except (InfeasibleError, SearchLimitError, SolverError):
+            return Evaluation(label, poses, polygons, contacts, problem, None,
+                              footprint(polygons), 0.0)
+    picks = tuple(pick for body, alone, sol in solutions
+                  for pick in _lift(alone, sol.picks, problem, body))
+    joined = FingerSolution(
+        picks, all(sol.proven for *_, sol in solutions),
+        sum(sol.lower_bound for *_, sol in solutions),
+        min(sol.slip_margin for *_, sol in solutions),
+        all(sol.bound_is_optimum for *_, sol in solutions),
+        sum(sol.reinforced for *_, sol in solutions))
+    quality = float(body_qualities(problem.matrix(picks)).min())
+    return Evaluation(label, poses, polygons, contacts, problem, joined,
+                      footprint(polygons), quality)
+
+
+def _lift(alone: FingerProblem, picks: tuple[tuple[int, float], ...], whole: FingerProblem,
+          body: int) -> list[tuple[int, float]]:
+    """Picks of one part's own problem as candidates of the whole set's: a part far from
+    the others has the same stretches and notches in both (matched by edge and span)."""
+    def key(seg) -> tuple[int, float, float]:
+        return seg.edge, round(seg.s0, 9), round(seg.s1, 9)
+
+    index = {key(s): k for k, s in enumerate(whole.segments) if s.body == body}
+    stretch = [index[key(s)] for s in alone.segments]
+    notches = {tuple((stretch[j], end) for j, end in n.ends): k
+               for k, n in enumerate(alone.notches)}
+    lifted = {k: len(whole.segments) + j for j, n in enumerate(whole.notches)
+              if (k := notches.get(tuple(n.ends))) is not None}
+    return [(lifted[k - len(alone.segments)], u) if alone.is_notch(k) else (stretch[k], u)
+            for k, u in picks]
+
+
 #: The search stops after this many candidates (all sets here converge well before).
 _MAX_CANDIDATES = 400
+
+#: Work units of laying one vertex of a part (:attr:`PlanOptions.budget`): placing a
+#: triangle costs about as much time as 100 simplex iterations (0.1 ms each), and the cost
+#: grows with the part's vertices (a 96-gon: 30 times a triangle's).
+VERTEX_WORK = 30
 
 
 def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None,

@@ -73,11 +73,13 @@ class ArrangementSearch:
     clock : SafetyClock, optional
         The safety cap: once it has run out, laying a candidate raises
         :class:`sgmo.errors.SearchLimitError` (the greedy one is always completed).
+    extent : (width, height), mm, optional
+        The bounding box the arrangements should keep within (:func:`arrange`).
     """
 
     def __init__(self, parts: list[Polygon], tol: Tolerances, *, seed: int,
-                 clock: SafetyClock | None = None):
-        self.parts, self.tol, self.clock = parts, tol, clock
+                 clock: SafetyClock | None = None, extent: tuple[float, float] | None = None):
+        self.parts, self.tol, self.clock, self.extent = parts, tol, clock, extent
         self.rng = np.random.default_rng(seed)
         self.restarts = 0
         self.visited: list[set[tuple[float, ...]]] = [set() for _ in range(len(parts) + 1)]
@@ -102,7 +104,7 @@ class ArrangementSearch:
         poses = arrange(self.parts, self.tol, order=None if recipe.order is None else
                         list(recipe.order), root=recipe.root, width=_TOP,
                         choose=partial(self._choose, recipe, made), clock=clock,
-                        every_move=recipe.every_move)
+                        every_move=recipe.every_move, extent=self.extent)
         if recipe.explore is not None:
             choices = tuple(made.get(d, 0) for d in range(len(self.parts)))
             recipe = replace(recipe, choices=choices, explore=None)

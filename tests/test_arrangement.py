@@ -107,7 +107,7 @@ def test_tip_to_tip_overlaps_a_tenth_of_the_edge():
 def test_two_triangles_tip_to_tip_need_four_pins():
     """The hourglass: two pins in its waist's notches, one at each end; the reference
     code's own arrangement needs 5."""
-    plan = plan_object_set(builtin_set("2-triangles"), options=PlanOptions(budget=1000))
+    plan = plan_object_set(builtin_set("2-triangles"), options=PlanOptions(budget=10**6))
     assert plan.search.exhausted  # every candidate of the stream scored
     assert len(plan.fingers) == 4 and plan.proven_minimal and plan.notch_pins == 2
     assert plan.slip_margin > plan.corner_allowance

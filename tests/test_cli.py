@@ -18,8 +18,8 @@ from sgmo.sets import builtin_set
 FILES = ["plan.json", "plate.stl", "gripper.3mf", "report.svg", "report.pdf"]
 
 
-#: Three triangles: the greedy plan has a notch pin, so the contract covers one.
-SET = "3-triangles"
+#: Three squares: the plan has a notch pin, so the contract covers one.
+SET = "3-squares"
 
 
 @pytest.fixture(scope="module")

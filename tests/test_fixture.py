@@ -34,8 +34,8 @@ def _planned(name: str):
 
 @pytest.fixture(scope="module")
 def notched():
-    """3 triangles: one of the five pins sits in a notch, touching two parts."""
-    plan, fx = _planned("3-triangles")
+    """3 squares: one of the seven pins sits in a notch, touching two parts."""
+    plan, fx = _planned("3-squares")
     assert plan.notch_pins == 1
     return plan, fx
 

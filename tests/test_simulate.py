@@ -42,7 +42,7 @@ def test_cli_simulate_writes_the_result(tmp_path):
     from cli import EXIT_OK, main
 
     out = tmp_path / "o"
-    assert main(["3-triangles", "--out", str(out), "--quiet", "--simulate"]) == EXIT_OK
+    assert main(["3-squares", "--out", str(out), "--quiet", "--simulate"]) == EXIT_OK
     doc = json.loads((out / "plan.json").read_text())
     assert any(f["notch"] for f in doc["fingers"])  # a notch pin holds, physically too
     sim = doc["simulation"]

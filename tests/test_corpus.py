@@ -1,0 +1,367 @@
+"""Every case file, end to end through the real CLI, checked by an independent verifier.
+
+The cases are a copy of the shared corpus (``data/cases/paper``, ``data/cases/robust``) and
+a few of our own (``data/cases/own``). Each runs once, in process, through ``cli.main``;
+the claims about it (issue 11, "Done when") are separate tests of that one run. Cases of
+one family (an exact set and its rounded, turned, inches and halved twins) share an xdist
+group, so ``pytest -n 2 --dist loadgroup`` runs each case once and on both cores.
+
+The first part of this file tests the verifier itself on closed forms.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import json
+import traceback
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import pytest
+import trimesh
+
+from tests.verify import immobility, verify_plan, wrench_rows
+
+CASES = Path(__file__).parent / "data" / "cases"
+TWIN_KINDS = ("rounded", "turned", "inches", "x0.5")
+#: The one shared case that may exit 3, when plan.json names a part that no pin can hold.
+MAY_BE_UNHOLDABLE = {"robust/smooth-outlines"}
+#: Where plan.json names those parts: ``{id: why}``.
+UNHOLDABLE_KEY = "unheld_parts"
+
+
+# --- the verifier on closed forms ---------------------------------------------------------
+
+SIDE = 10.0
+
+
+def square(x0: float = 0.0, y0: float = 0.0, side: float = SIDE) -> list[list[float]]:
+    return [[x0, y0], [x0 + side, y0], [x0 + side, y0 + side], [x0, y0 + side]]
+
+
+def finger(obj: str, edge: int, point, normal, notch=None) -> dict:
+    return {"object": obj, "edge": edge, "s": 0.0, "point": list(point),
+            "normal": list(normal), "region": None, "notch": notch}
+
+
+def plan_of(objects: dict[str, list], fingers: list[dict], contacts=()) -> dict:
+    """A minimal plan.json document: parts at the identity pose, 5 mm pins, 0.2 mm gaps."""
+    return {"objects": [{"id": k, "vertices": v, "pose": {"x": 0, "y": 0, "theta_deg": 0}}
+                        for k, v in objects.items()],
+            "contacts": list(contacts), "fingers": fingers, "finger_radius": 2.5,
+            "play": {"clearance_mm": 0.2}, "quality": {"torque_length_mm": 2 * SIDE}}
+
+
+def held_square_fingers(obj: str = "A") -> list[dict]:
+    """Four fingers on a 10 mm square whose torques about the centre pair off: bottom at
+    x = 7.5 and top at x = 2.5 turn it one way, left at y = 7.5 and right at y = 2.5 the
+    other, so the four unit wrenches sum to zero with rank 3 (form closure)."""
+    return [finger(obj, 0, (7.5, 0), (0, 1)), finger(obj, 2, (2.5, 10), (0, -1)),
+            finger(obj, 3, (0, 7.5), (1, 0)), finger(obj, 1, (10, 2.5), (-1, 0))]
+
+
+def test_square_with_four_paired_fingers_is_held():
+    verdict = verify_plan(plan_of({"A": square()}, held_square_fingers()))
+    assert verdict.immobilized and verdict.rank == 3 and verdict.margin > 0.1
+    assert verdict.problems == []
+
+
+def test_square_with_three_fingers_is_free():
+    verdict = verify_plan(plan_of({"A": square()}, held_square_fingers()[:3]))
+    assert not verdict.immobilized
+
+
+def test_square_with_four_pinwheel_fingers_is_free():
+    """One finger per edge, every torque of one sign: the square turns out of them."""
+    fingers = [finger("A", 0, (7.5, 0), (0, 1)), finger("A", 2, (2.5, 10), (0, -1)),
+               finger("A", 3, (0, 2.5), (1, 0)), finger("A", 1, (10, 7.5), (-1, 0))]
+    assert not verify_plan(plan_of({"A": square()}, fingers)).immobilized
+
+
+def test_square_with_four_midpoint_fingers_spins():
+    """Every row passes through the centre: the LP alone finds lam > 0 (the four forces
+    cancel), only the rank test (2, not 3) sees the free spin."""
+    fingers = [finger("A", 0, (5, 0), (0, 1)), finger("A", 2, (5, 10), (0, -1)),
+               finger("A", 3, (0, 5), (1, 0)), finger("A", 1, (10, 5), (-1, 0))]
+    verdict = verify_plan(plan_of({"A": square()}, fingers))
+    assert verdict.margin > 0.1 and verdict.rank == 2 and not verdict.immobilized
+
+
+def two_squares(drop: int | None = None, contacts: bool = True) -> dict:
+    """A at [0, 10]^2 and B at [10, 20] x [0, 10] sharing an edge (edge-edge contact,
+    normals into B at both ends of the overlap), each with a finger pressing it against
+    the other and a bottom and a top finger: a known six-finger grasp."""
+    contact = {"type": "edge-edge", "a": "A", "b": "B", "points": [[10, 0], [10, 10]],
+               "normals": [[1, 0], [1, 0]]}
+    fingers = [finger("A", 3, (0, 5), (1, 0)), finger("A", 0, (3, 0), (0, 1)),
+               finger("A", 2, (7, 10), (0, -1)), finger("B", 1, (20, 5), (-1, 0)),
+               finger("B", 0, (17, 0), (0, 1)), finger("B", 2, (13, 10), (0, -1))]
+    if drop is not None:
+        del fingers[drop]
+    return plan_of({"A": square(), "B": square(SIDE)}, fingers, [contact] if contacts else [])
+
+
+def test_two_squares_with_edge_contact_and_six_fingers_are_held():
+    verdict = verify_plan(two_squares())
+    assert verdict.immobilized and verdict.rank == 6 and verdict.rows == 8
+    assert verdict.problems == []
+
+
+def test_two_squares_lose_the_grasp_without_the_finger_pressing_b_against_a():
+    assert not verify_plan(two_squares(drop=3)).immobilized
+
+
+def test_two_squares_lose_the_grasp_without_their_contact():
+    """Three fingers per square hold neither alone: the contact rows matter."""
+    assert not verify_plan(two_squares(contacts=False)).immobilized
+
+
+def test_contact_row_is_plus_b_minus_a():
+    """Row of point (10, 0), n = (1, 0): B's torque (p - (15, 5)) x n = 5, A's
+    (p - (5, 5)) x n = 5, divided by L = 20."""
+    row = wrench_rows(two_squares())[0]
+    assert row.tolist() == [-1, 0, -0.25, 1, 0, 0.25]
+
+
+def test_notch_pin_adds_its_second_contact():
+    """Three fingers and a notch pin whose second contact is the fourth finger: held,
+    and the same pin without its notch is not."""
+    four = held_square_fingers()
+    notch = {k: four[3][k] for k in ("object", "edge", "s", "point", "normal")}
+    a = wrench_rows(plan_of({"A": square()}, [*four[:2], dict(four[2], notch=notch)]))
+    assert len(a) == 4 and immobility(a)[0] and not immobility(a[:3])[0]
+
+
+def test_overlapping_parts_are_found():
+    verdict = verify_plan(plan_of({"A": square(), "B": square(9.0)}, []))
+    assert len(verdict.overlaps) == 1 and verdict.problems
+
+
+def test_parts_that_share_an_edge_do_not_overlap():
+    assert verify_plan(two_squares()).overlaps == []
+
+
+def test_pin_inside_another_part_is_found():
+    """A finger on A's right edge when B sits 3 mm away: its 5 mm pin cuts into B."""
+    plan = plan_of({"A": square(), "B": square(13.0)},
+                   [finger("A", 1, (10, 5), (-1, 0))])
+    assert len(verify_plan(plan).pins_inside_parts) == 1
+
+
+def test_pin_closer_than_the_clearance_is_found():
+    """A finger point 0.1 mm inside the part: its pin stands only 0.1 mm off the edge."""
+    plan = plan_of({"A": square()}, [finger("A", 0, (5, 0.1), (0, 1))])
+    assert len(verify_plan(plan).pins_inside_parts) == 1
+
+
+def test_finger_normal_that_is_not_the_edges_is_found():
+    plan = plan_of({"A": square()}, [finger("A", 0, (5, 0), (0, -1))])
+    assert any("inward normal" in p for p in verify_plan(plan).problems)
+
+
+def test_pose_maps_input_in_cm_onto_placed_vertices():
+    """A 1 cm square turned 90 degrees and moved to (100, 0) mm."""
+    placed = {"id": "A", "vertices": [[100, 0], [100, 10], [90, 10], [90, 0]],
+              "pose": {"x": 100, "y": 0, "theta_deg": 90}}
+    plan = dict(plan_of({}, []), objects=[placed])
+    given = {"units": "cm", "objects": [{"id": "A", "vertices": [[0, 0], [1, 0], [1, 1],
+                                                                 [0, 1]]}]}
+    assert verify_plan(plan, input_set=given).pose_mismatches == []
+    placed["pose"]["theta_deg"] = 89.0
+    assert verify_plan(plan, input_set=given).pose_mismatches
+
+
+# --- the corpus through the CLI -----------------------------------------------------------
+
+
+def case_id(path: Path) -> str:
+    return f"{path.parent.name}/{path.stem}"
+
+
+def exact_twin(path: Path) -> Path | None:
+    """``paper/<set>.json`` for ``robust/<set>-<kind>.json``, else None."""
+    if path.parent.name != "robust":
+        return None
+    for kind in TWIN_KINDS:
+        if path.stem.endswith(f"-{kind}"):
+            twin = CASES / "paper" / f"{path.stem[: -len(kind) - 1]}.json"
+            return twin if twin.exists() else None
+    return None
+
+
+def family(path: Path) -> str:
+    twin = exact_twin(path)
+    return case_id(twin if twin is not None else path)
+
+
+def param(path: Path, *values, id: str | None = None):
+    """A case as its own test id, in its family's xdist group (when xdist is there)."""
+    marks = ([pytest.mark.xdist_group(family(path))]
+             if importlib.util.find_spec("xdist") else [])
+    return pytest.param(path, *values, id=id or case_id(path), marks=marks)
+
+
+ALL = sorted(CASES.glob("*/*.json"))
+TWINS = [p for p in ALL if exact_twin(p) is not None]
+
+
+@dataclass
+class Run:
+    """One run of the CLI on a case: its exit code (None: it raised), what it printed on
+    stderr (or the traceback it raised) and its output folder."""
+
+    case: Path
+    code: int | None
+    stderr: str
+    out: Path
+
+    @cached_property
+    def plan(self) -> dict:
+        path = self.out / "plan.json"
+        assert path.exists(), f"no plan.json: exit {self.code}, {self.last_line}"
+        return json.loads(path.read_text())
+
+    @property
+    def last_line(self) -> str:
+        lines = self.stderr.strip().splitlines()
+        return lines[-1] if lines else "(nothing on stderr)"
+
+    @property
+    def fingers(self) -> int:
+        return len(self.plan["fingers"])
+
+
+def run_cli(case: Path, out: Path) -> Run:
+    """``make-gripper CASE --out OUT --quiet`` in process (imported here, so that the
+    verifier's own tests above run even while the planner does not import)."""
+    err = io.StringIO()
+    try:
+        from cli import main
+
+        with contextlib.redirect_stderr(err):
+            code = main([str(case), "--out", str(out), "--quiet"])
+    except SystemExit as exc:  # argparse
+        code = exc.code if isinstance(exc.code, int) else 2
+    except Exception:
+        return Run(case, None, err.getvalue() + traceback.format_exc(), out)
+    return Run(case, code, err.getvalue(), out)
+
+
+@pytest.fixture(scope="session")
+def runs(tmp_path_factory):
+    """``runs(case)``: the case's run, made once per session (per xdist worker)."""
+    done: dict[Path, Run] = {}
+
+    def get(case: Path) -> Run:
+        if case not in done:
+            done[case] = run_cli(case, tmp_path_factory.mktemp("case") / case.stem)
+        return done[case]
+
+    return get
+
+
+def unholdable_parts(plan: dict) -> list[str]:
+    """The ids that plan.json names as parts that no pin can hold."""
+    named = plan.get(UNHOLDABLE_KEY) or {}
+    ids = {o["id"] for o in plan["objects"]}
+    return [k for k in named if k in ids]
+
+
+@pytest.mark.parametrize("case", [param(p) for p in ALL])
+def test_case_exits_0_or_names_what_no_pin_holds(case, runs):
+    """Exit 0; never 1 or a traceback. Exit 3 only for a case allowed it (our own and
+    smooth-outlines), and only with plan.json naming the part that no pin can hold."""
+    run = runs(case)
+    assert run.code is not None, run.stderr
+    assert run.code != 1, f"solver failure: {run.last_line}"
+    if run.code == 3 and (case_id(case) in MAY_BE_UNHOLDABLE or case.parent.name == "own"):
+        assert unholdable_parts(run.plan), "exit 3 but plan.json names no part unholdable"
+        return
+    assert run.code == 0, f"exit {run.code}: {run.last_line}"
+
+
+@pytest.mark.parametrize("case", [param(p) for p in ALL])
+def test_case_solids_read_back_closed(case, runs):
+    """plate.stl is one watertight body; each objects/<id>.stl is watertight."""
+    run = runs(case)
+    assert (run.out / "plate.stl").exists(), f"no plate.stl: exit {run.code}, {run.last_line}"
+    plate = trimesh.load_mesh(run.out / "plate.stl")
+    assert plate.is_watertight and len(plate.split(only_watertight=False)) == 1
+    for obj in run.plan["objects"]:
+        part = trimesh.load_mesh(run.out / "objects" / f"{obj['id']}.stl")
+        assert part.is_watertight and part.volume > 0, obj["id"]
+
+
+@pytest.mark.parametrize("case", [param(p) for p in ALL])
+def test_case_verifier_agrees_with_plan(case, runs):
+    """The rebuilt whole-set test says what plan.json says; and exit 0 means held."""
+    run = runs(case)
+    verdict = verify_plan(run.plan)
+    assert verdict.dof == 3 * len(run.plan["objects"])
+    assert verdict.immobilized == run.plan["immobilized"], (
+        f"verifier: rank {verdict.rank}/{verdict.dof}, margin {verdict.margin:.3g}; plan: "
+        f"{run.plan['verification']}")
+    assert verdict.immobilized or run.code != 0
+
+
+@pytest.mark.parametrize("case", [param(p) for p in ALL])
+def test_case_geometry_is_sound(case, runs):
+    """No overlap, every pin clear of every part, poses that map the input onto the plan."""
+    input_set = json.loads(case.read_text())
+    verdict = verify_plan(runs(case).plan, input_set=input_set)
+    assert not verdict.problems, "\n".join(verdict.problems)
+
+
+@pytest.mark.parametrize(("case", "most"), [
+    param(CASES / "paper" / "fig5e-three-isosceles-and-concave.json", 4, id="fig5e"),
+    param(CASES / "paper" / "6-triangles.json", 7, id="6-triangles"),
+])
+def test_paper_set_is_held_with_no_more_fingers_than_known(case, most, runs):
+    """fig5e: 4 fingers, which is also the least any set can have; six triangles: 7 or
+    fewer (the slip margin costs one over the first-order bound of 6)."""
+    run = runs(case)
+    assert run.code == 0 and run.plan["immobilized"], f"exit {run.code}: {run.last_line}"
+    assert run.fingers <= most
+
+
+@pytest.mark.parametrize("case", [param(p) for p in TWINS if not p.stem.endswith("x0.5")])
+def test_twin_needs_no_more_fingers_than_exact_set(case, runs):
+    """Rounded to 3 decimals, turned and moved, or in inches: the same set plans as well
+    as its exact twin (no more fingers; rounding may open a notch the exact set closes)."""
+    twin, exact = runs(case), runs(exact_twin(case))
+    assert twin.code == 0 and twin.plan["immobilized"], f"exit {twin.code}: {twin.last_line}"
+    assert exact.code == 0, f"exact twin: exit {exact.code}: {exact.last_line}"
+    assert twin.fingers <= exact.fingers
+
+
+@pytest.mark.parametrize("case", [param(p) for p in TWINS if p.stem.endswith("x0.5")])
+def test_halved_set_is_held_with_at_most_one_more_finger(case, runs):
+    """Half size leaves less room for 5 mm pins: held still, one more pin at most."""
+    half, exact = runs(case), runs(exact_twin(case))
+    assert half.code == 0 and half.plan["immobilized"], f"exit {half.code}: {half.last_line}"
+    assert verify_plan(half.plan).immobilized
+    assert exact.code == 0, f"exact twin: exit {exact.code}: {exact.last_line}"
+    assert half.fingers <= exact.fingers + 1
+
+
+def without_timings(doc):
+    """plan.json less its timings: the ``timings`` section and every ``*_s`` field."""
+    if isinstance(doc, dict):
+        return {k: without_timings(v) for k, v in doc.items()
+                if k != "timings" and not k.endswith("_s")}
+    if isinstance(doc, list):
+        return [without_timings(v) for v in doc]
+    return doc
+
+
+SAME_TWICE = CASES / "robust" / "6-triangles-rounded.json"
+
+
+@pytest.mark.parametrize("case", [param(SAME_TWICE)])
+def test_same_input_twice_gives_same_plan(case, runs, tmp_path):
+    first, again = runs(case), run_cli(case, tmp_path / "again")
+    assert (first.code, again.code) == (0, 0), f"{first.last_line} / {again.last_line}"
+    assert without_timings(again.plan) == without_timings(first.plan)
