@@ -25,7 +25,8 @@ from pathlib import Path
 
 from fixtures.errors import FixtureError
 from sgmo.errors import InputError, SgmoError
-from sgmo.objectset import ObjectSet, Part, load_object_set
+from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
+from sgmo.objectset import ObjectSet, Part
 from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import DEFAULT_FIT_MM
@@ -86,8 +87,16 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 held; 3 not held (files written, the reason named); 2 bad "
                "input or an option the plate cannot meet (nothing written); 1 an internal "
                "fault.")
-    p.add_argument("input", nargs="?", default=DEFAULT_SET,
-                   help="object-set JSON file, or the name of a built-in set (--list-sets)")
+    p.add_argument("input", nargs="*", default=[DEFAULT_SET], metavar="INPUT",
+                   help="an object-set JSON file, a built-in set (--list-sets), or CAD "
+                        "files as FILE[:COUNT] (DXF, SVG, STL, 3MF, OBJ, PLY; STEP with "
+                        "pip install '.[step]'); default: " + DEFAULT_SET)
+    p.add_argument("--chord-error", type=_positive, default=DEFAULT_CHORD_MM, metavar="MM",
+                   help="curves in CAD files are sampled to within this, in mm "
+                        f"(default: {DEFAULT_CHORD_MM:g})")
+    p.add_argument("--up", choices=["x", "y", "z"], default=None,
+                   help="for meshes: the axis pointing up (default: the part lies on its "
+                        "largest flat face)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default: out/<set name>/)")
     p.add_argument("--list-sets", action="store_true", help="print the built-in sets and exit")
@@ -129,19 +138,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(source: str, height: float | None) -> ObjectSet:
-    path = Path(source)
-    if path.suffix.lower() == ".json" or path.exists():
-        objects = load_object_set(path)
-    elif source in builtin_set_names():
-        objects = builtin_set(source)
+def _load(sources: list[str], args: argparse.Namespace) -> ObjectSet:
+    name = sources[0]
+    if len(sources) == 1 and not Path(name).exists() and not Path(name).suffix:
+        if name not in builtin_set_names():
+            known = ", ".join(builtin_set_names())
+            raise InputError(f"no such file or built-in set (built-in: {known})", source=name)
+        objects = builtin_set(name)
     else:
-        known = ", ".join(builtin_set_names())
-        raise InputError(f"no such file or built-in set (built-in: {known})", source=source)
-    if height is None:
+        objects = load_object_set(sources, chord_error=args.chord_error, up=args.up)
+    if args.height is None:
         return objects
-    parts = tuple(Part(p.id, p.polygon, height) for p in objects.parts)
-    return ObjectSet(name=objects.name, parts=parts, note=objects.note)
+    parts = tuple(Part(p.id, p.polygon, args.height, p.holes) for p in objects.parts)
+    return ObjectSet(name=objects.name, parts=parts, note=objects.note, healed=objects.healed)
 
 
 def _progress(enabled: bool):
@@ -185,7 +194,7 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
             timings["simulate_s"] = time.monotonic() - t0
         with _staged(out) as staging:
             doc = _write_files(staging, plan, fixture, simulation, args, timings, worker)
-    say(_summary(plan, doc["timings"], out, doc.get("simulation")))
+    say(_summary(plan, doc["timings"], out, doc.get("simulation"), objects.healed))
     held = simulation is None or simulation.held
     return EXIT_OK if plan.held and held else EXIT_NOT_IMMOBILIZED
 
@@ -331,12 +340,14 @@ def _verdict(plan) -> str:
     return f"held          NO: {plan.reason}"
 
 
-def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None) -> str:
+def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None,
+             healed: tuple[str, ...] = ()) -> str:
     n = len(plan.objects)
     play = plan.max_play
     s = plan.search
     lines = [
         f"set           {plan.name}: {n} parts",
+        *([f"read          {'; '.join(healed)}"] if healed else []),
         f"fingers       {len(plan.fingers)} ({plan.notch_pins} in notches; "
         f"lower bound {plan.lower_bound}, "
         f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
@@ -389,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:36s} {builtin_set(name).note}")
         return EXIT_OK
     try:
-        objects = _load(args.input, args.height)
+        objects = _load(args.input, args)
         out = args.out if args.out is not None else Path("out") / objects.name
         if out.exists() and not out.is_dir():
             raise InputError("is a file, not a folder; give --out a folder", source=str(out))

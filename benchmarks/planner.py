@@ -5,11 +5,14 @@
 
 from __future__ import annotations
 
+import json
 import time
+from pathlib import Path
 
 from sgmo.arrangement import arrange
 from sgmo.fingers import minimum_fingers
 from sgmo.immobility import check_immobility
+from sgmo.objectset import parse_object_set
 from sgmo.placing import allowed_interval
 from sgmo.planner import PlanOptions, finger_problem, plan_object_set
 from sgmo.quality import play
@@ -78,6 +81,26 @@ def growth() -> None:
           f"x{row[3] / base[3]:.1f} (squares); quadratic would be x16")
 
 
+def mixed() -> None:
+    """The 10/20/30/50 mixed-parts sweep (issue 11): the first N parts of mixed-50, planned
+    with the default budget and the bed of the CLI; planning against N squared."""
+    path = Path(__file__).parent.parent / "tests" / "data" / "cases" / "robust" / "mixed-50.json"
+    data = json.loads(path.read_text())
+    print()
+    print(f"{'parts':>5s} {'fingers':>7s} {'held':>5s} {'plan s':>7s} {'vs N^2':>7s} "
+          f"{'work units':>10s}")
+    base = None
+    for n in (10, 20, 30, 50):
+        subset = parse_object_set({**data, "objects": data["objects"][:n]}, source=f"{n}")
+        t = time.perf_counter()
+        plan = plan_object_set(subset, options=PlanOptions(extent=(227.6, 187.6)))
+        dt = time.perf_counter() - t
+        base = base or dt / n**2
+        print(f"{n:5d} {len(plan.fingers):7d} {'yes' if plan.held else 'NO':>5s} {dt:7.2f} "
+              f"{dt / n**2 / base:7.2f} {plan.search.spent:10d}")
+
+
 if __name__ == "__main__":
     main()
     growth()
+    mixed()

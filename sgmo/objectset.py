@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from shapely.geometry import Polygon as ShapelyPolygon
 
 from .errors import InputError, InvalidPolygonError
 from .geometry import Polygon, clean_vertices
@@ -29,6 +30,7 @@ __all__ = [
     "Part",
     "load_object_set",
     "parse_object_set",
+    "read_json",
 ]
 
 #: Unit names accepted in the input and their size in mm.
@@ -52,11 +54,15 @@ class Part:
     polygon : Polygon
         Its outline in its own frame, mm, counter-clockwise, cleaned.
     height : float, mm
+    holes : tuple of (k, 2) float arrays, mm
+        Through-holes in the same frame, clockwise: cut through the part's file; the
+        planner holds the part by its outline.
     """
 
     id: str
     polygon: Polygon
     height: float
+    holes: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -66,6 +72,7 @@ class ObjectSet:
     name: str
     parts: tuple[Part, ...]
     note: str = ""
+    healed: tuple[str, ...] = ()
 
     @cached_property
     def tol(self) -> Tolerances:
@@ -105,6 +112,17 @@ def load_object_set(path: str | Path) -> ObjectSet:
         Missing or unreadable file, broken JSON, or anything :func:`parse_object_set` rejects.
     """
     path = Path(path)
+    return parse_object_set(read_json(path), source=str(path), default_name=path.stem)
+
+
+def read_json(path: Path) -> Any:
+    """The decoded JSON of ``path`` (NaN and infinities refused).
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, or broken JSON.
+    """
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -119,7 +137,7 @@ def load_object_set(path: str | Path) -> ObjectSet:
                          source=str(path)) from None
     except ValueError as err:
         raise InputError(str(err), source=str(path)) from None
-    return parse_object_set(data, source=str(path), default_name=path.stem)
+    return data
 
 
 def _reject_constant(name: str) -> float:
@@ -151,20 +169,41 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
         raise InputError("'objects' must be a non-empty list", source=source)
     outlines: dict[str, np.ndarray] = {}
     heights: dict[str, float] = {}
+    holes: dict[str, tuple[np.ndarray, ...]] = {}
     for index, obj in enumerate(objects):
-        pid, verts, height = _parse_object(obj, index, scale, set_height, source=source)
+        pid, verts, height, inner = _parse_object(obj, index, scale, set_height,
+                                                  source=source)
         if pid in outlines:
             raise InputError("duplicate id", source=source, object_id=pid)
-        outlines[pid], heights[pid] = verts, height
+        outlines[pid], heights[pid], holes[pid] = verts, height, inner
     parsed = ObjectSet.from_vertices(name, outlines)
-    parts = tuple(Part(p.id, p.polygon, heights[p.id]) for p in parsed.parts)
+    parts = tuple(Part(p.id, p.polygon, heights[p.id],
+                       _holes(p.polygon, holes[p.id], source=source, object_id=p.id))
+                  for p in parsed.parts)
     note = data.get("note", "")
     return ObjectSet(name=name, parts=parts, note=note if isinstance(note, str) else "")
 
 
+def _holes(outline: Polygon, rings: tuple[np.ndarray, ...], *, source: str, object_id: str
+           ) -> tuple[np.ndarray, ...]:
+    """Holes cleaned, clockwise, and checked: inside the outline, apart from each other."""
+    tol = Tolerances.for_polygons([outline.vertices])
+    out = []
+    for k, ring in enumerate(rings):
+        try:
+            out.append(clean_vertices(ring, distance_tol=tol.distance)[::-1].copy())
+        except InvalidPolygonError as err:
+            raise InvalidPolygonError(f"hole {k} {err.problem}", source=source,
+                                      object_id=object_id) from None
+    if out and not ShapelyPolygon(outline.vertices, out).is_valid:
+        raise InvalidPolygonError("its holes are not inside it, or cross each other",
+                                  source=source, object_id=object_id)
+    return tuple(out)
+
+
 def _parse_object(
     obj: Any, index: int, scale: float, set_height: float, *, source: str
-) -> tuple[str, np.ndarray, float]:
+) -> tuple[str, np.ndarray, float, tuple[np.ndarray, ...]]:
     label = f"#{index + 1}"
     if not isinstance(obj, dict):
         raise InputError("must be an object with 'id' and 'vertices'", source=source,
@@ -172,21 +211,31 @@ def _parse_object(
     pid = obj.get("id")
     if not isinstance(pid, str) or not pid.strip():
         raise InputError("'id' must be a non-empty string", source=source, object_id=label)
-    raw = obj.get("vertices")
+    points = _ring(obj.get("vertices"), "'vertices'", scale, source=source, object_id=pid)
+    holes = obj.get("holes", [])
+    if not isinstance(holes, list):
+        raise InputError("'holes' must be a list of rings", source=source, object_id=pid)
+    inner = tuple(_ring(h, f"hole {k}", scale, source=source, object_id=pid)
+                  for k, h in enumerate(holes))
+    height = _length(obj.get("height", set_height / scale), scale, "height", source=source,
+                     object_id=pid)
+    return pid, points, height, inner
+
+
+def _ring(raw: Any, what: str, scale: float, *, source: str, object_id: str) -> np.ndarray:
+    """A list of ``[x, y]`` in the input's unit as an ``(n, 2)`` array in mm."""
     if not isinstance(raw, list) or len(raw) < 3:
-        raise InvalidPolygonError("'vertices' must be a list of at least 3 [x, y] points",
-                                  source=source, object_id=pid)
+        raise InvalidPolygonError(f"{what} must be a list of at least 3 [x, y] points",
+                                  source=source, object_id=object_id)
     points = []
     for k, vertex in enumerate(raw):
         if (not isinstance(vertex, list) or len(vertex) != 2
                 or not all(_is_number(c) for c in vertex)):
-            raise InputError(f"vertex {k} must be [x, y] with two numbers", source=source,
-                             object_id=pid)
-        points.append([_length(c, scale, f"vertex {k}", source=source, object_id=pid,
+            raise InputError(f"{what}: vertex {k} must be [x, y] with two numbers",
+                             source=source, object_id=object_id)
+        points.append([_length(c, scale, f"vertex {k}", source=source, object_id=object_id,
                                signed=True) for c in vertex])
-    height = _length(obj.get("height", set_height / scale), scale, "height", source=source,
-                     object_id=pid)
-    return pid, np.array(points), height
+    return np.array(points)
 
 
 def _is_number(value: Any) -> bool:

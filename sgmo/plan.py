@@ -34,7 +34,8 @@ def _pts(a: np.ndarray) -> list[list[float]]:
 @dataclass(frozen=True)
 class PlacedObject:
     """A part at its planned pose. ``vertices`` (mm, counter-clockwise, plate frame) equal
-    ``R(theta) @ input + (x, y)``; ``input_vertices`` are the cleaned input outline."""
+    ``R(theta) @ input + (x, y)``; ``input_vertices`` are the cleaned input outline;
+    ``input_holes`` its through-holes (clockwise) in the same input frame."""
 
     id: str
     x: float
@@ -43,9 +44,18 @@ class PlacedObject:
     height: float
     vertices: tuple[tuple[float, float], ...]
     input_vertices: tuple[tuple[float, float], ...]
+    input_holes: tuple[tuple[tuple[float, float], ...], ...] = ()
+
+    @property
+    def holes(self) -> list[np.ndarray]:
+        """The holes at the planned pose, ``(k, 2)`` mm in the plate frame."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        turn = np.array([[c, -s], [s, c]])
+        return [np.asarray(h) @ turn.T + [self.x, self.y] for h in self.input_holes]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "vertices": _pts(self.vertices), "height": self.height,
+        return {"id": self.id, "vertices": _pts(self.vertices),
+                "holes": [_pts(h) for h in self.holes], "height": self.height,
                 "pose": {"x": self.x, "y": self.y, "theta_deg": math.degrees(self.theta)}}
 
 

@@ -122,7 +122,8 @@ def _slip(problem: FingerProblem, picks: Picks, solution: FingerSolution | None,
 def _placed(part: Part, pose: Pose, poly: Polygon, own: Polygon) -> PlacedObject:
     return PlacedObject(part.id, pose.x, pose.y, pose.theta, part.height,
                         tuple(map(tuple, poly.vertices.tolist())),
-                        tuple(map(tuple, own.vertices.tolist())))
+                        tuple(map(tuple, own.vertices.tolist())),
+                        tuple(tuple(map(tuple, h.tolist())) for h in part.holes))
 
 
 def _contact_record(c: Contact, ids: list[str]) -> ContactRecord:

@@ -15,13 +15,17 @@ import contextlib
 import importlib.util
 import io
 import json
+import math
 import traceback
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
+import numpy as np
 import pytest
 import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from tests.verify import immobility, verify_plan, wrench_rows
 
@@ -365,3 +369,40 @@ def test_same_input_twice_gives_same_plan(case, runs, tmp_path):
     first, again = runs(case), run_cli(case, tmp_path / "again")
     assert (first.code, again.code) == (0, 0), f"{first.last_line} / {again.last_line}"
     assert without_timings(again.plan) == without_timings(first.plan)
+
+
+@settings(max_examples=8, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(["3-triangles", "4-squares", "fig5e-three-isosceles-and-concave"]),
+       digits=st.integers(2, 6), turn=st.floats(0.0, 2 * math.pi),
+       shift=st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000)))
+def test_rounded_turned_moved_sets_plan_within_one_finger(name, digits, turn, shift):
+    """Rounding to 2-6 decimals, turning and moving a built-in set never raises and never
+    changes the finger count by more than one (issue 11)."""
+    from sgmo.objectset import ObjectSet
+    from sgmo.planner import plan_object_set
+    from sgmo.sets import builtin_set
+
+    exact = builtin_set(name)
+    c, s = math.cos(turn), math.sin(turn)
+    moved = {p.id: np.round(p.polygon.vertices @ np.array([[c, s], [-s, c]]) + shift, digits)
+             for p in exact.parts}
+    twin = plan_object_set(ObjectSet.from_vertices(name, moved))
+    base = plan_object_set(exact)
+    assert twin.held and verify_plan(twin.to_dict()).immobilized
+    assert abs(len(twin.fingers) - len(base.fingers)) <= 1
+
+
+def test_a_plan_stopped_by_the_time_cap_still_writes_every_file(tmp_path):
+    """A safety cap too short to finish: exit 0 or 3, every file written, and plan.json
+    says the cap stopped the work."""
+    from cli import main
+
+    out = tmp_path / "capped"
+    code = main([str(CASES / "robust" / "mixed-30.json"), "--out", str(out), "--quiet",
+                 "--time-cap", "0.05"])
+    assert code in (0, 3)
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["search"]["time_capped"]
+    for name in plan["files"]:
+        assert (out / name).stat().st_size > 0

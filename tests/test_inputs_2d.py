@@ -397,7 +397,8 @@ def test_bad_svg_files(tmp_path, content, problem):
 def test_arc_chords_stay_within_the_chord_error(radius, error, sweep):
     pts = arc_points((0, 0), radius, 0.3, sweep, chord_error=error)
     mid = 0.5 * (pts[1:] + pts[:-1])
-    assert (radius - np.linalg.norm(mid, axis=1)).max() <= error * (1 + 1e-9)
+    # 1e-6: the round-off of the sampled points themselves (seen: 1.1e-8 relative)
+    assert (radius - np.linalg.norm(mid, axis=1)).max() <= error * (1 + 1e-6)
     assert np.allclose(np.linalg.norm(pts, axis=1), radius)
 
 

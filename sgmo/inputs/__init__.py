@@ -1,0 +1,167 @@
+"""Every input format behind one function: :func:`load_object_set` returns the object set.
+
+Sources are an object-set JSON (whose objects give ``vertices``, or name a CAD ``file``
+relative to the JSON, with a ``count``), or CAD files given directly as ``FILE[:COUNT]``:
+DXF and SVG outlines (:mod:`.dxf`, :mod:`.svg`) and meshes (:mod:`.mesh`: STL, 3MF, OBJ,
+PLY, and STEP through the ``step`` extra). The planner never learns where a part came
+from: every reader returns :class:`~sgmo.inputs.outline.Outline` objects in mm, and the
+JSON parser (:func:`sgmo.objectset.parse_object_set`) validates them all alike.
+
+Ids: a file given directly names its parts after its stem (``bracket``, several outlines
+``bracket-1``, ``bracket-2``; an SVG element's ``id`` where it has one), and ``COUNT``
+copies get ``-1``, ``-2``, ... after that; a JSON entry ``{"id": "bracket", "file": ...,
+"count": 2}`` gives ``bracket-1`` and ``bracket-2``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..objectset import UNITS_TO_MM, ObjectSet, parse_object_set, read_json
+from .outline import Outline, ReadResult
+
+__all__ = ["CAD_SUFFIXES", "DEFAULT_CHORD_MM", "load_object_set", "read_file"]
+
+#: Physical, mm: curves are sampled so that no point of the true curve is farther than
+#: this from the polygon (a tenth of a printer's resolution, far below the fit tolerance).
+DEFAULT_CHORD_MM = 0.01
+
+#: Suffixes of the CAD files read directly (lower case).
+CAD_SUFFIXES = (".dxf", ".svg", ".stl", ".3mf", ".obj", ".ply", ".step", ".stp")
+
+
+def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAULT_CHORD_MM,
+                    up: str | None = None) -> ObjectSet:
+    """The object set of ``sources``: one JSON file, or CAD files as ``FILE[:COUNT]``.
+
+    Parameters
+    ----------
+    sources : sequence of str or Path
+    chord_error : float, mm
+        Curves are sampled to this.
+    up : {'x', 'y', 'z'} or None
+        For meshes: the axis that points up (default: the part lies on its largest face).
+
+    Raises
+    ------
+    InputError
+        One line naming the file (and the part) and what is wrong with it.
+    """
+    sources = [str(s) for s in sources]
+    if not sources:
+        raise InputError("no input given")
+    if len(sources) == 1 and Path(sources[0]).suffix.lower() == ".json":
+        return _from_json(Path(sources[0]), chord_error=chord_error, up=up)
+    objects, healed = [], []
+    for spec in sources:
+        path, count = _spec(spec)
+        result = read_file(path, chord_error=chord_error, up=up)
+        healed += [f"{path.name}: {h}" for h in result.healed]
+        objects += _entries(result.outlines, path.stem, count, scale=1.0)
+    name = "+".join(dict.fromkeys(_spec(s)[0].stem for s in sources))
+    doc = {"units": "mm", "name": name, "objects": objects}
+    parsed = parse_object_set(doc, source=", ".join(sources), default_name=name)
+    return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
+                     healed=tuple(healed))
+
+
+def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | None = None
+              ) -> ReadResult:
+    """Every outline in one CAD file, by its suffix.
+
+    Raises
+    ------
+    InputError
+        A missing file, a suffix no reader takes, or what the reader refuses.
+    """
+    if not path.is_file():
+        raise InputError("no such file", source=str(path))
+    suffix = path.suffix.lower()
+    if suffix not in CAD_SUFFIXES:
+        raise InputError(f"unsupported format {path.suffix or '(none)'!r} (use JSON or one of "
+                         f"{', '.join(CAD_SUFFIXES)})", source=str(path))
+    return _reader(suffix)(path, chord_error=chord_error, up=up)
+
+
+def _reader(suffix: str) -> Callable[..., ReadResult]:
+    """The reader of ``suffix``, imported on first use (ezdxf, svgelements and trimesh
+    cost the CLI's start when nothing needs them)."""
+    if suffix == ".dxf":
+        from .dxf import read_dxf
+
+        return lambda path, *, chord_error, up: read_dxf(path, chord_error=chord_error)
+    if suffix == ".svg":
+        from .svg import read_svg
+
+        return lambda path, *, chord_error, up: read_svg(path, chord_error=chord_error)
+    from .mesh import read_mesh
+
+    return read_mesh
+
+
+def _spec(spec: str) -> tuple[Path, int]:
+    """``FILE[:COUNT]`` as a path and a count (a colon in a Windows drive stays put)."""
+    head, sep, tail = spec.rpartition(":")
+    if sep and tail.isdigit() and head:
+        count = int(tail)
+        if count < 1:
+            raise InputError("the count after ':' must be 1 or more", source=spec)
+        return Path(head), count
+    return Path(spec), 1
+
+
+def _entries(outlines: tuple[Outline, ...], stem: str, count: int, *, scale: float
+             ) -> list[dict[str, Any]]:
+    """JSON object entries (in a unit ``scale`` mm long) for ``count`` copies of every
+    outline of one file."""
+    out = []
+    for k, outline in enumerate(outlines):
+        base = outline.name or (stem if len(outlines) == 1 else f"{stem}-{k + 1}")
+        for copy in range(count):
+            entry: dict[str, Any] = {
+                "id": base if count == 1 else f"{base}-{copy + 1}",
+                "vertices": (np.asarray(outline.exterior) / scale).tolist(),
+                "holes": [(np.asarray(h) / scale).tolist() for h in outline.holes]}
+            if outline.height is not None:
+                entry["height"] = outline.height / scale
+            out.append(entry)
+    return out
+
+
+def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
+    """A JSON set; objects that name a ``file`` are read and put in as vertices."""
+    data = read_json(path)
+    objects = data.get("objects") if isinstance(data, dict) else None
+    if not isinstance(objects, list) or not any(isinstance(o, dict) and "file" in o
+                                                for o in objects):
+        return parse_object_set(data, source=str(path), default_name=path.stem)
+    scale = UNITS_TO_MM.get(data.get("units", "mm"), 1.0)  # unknown units: refused below
+    expanded, healed = [], []
+    for obj in objects:
+        if not (isinstance(obj, dict) and "file" in obj):
+            expanded.append(obj)
+            continue
+        file, count = obj.get("file"), obj.get("count", 1)
+        if not isinstance(file, str) or not isinstance(count, int) or count < 1:
+            raise InputError("'file' must be a path and 'count' a whole number from 1",
+                             source=str(path), object_id=str(obj.get("id")))
+        target = path.parent / file
+        result = read_file(target, chord_error=chord_error, up=up)
+        healed += [f"{target.name}: {h}" for h in result.healed]
+        entries = _entries(result.outlines, str(obj.get("id") or target.stem), count,
+                           scale=scale)
+        if count == 1 and len(entries) == 1:
+            entries[0]["id"] = str(obj.get("id") or target.stem)
+        for entry in entries:
+            if "height" in obj:
+                entry["height"] = obj["height"]
+        expanded += entries
+    parsed = parse_object_set({**data, "objects": expanded}, source=str(path),
+                              default_name=path.stem)
+    return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
+                     healed=tuple(healed))

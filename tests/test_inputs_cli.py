@@ -1,0 +1,51 @@
+"""CAD files through the CLI: FILE[:COUNT] on the command line and ``file`` entries in a
+set JSON give the same parts, and what is read comes back in plan.json and the STLs."""
+
+import json
+import shutil
+from pathlib import Path
+
+import trimesh
+
+from cli import EXIT_OK, EXIT_USAGE, main
+
+CAD = Path(__file__).parent / "data" / "cad"
+
+
+def test_files_and_counts_on_the_command_line(tmp_path):
+    """Two-parts.svg (ids from the file) and two nuts: every part held, the nut's hole
+    cut through its STL and listed in plan.json."""
+    out = tmp_path / "o"
+    code = main([str(CAD / "two-parts.svg"), f"{CAD / 'nut.stl'}:2", "--out", str(out),
+                 "--quiet"])
+    assert code == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    ids = [o["id"] for o in plan["objects"]]
+    assert ids == ["rounded-triangle", "tab", "nut-1", "nut-2"]
+    nut = next(o for o in plan["objects"] if o["id"] == "nut-1")
+    assert len(nut["holes"]) == 1 and nut["height"] == 6.0
+    mesh = trimesh.load_mesh(out / "objects" / "nut-1.stl")
+    assert mesh.is_watertight
+    # a hexagon of side 10 with a 63-gon hole, 6 mm tall: the hole is cut through
+    assert mesh.volume < 0.95 * 6.0 * 1.5 * 3**0.5 * 100
+
+
+def test_a_set_json_names_files_relative_to_itself(tmp_path):
+    for name in ("nut.stl", "two-parts.svg"):
+        shutil.copy(CAD / name, tmp_path / name)
+    (tmp_path / "set.json").write_text(json.dumps({"units": "mm", "height": 8, "objects": [
+        {"id": "nut", "file": "nut.stl", "count": 2},
+        {"id": "plate", "file": "two-parts.svg"}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet"]) == EXIT_OK
+    ids = [o["id"] for o in json.loads((out / "plan.json").read_text())["objects"]]
+    assert ids == ["nut-1", "nut-2", "rounded-triangle", "tab"]
+
+
+def test_an_unsupported_file_is_one_line_and_touches_nothing(tmp_path, capsys):
+    bad = tmp_path / "part.xyz"
+    bad.write_text("0 0 0\n")
+    out = tmp_path / "o"
+    assert main([str(bad), "--out", str(out)]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unsupported format" in err[0] and not out.exists()
