@@ -1,7 +1,5 @@
 """The printed solids: closed, one body, the volume predicted, pins exactly where planned."""
 
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +10,8 @@ import trimesh
 from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import read_back, write_3mf, write_stl
 
-DATA = Path(__file__).parent / "data"
+from . import slicer
+from .slicer import needs_slicer
 
 
 def _slice(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
@@ -137,40 +136,20 @@ def test_mount_holes_are_drilled_when_they_fit():
             assert d > 0.5 * hole.diameter + pin.radius
 
 
-@pytest.mark.skipif(shutil.which("prusa-slicer") is None,
-                    reason="prusa-slicer is not installed (.ci/run installs it)")
+@needs_slicer
 def test_real_slicer_accepts_the_plate(default_fixture, tmp_path):
     stl = write_stl(default_fixture.plate, tmp_path / "plate.stl")
-    info = subprocess.run(["prusa-slicer", "--info", str(stl)], capture_output=True,
-                          text=True, timeout=120)
-    assert info.returncode == 0
-    assert "manifold = yes" in info.stdout
-    assert "number_of_parts =  1" in info.stdout or "number_of_parts = 1" in info.stdout
-    gcode = tmp_path / "plate.gcode"
-    run = subprocess.run(["prusa-slicer", "--loglevel", "1", "--datadir", str(tmp_path / "dd"),
-                          "--load", str(DATA / "fdm-0.4mm.ini"), "--export-gcode", str(stl),
-                          "--output", str(gcode)], capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr[-500:]
+    info = slicer.info(stl)
+    assert "manifold = yes" in info
+    assert "number_of_parts =  1" in info or "number_of_parts = 1" in info
     top = max(z for _, (z0, z1) in ((p, p.z) for p in default_fixture.pins) for z in [z1])
-    layers = _extrusion_by_layer(gcode.read_text())
+    layers = slicer.extrusion_by_layer(slicer.gcode(stl, tmp_path))
     reached = max(z for z, moves in layers.items() if moves > 0)
     assert reached == pytest.approx(top, abs=0.21), "the slicer dropped the pin tops"
     # every pin leaves material in the last layers, not just one
     assert layers[reached] >= len(default_fixture.pins)
 
 
-def _extrusion_by_layer(gcode: str) -> dict[float, int]:
-    """Extruding moves per layer height of a PrusaSlicer G-code file."""
-    layers: dict[float, int] = {}
-    z = 0.0
-    for line in gcode.splitlines():
-        if line.startswith(("G1", "G0")):
-            words = dict((w[0], w[1:]) for w in line.split()[1:] if w[0] in "XYZE")
-            if "Z" in words:
-                z = round(float(words["Z"]), 3)
-            if "E" in words and "X" in words and float(words["E"]) > 0:
-                layers[z] = layers.get(z, 0) + 1
-    return layers
 
 
 def test_fixture_benchmark_plan_still_builds():

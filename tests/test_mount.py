@@ -1,8 +1,5 @@
 """The ISO 9409-1-50 mount: fits every plan, enters only from below, never cuts a pin."""
 
-import shutil
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +10,9 @@ from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import write_stl
 from fixtures.plate import MOUNT_SKIN_MM, MOUNT_WALL_MM, MOUNTS, hub_depth, mount_hardware
 
-DATA = Path(__file__).parent / "data"
+from . import slicer
+from .slicer import needs_slicer
+
 MOUNT = "iso9409-50"
 
 
@@ -100,36 +99,15 @@ def test_a_plate_too_small_for_the_pattern_is_refused_in_one_line():
     assert "\n" not in str(err.value)
 
 
-@pytest.mark.skipif(shutil.which("prusa-slicer") is None,
-                    reason="prusa-slicer is not installed (.ci/run installs it)")
+@needs_slicer
 def test_real_slicer_prints_the_mounted_plate_hub_down(default_plan, tmp_path):
     fx = build_fixture(default_plan, options=FixtureOptions(mount=MOUNT))
     # the slicer puts the lowest point on the bed: the hub's underside
     stl = write_stl(fx.plate, tmp_path / "plate.stl")
-    info = subprocess.run(["prusa-slicer", "--info", str(stl)], capture_output=True,
-                          text=True, timeout=120)
-    assert "manifold = yes" in info.stdout
-    gcode = tmp_path / "plate.gcode"
-    run = subprocess.run(["prusa-slicer", "--loglevel", "1", "--datadir", str(tmp_path / "dd"),
-                          "--load", str(DATA / "fdm-0.4mm.ini"), "--export-gcode", str(stl),
-                          "--output", str(gcode)], capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr[-500:]
-    text = gcode.read_text()
-    layers = _extrusion_by_layer(text)
+    assert "manifold = yes" in slicer.info(stl)
+    text = slicer.gcode(stl, tmp_path)
+    layers = slicer.extrusion_by_layer(text)
     top = max(p.z[1] for p in fx.pins) + hub_depth(fx.options)
     assert max(z for z, n in layers.items() if n) == pytest.approx(top, abs=0.21)
     assert "; support_material = 0" in text, "the plate needs no supports"
     assert layers.get(0.2, 0) > 0, "the hub's underside lies on the bed"
-
-
-def _extrusion_by_layer(gcode: str) -> dict[float, int]:
-    layers: dict[float, int] = {}
-    z = 0.0
-    for line in gcode.splitlines():
-        if line.startswith(("G1", "G0")):
-            words = dict((w[0], w[1:]) for w in line.split()[1:] if w[0] in "XYZE")
-            if "Z" in words:
-                z = round(float(words["Z"]), 3)
-            if "E" in words and "X" in words and float(words["E"]) > 0:
-                layers[z] = layers.get(z, 0) + 1
-    return layers
