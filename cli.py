@@ -1,8 +1,9 @@
 """make-gripper: plan, prove and print a static-finger gripper for a set of flat parts.
 
 Exit codes: 0 a held plan (immobilised by the whole-set LP, every contact in its place
-within the play) and all files written; 3 the best plan found is not held (files still
-written, the summary and plan.json say why); 2 bad input or an option the plate cannot meet
+within the play, no point moving farther than --max-play) and all files written; 3 the best
+plan found is not held (files still written, the summary and plan.json say why); 4 held,
+but looser than --max-play (files written); 2 bad input or an option the plate cannot meet
 (one line, nothing on disk touched); 1 a real fault inside the tool.
 """
 
@@ -31,7 +32,7 @@ from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import DEFAULT_FIT_MM
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED, EXIT_LOOSE = 0, 1, 2, 3, 4
 
 #: Parts whose free-motion entry (of a unit twist) exceeds this are named as moving.
 _MOVING = 1e-3
@@ -68,6 +69,10 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _play_limit(text: str) -> float:
+    return math.inf if text.strip().lower() in ("inf", "none") else _positive(text)
+
+
 def _count(text: str) -> int:
     try:
         value = int(text)
@@ -84,9 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Lay flat parts together, find the fewest static pins that hold them "
                     "all (proved by an exact whole-set LP), and write printable STL/3MF "
                     "files and a plan report.",
-        epilog="Exit codes: 0 held; 3 not held (files written, the reason named); 2 bad "
-               "input or an option the plate cannot meet (nothing written); 1 an internal "
-               "fault.")
+        epilog="Exit codes: 0 held; 3 not held (files written, the reason named); 4 held, "
+               "but looser than --max-play (files written); 2 bad input or an option the "
+               "plate cannot meet (nothing written); 1 an internal fault.")
     p.add_argument("input", nargs="*", default=[DEFAULT_SET], metavar="INPUT",
                    help="an object-set JSON file, a built-in set (--list-sets), or CAD "
                         "files as FILE[:COUNT] (DXF, SVG, STL, 3MF, OBJ, PLY; STEP with "
@@ -109,6 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fit-tolerance", type=_positive, default=DEFAULT_FIT_MM, metavar="MM",
                    help="outlines this close touch, in mm; the gap they leave stays in the "
                         f"play (default: {DEFAULT_FIT_MM:g})")
+    p.add_argument("--max-play", type=_play_limit, default=math.inf, metavar="MM",
+                   help="no point of any part may move more than this within the "
+                        "clearance's play, in mm; inf for the fewest pins however loose "
+                        "(default: inf). Held but looser exits 4")
     p.add_argument("--plate-thickness", type=_positive, default=4.0, metavar="MM",
                    help="plate thickness in mm (default: 4)")
     p.add_argument("--margin", type=_positive, default=6.0, metavar="MM",
@@ -175,7 +184,7 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
     options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
                           fit=args.fit_tolerance, budget=args.budget, time_cap=args.time_cap,
                           extent=(args.bed[0] - border, args.bed[1] - border),
-                          seed=args.seed)
+                          max_play=args.max_play, seed=args.seed)
     with _report_worker() as worker:
         plan = plan_object_set(objects, options=options, progress=progress)
         if progress is not None:
@@ -196,7 +205,9 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
             doc = _write_files(staging, plan, fixture, simulation, args, timings, worker)
     say(_summary(plan, doc["timings"], out, doc.get("simulation"), objects.healed))
     held = simulation is None or simulation.held
-    return EXIT_OK if plan.held and held else EXIT_NOT_IMMOBILIZED
+    if not (plan.held and held):
+        return EXIT_NOT_IMMOBILIZED
+    return EXIT_OK if plan.tight else EXIT_LOOSE
 
 
 @contextlib.contextmanager
@@ -320,6 +331,15 @@ def _slip(plan) -> str:
             f"mm from it)")
 
 
+def _limit(plan) -> str:
+    if not math.isfinite(plan.max_play_limit):
+        return ""
+    if plan.tight:
+        return f" (limit {plan.max_play_limit:g} mm: met)"
+    return f" (HELD, LOOSER THAN --max-play: {plan.max_point:.2f} mm against " \
+           f"{plan.max_play_limit:g} mm)"
+
+
 def _paper(plan) -> str:
     if plan.paper_fingers is None:
         return "paper's Algorithm 3: not computed"
@@ -356,8 +376,8 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         *([f"reinforced    {plan.reinforced} pins added so that every contact keeps its "
            "place"] if plan.reinforced else []),
         f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
-        f"play          up to {play:.3f} mm at {plan.clearance:g} mm clearance; "
-        f"{_slip(plan)}"
+        f"play          any point moves up to {plan.max_point:.3f} mm at {plan.clearance:g} "
+        f"mm clearance{_limit(plan)}; {_slip(plan)}"
         if math.isfinite(play) else "play          unbounded or not computed",
         *(["note          a loose grasp: first-order held, but small gaps allow large "
            "motions; check it with --simulate, or search longer (--budget)"]

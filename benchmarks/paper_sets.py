@@ -15,6 +15,7 @@ With ``--sets DIR`` (e.g. tests/data/cases/robust) the sets are read from
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -39,19 +40,22 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=PlanOptions().budget)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sets", type=Path, default=None)
+    ap.add_argument("--max-play", type=float, default=math.inf,
+                    help="the play limit, mm (default: inf, the fewest pins however loose)")
     args = ap.parse_args()
     print(f"budget {args.budget} work units per set, seed {args.seed}, 5 mm pins, "
-          "0.2 mm clearance")
+          f"0.2 mm clearance, max play {args.max_play:g} mm")
     head = (f"{'set':44s} {'N':>3s} {'ours':>4s} {'bound':>5s} {'proven':>6s} {'ref':>4s} "
             f"{'vs ref':>7s} {'held':>5s} {'notch':>5s} {'slip mm':>7s} {'time s':>7s} "
-            f"{'footprint mm2':>14s} {'scored':>6s} "
+            f"{'footprint mm2':>14s} {'scored':>6s} {'point mm':>8s} {'tight':>5s} "
             f"{'Alg. 3 (held?)':>14s}")
     print(head)
     print("-" * len(head))
     fewer = same = more = 0
     for name, s in _sets(args.sets):
         t = time.perf_counter()
-        plan = plan_object_set(s, options=PlanOptions(budget=args.budget, seed=args.seed))
+        plan = plan_object_set(s, options=PlanOptions(budget=args.budget, seed=args.seed,
+                                                      max_play=args.max_play))
         dt = time.perf_counter() - t
         ours, ref = len(plan.fingers), REFERENCE[name.split("@")[0]]
         verdict = "fewer" if ours < ref else "same" if ours == ref else "MORE"
@@ -63,7 +67,8 @@ def main() -> None:
               f"{'yes' if plan.proven_minimal else 'no':>6s} {ref:4d} {verdict:>7s} "
               f"{'yes' if plan.held else 'NO':>5s} {plan.notch_pins:5d} "
               f"{plan.slip_margin:7.2f} {dt:7.2f} {hull.area:14.0f} "
-              f"{plan.search.evaluated:6d} "
+              f"{plan.search.evaluated:6d} {plan.max_point:8.2f} "
+              f"{'yes' if plan.tight else 'NO':>5s} "
               f"{plan.paper_fingers or 0:>8d} ({'yes' if plan.paper_immobilized else 'NO'})")
     print("-" * len(head))
     print(f"fewer than the reference on {fewer} sets, the same on {same}, more on {more}")

@@ -53,27 +53,32 @@ _LOOK_AHEAD = 8
 class FingerSolution:
     """Chosen fingers as ``(candidate index, u)``, whether the count is a proven minimum, and
     the best lower bound on the count for this arrangement and these candidates; with a
-    clearance, also the picks' least slip margin (mm, :meth:`FingerProblem.slip_margins`).
-    ``bound_is_optimum``: the bound is the first-order optimum itself, which no longer
-    solve can raise (the answer has more fingers only because fewer let a contact slip).
-    ``reinforced``: how many pins :func:`reinforce` added to a first-order answer."""
+    clearance, also how far the picks keep within the limits (mm,
+    :meth:`FingerProblem.excess`). ``bound_is_optimum``: the bound is the first-order
+    optimum itself, which no longer solve can raise (the answer has more fingers only
+    because fewer let a contact slip). ``reinforced``: how many pins :func:`reinforce`
+    added to a first-order answer. ``within``: the picks meet the play limit too (False:
+    held, every contact in place, but some point moves farther than ``max_play``)."""
 
     picks: tuple[tuple[int, float], ...]
     proven: bool
     lower_bound: int
-    slip_margin: float | None = None
+    excess: float | None = None
     bound_is_optimum: bool = False
     reinforced: int = 0
+    within: bool = True
 
 
 def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                     at_most: int | None = None, clearance: float | None = None,
-                    corner: float = 0.0, clock: SafetyClock | None = None) -> FingerSolution:
+                    corner: float = 0.0, max_play: float = math.inf,
+                    clock: SafetyClock | None = None) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
     With ``clearance``, every answer has its sliding fingers centred in their allowed
     regions and must keep every contact (pins and the parts' own) more than ``corner``
-    (mm) from its edge's ends within the play (:meth:`FingerProblem.slip_margins`). A choice
+    (mm) from its edge's ends within the play (:meth:`FingerProblem.slip_margins`), and
+    no point of any part may move more than ``max_play`` (mm). A choice
     that does not is cut off, or, when one of its pins slips, that pin's candidate (its
     stretch, or its notch) is dropped (and if the drops leave no answer, the MILP starts
     again and cuts choices one by one: a pin that slips beside some fingers may hold
@@ -81,7 +86,9 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     The MILP's bound from before any such cut still holds for every choice, so an answer
     that meets it is still proven minimal. When the cuts run out, the choice that held to
     first order and slipped least is reinforced with pins until its contacts keep their
-    places.
+    places and every point within ``max_play``; where the pins it may add cannot meet
+    ``max_play``, the reinforced choice that keeps every contact in place is returned
+    with ``within=False`` (held, but looser than asked).
 
     Parameters
     ----------
@@ -108,15 +115,19 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     if not problem.segments:
         raise InfeasibleError("no pin fits on any free edge")
     hunt = _Hunt(problem, at_most=at_most, nodes=nodes, seed=seed, clock=clock)
-    found = hunt.run(clearance=clearance, corner=corner)
+    found = hunt.run(clearance=clearance, corner=corner, max_play=max_play)
     if found is not None:
         return found
     room = None if at_most is None or hunt.slipped is None else at_most - len(hunt.slipped)
     if hunt.slipped is not None and clearance is not None and (room is None or room > 0):
-        picks, slip, added = reinforce(problem, hunt.slipped, clearance=clearance,
-                                       corner=corner, most=room)
-        if slip > corner and (at_most is None or len(picks) <= at_most):
-            return FingerSolution(picks, False, hunt.bound, slip, hunt.optimum, added)
+        picks, excess, added = reinforce(problem, hunt.slipped, clearance=clearance,
+                                         corner=corner, max_play=max_play, most=room)
+        # out of reach of the play limit, still held where every contact keeps its place
+        held = excess > 0 or (math.isfinite(max_play)
+                              and _slip(problem, picks, clearance) > corner)
+        if held and (at_most is None or len(picks) <= at_most):
+            return FingerSolution(picks, False, hunt.bound, excess, hunt.optimum, added,
+                                  within=excess > 0)
     if hunt.infeasible:
         limit = "" if at_most is None else f" with at most {at_most} fingers"
         raise InfeasibleError(f"no choice of fingers on the free edges{limit} "
@@ -148,7 +159,8 @@ class _Hunt:
         self.infeasible = False
         self.why = ""
 
-    def run(self, *, clearance: float | None, corner: float) -> FingerSolution | None:
+    def run(self, *, clearance: float | None, corner: float, max_play: float
+            ) -> FingerSolution | None:
         for _ in range(_MAX_CUTS):
             res = self.model.solve(nodes=self.nodes,
                                    time_cap=None if self.clock is None else self.clock.left())
@@ -169,7 +181,7 @@ class _Hunt:
             if self.exact:
                 self.bound = max(self.bound, math.ceil(res.bound - LP_TOL))
                 self.optimum = res.status == OPTIMAL
-            found = self._try(self.model.chosen(res.x), res.x, clearance, corner)
+            found = self._try(self.model.chosen(res.x), res.x, clearance, corner, max_play)
             if found is not None:
                 return found
             if self.slips > self.slip_cuts:
@@ -179,7 +191,7 @@ class _Hunt:
         return None
 
     def _try(self, chosen: np.ndarray, milp_x: np.ndarray, clearance: float | None,
-             corner: float) -> FingerSolution | None:
+             corner: float, max_play: float) -> FingerSolution | None:
         """Place and test one choice: the answer, or ``None`` after cutting it off."""
         picks, motions = place_fingers(self.problem, chosen, self.rng, milp_x)
         if picks is None:
@@ -190,8 +202,8 @@ class _Hunt:
             return None
         slip = None
         if clearance is not None:
-            picks, slip, slipping = settle(self.problem, picks, clearance, corner)
-            if slip <= corner:
+            picks, slip, slipping = settle(self.problem, picks, clearance, corner, max_play)
+            if slip <= 0:
                 self._slipped(picks, slip, chosen, slipping)
                 return None
         # the bound came from exact solves only: it holds for every choice
@@ -213,12 +225,13 @@ class _Hunt:
 
 
 def reinforce(problem: FingerProblem, picks: tuple[tuple[int, float], ...], *,
-              clearance: float, corner: float, most: int | None = None
-              ) -> tuple[tuple[tuple[int, float], ...], float, int]:
+              clearance: float, corner: float, max_play: float = math.inf,
+              most: int | None = None) -> tuple[tuple[tuple[int, float], ...], float, int]:
     """Add pins to immobilising ``picks`` until every contact keeps more than ``corner``
-    (mm) from its edge's end within the play, or ``most`` pins (default: one per body, at
-    least 4) have been added. Returns the picks, their least slip margin and how many pins
-    were added.
+    (mm) from its edge's end within the play and no point moves more than ``max_play``,
+    or ``most`` pins (default: one per body, at least 4) have been added. Returns the
+    picks, how far they keep within the limits (:meth:`FingerProblem.excess`) and how
+    many pins were added.
 
     Each step looks at the worst margin. Where it is a pin's own contact (a pin near the
     end of a short edge) and the others hold the set without it, that pin goes. Otherwise
@@ -234,9 +247,9 @@ def reinforce(problem: FingerProblem, picks: tuple[tuple[int, float], ...], *,
     option_rows = problem.rows(tuple(options))
     picks, added, tried = tuple(picks), 0, set()
     while True:
-        _, _, queries = problem.slip_queries(picks)
-        margins, owners = problem.slip_margins(picks, clearance=clearance)
-        if not len(margins) or margins.min() > corner:
+        margins, owners, queries = problem.excess(picks, clearance=clearance, corner=corner,
+                                                  max_play=max_play)
+        if not len(margins) or margins.min() > 0:
             break
         worst = int(np.argmin(margins))
         pin = int(owners[worst])
@@ -253,8 +266,15 @@ def reinforce(problem: FingerProblem, picks: tuple[tuple[int, float], ...], *,
         if pick is None:
             break
         picks, added = (*picks, pick), added + 1
-    margins, _ = problem.slip_margins(picks, clearance=clearance)
+    margins, _, _ = problem.excess(picks, clearance=clearance, corner=corner,
+                                   max_play=max_play)
     return picks, float(margins.min()) if len(margins) else math.inf, added
+
+
+def _slip(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float
+          ) -> float:
+    margins, _ = problem.slip_margins(picks, clearance=clearance)
+    return float(margins.min()) if len(margins) else math.inf
 
 
 def _reinforcement(problem: FingerProblem, picks: tuple[tuple[int, float], ...],

@@ -202,6 +202,8 @@ class Plan:
     reinforced: int = 0
     unheld: dict[str, str] = field(default_factory=dict)
     not_computed: tuple[str, ...] = ()
+    point_play: dict[str, float] = field(default_factory=dict)
+    max_play_limit: float = math.inf
 
     @property
     def min_quality(self) -> float:
@@ -217,6 +219,18 @@ class Plan:
         """Immobilised (the whole-set test) and every contact keeps its place within the
         play (slip margin above the corner allowance): what exit code 0 promises."""
         return self.immobilized and self.slip_margin > self.corner_allowance
+
+    @property
+    def max_point(self) -> float:
+        """How far any point of any part can move within the play, mm (an upper bound,
+        :meth:`sgmo.problem.FingerProblem.point_play`; ``nan`` if not computed)."""
+        return max(self.point_play.values(), default=math.nan)
+
+    @property
+    def tight(self) -> bool:
+        """Held, and no point moves farther than the play limit asked for (exit 0); held
+        but not tight is exit 4."""
+        return self.held and not self.max_point > self.max_play_limit
 
     @property
     def reason(self) -> str:
@@ -268,8 +282,13 @@ class Plan:
                         "torque_length_mm": self.torque_length},
             "play": {"clearance_mm": self.clearance,
                      "slip_margin_mm": _finite(self.slip_margin),
-                     "corner_allowance_mm": self.corner_allowance, "per_object": {
-                k: {"translation_mm": _finite(t), "rotation_deg": _finite(math.degrees(r))}
+                     "corner_allowance_mm": self.corner_allowance,
+                     "max_point_mm": _finite(self.max_point),
+                     "limit_mm": _finite(self.max_play_limit),
+                     "within_limit": not self.max_point > self.max_play_limit,
+                     "per_object": {
+                k: {"translation_mm": _finite(t), "rotation_deg": _finite(math.degrees(r)),
+                    "point_mm": _finite(self.point_play.get(k, math.nan))}
                 for k, (t, r) in self.play.items()}},
             "free_motion": None if self.free_motion is None else {
                 k: {"vx": v[0], "vy": v[1], "w_times_L": v[2]}

@@ -67,6 +67,10 @@ class PlanOptions:
     extent : (width, height) mm or None: arrangements keep their bounding box within it
         where they can (the printer's bed less the plate's border and the pins), and
         parts held apart are laid in rows no wider.
+    max_play : mm, ``inf`` for none: no point of any part may move more than this within
+        the clearance's play (issue 12; the paper's objective, the fewest pins however
+        loose, is ``inf``). Where no choice of pins the planner reaches meets it, the plan
+        is the held one that comes closest, marked as not within the limit.
     seed : seeds the search and the finger placement.
     """
 
@@ -80,6 +84,7 @@ class PlanOptions:
     proof_nodes: int = 4000
     time_cap: float = 120.0
     extent: tuple[float, float] | None = None
+    max_play: float = math.inf
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -88,6 +93,14 @@ class PlanOptions:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not (isinstance(self.max_play, int | float) and self.max_play > 0):
+            raise InputError(f"max_play must be a positive number of mm or inf, got "
+                             f"{self.max_play!r}")
+        if self.max_play < self.clearance:
+            # the whole set can translate by the clearance in any direction
+            raise InputError(f"--max-play {self.max_play:g} mm is below the clearance: with "
+                             f"pins {self.clearance:g} mm off their edges every part can move "
+                             f"{self.clearance:g} mm; ask for {self.clearance:g} mm or more")
 
     @property
     def reach(self) -> float:
@@ -112,9 +125,11 @@ class Evaluation:
     def fingers(self) -> float:
         return math.inf if self.solution is None else len(self.solution.picks)
 
-    def key(self) -> tuple[float, float, float]:
-        """Search order: fewest fingers, then best quality, then smallest footprint."""
-        return (self.fingers, -round(self.quality, 6), round(self.footprint, 3))
+    def key(self) -> tuple[bool, float, float, float]:
+        """Search order: within the play limit first, then fewest fingers, then best
+        quality, then smallest footprint."""
+        loose = self.solution is not None and not self.solution.within
+        return (loose, self.fingers, -round(self.quality, 6), round(self.footprint, 3))
 
 
 def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOptions
@@ -134,8 +149,9 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
     segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
                             tol=tol)
     notches = notch_pins(segments, reach=options.reach, tol=tol)
+    hulls = [np.asarray(p.shape.convex_hull.exterior.coords)[:-1] for p in polygons]
     return contacts, FingerProblem.build(contacts, segments, notches, centroids, tol.length,
-                                         components)
+                                         components, hulls)
 
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
@@ -155,7 +171,8 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
         try:
             solution = minimum_fingers(problem, nodes=options.nodes, seed=options.seed,
                                        at_most=at_most, clearance=options.clearance,
-                                       corner=options.corner_allowance, clock=clock)
+                                       corner=options.corner_allowance,
+                                       max_play=options.max_play, clock=clock)
         except (InfeasibleError, SearchLimitError, SolverError):
             solution = None
     quality = 0.0
@@ -197,7 +214,9 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: 
             continue
         seen.add(key)
         # after the first, only a strictly better count can win: ask HiGHS for just that
-        cap = None if best is None or best.solution is None else int(best.fingers) - 1
+        # (a plan looser than the play limit is beaten by a tight one of any count)
+        cap = None if best is None or best.solution is None or not best.solution.within \
+            else int(best.fingers) - 1
         before = iterations()
         ev = evaluate(parts, poses, tol, options, label=recipe.label, at_most=cap,
                       clock=clock)
@@ -237,7 +256,7 @@ def _apart(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: S
         try:
             solutions.append((body, alone, minimum_fingers(
                 alone, nodes=options.nodes, seed=options.seed, clearance=options.clearance,
-                corner=options.corner_allowance, clock=clock)))
+                corner=options.corner_allowance, max_play=options.max_play, clock=clock)))
         except (InfeasibleError, SearchLimitError, SolverError):
             return Evaluation(label, poses, polygons, contacts, problem, None,
                               footprint(polygons), 0.0)
@@ -246,9 +265,10 @@ def _apart(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: S
     joined = FingerSolution(
         picks, all(sol.proven for *_, sol in solutions),
         sum(sol.lower_bound for *_, sol in solutions),
-        min(sol.slip_margin for *_, sol in solutions),
+        min(sol.excess for *_, sol in solutions),
         all(sol.bound_is_optimum for *_, sol in solutions),
-        sum(sol.reinforced for *_, sol in solutions))
+        sum(sol.reinforced for *_, sol in solutions),
+        all(sol.within for *_, sol in solutions))
     quality = float(body_qualities(problem.matrix(picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, joined,
                       footprint(polygons), quality)
@@ -343,13 +363,14 @@ def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock
     try:
         again = minimum_fingers(best.problem, nodes=options.proof_nodes, seed=options.seed,
                                 clearance=options.clearance,
-                                corner=options.corner_allowance, clock=clock)
+                                corner=options.corner_allowance, max_play=options.max_play,
+                                clock=clock)
     except (InfeasibleError, SearchLimitError, SolverError):
         return found
-    if len(again.picks) <= len(found.picks):
+    if (not again.within, len(again.picks)) <= (not found.within, len(found.picks)):
         return again
     return FingerSolution(found.picks, False, max(found.lower_bound, again.lower_bound),
-                          found.slip_margin, reinforced=found.reinforced)
+                          found.excess, reinforced=found.reinforced, within=found.within)
 
 
 def _unheld(object_set: ObjectSet, parts: list[Polygon], tol: Tolerances,

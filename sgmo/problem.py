@@ -8,14 +8,16 @@ counting bound of "Lower bound", and the slip margins of "Play under clearance".
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .candidates import Notch, Segment
 from .contacts import Contact
+from .geometry import cross2
 from .immobility import distinct_rows, matrix_rank
-from .quality import slides
+from .quality import PLAY_COS, PLAY_DIRECTIONS, slides
 from .wrenches import contact_rows, finger_rows
 
 __all__ = ["FingerProblem", "counting_bound", "own_rows"]
@@ -49,6 +51,12 @@ class FingerProblem:
         The torque scale of the rows.
     contacts : list of Contact
         The inter-object contacts that ``internal`` writes as rows.
+    extremes : (N, D, 2, 2) float, mm
+        For each body and each of the :data:`sgmo.quality.PLAY_DIRECTIONS` ``d``, the two
+        points of its convex hull farthest along ``d`` turned a quarter: for a twist
+        ``t``, the motion of a point ``p`` along ``d`` is ``W(p, d) . t``, linear in ``p``,
+        so its largest over the part is at one of these two (grasp-math.md, "Play").
+        Empty (``D = 0``) where the hulls were not given.
     gaps : (m,) float, mm
         How far each inter-object row's contact stands open (:attr:`Contact.gaps`: a fit
         within the fit tolerance counts as touching); the play keeps it (a row may go
@@ -65,13 +73,15 @@ class FingerProblem:
     length: float
     contacts: list[Contact]
     gaps: np.ndarray
+    extremes: np.ndarray
 
     @classmethod
     def build(cls, contacts: list[Contact], segments: list[Segment], notches: list[Notch],
-              centroids: np.ndarray, length: float, components: list[list[int]]
-              ) -> FingerProblem:
+              centroids: np.ndarray, length: float, components: list[list[int]],
+              hulls: list[np.ndarray] | None = None) -> FingerProblem:
         """Rows of the contacts and of every candidate; ``centroids`` ``(N, 2)`` mm,
-        ``length`` the torque scale."""
+        ``length`` the torque scale; ``hulls`` the bodies' convex hull vertices (mm), for
+        the point play (:meth:`point_play`)."""
         n_cols = 3 * len(centroids)
         internal = contact_rows(contacts, centroids, length)
         if segments:
@@ -88,8 +98,9 @@ class FingerProblem:
             ends = np.concatenate([ends, ends[pairs[..., 0], pairs[..., 1]]])
             end_bodies = np.concatenate([end_bodies, end_bodies[pairs[..., 0], pairs[..., 1]]])
         gaps = np.concatenate([c.gaps for c in contacts]) if contacts else np.zeros(0)
-        return cls(internal, segments, notches, ends, end_bodies, components,
-                   np.asarray(centroids, dtype=float), length, contacts, gaps)
+        centroids = np.asarray(centroids, dtype=float)
+        return cls(internal, segments, notches, ends, end_bodies, components, centroids,
+                   length, contacts, gaps, _extremes(hulls, centroids))
 
     @property
     def n_bodies(self) -> int:
@@ -143,6 +154,50 @@ class FingerProblem:
                        gaps=self.gaps)
         return rooms - slide, owners
 
+    def excess(self, picks: tuple[tuple[int, float], ...], *, clearance: float,
+               corner: float, max_play: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """How far every limit is kept within the play, mm, with the owners and query rows:
+        each slip margin (:meth:`slip_margins`) less ``corner``, and, where ``max_play``
+        is finite, ``max_play`` less each point play query (scaled by
+        :data:`~sgmo.quality.PLAY_COS`, so that meeting it bounds the true farthest
+        motion); owner ``-2`` for a play query. The picks meet every limit where all are
+        above 0."""
+        rooms, owners, queries = self.slip_queries(picks)
+        rooms = rooms - corner
+        if math.isfinite(max_play) and self.extremes.shape[1]:
+            point = self.point_queries()
+            rooms = np.concatenate([rooms, np.full(len(point), max_play * PLAY_COS)])
+            owners = np.concatenate([owners, np.full(len(point), -2)])
+            queries = np.vstack([queries, point])
+        if not len(rooms):
+            return rooms, owners, queries
+        slide = slides(self.internal, self.rows(picks), queries, clearance=clearance,
+                       gaps=self.gaps)
+        return rooms - slide, owners, queries
+
+    def point_queries(self) -> np.ndarray:
+        """``(N * D * 2, 3N)`` rows whose product with a twist is the motion of each
+        body's extreme hull points along each play direction (:attr:`extremes`)."""
+        n, d = self.extremes.shape[:2]
+        if not d:
+            return np.zeros((0, self.internal.shape[1]))
+        units = np.column_stack([np.cos(PLAY_DIRECTIONS), np.sin(PLAY_DIRECTIONS)])
+        return finger_rows(np.repeat(np.arange(n), 2 * d), self.extremes.reshape(-1, 2),
+                           np.tile(np.repeat(units, 2, axis=0), (n, 1)), self.centroids,
+                           self.length)
+
+    def point_play(self, picks: tuple[tuple[int, float], ...], *, clearance: float
+                   ) -> np.ndarray:
+        """``(N,)`` how far any point of each body can move within the play, mm: an upper
+        bound, at most 8 % above the truth (:data:`~sgmo.quality.PLAY_COS`); ``inf``
+        where unbounded, ``nan`` where the hulls were not given."""
+        n, d = self.extremes.shape[:2]
+        if not d:
+            return np.full(n, np.nan)
+        slide = slides(self.internal, self.rows(picks), self.point_queries(),
+                       clearance=clearance, gaps=self.gaps)
+        return slide.reshape(n, 2 * d).max(axis=1) / PLAY_COS
+
     def slip_queries(self, picks: tuple[tuple[int, float], ...]
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rooms (mm), owners and query rows of :meth:`slip_margins`: a margin is its
@@ -185,6 +240,19 @@ class FingerProblem:
     def finger_floor(self, rows: int) -> int:
         """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
         return max(-(-rows // 2), rows - len(self.notches))
+
+
+def _extremes(hulls: list[np.ndarray] | None, centroids: np.ndarray) -> np.ndarray:
+    """:attr:`FingerProblem.extremes` of the hulls (``(N, 0, 2, 2)`` without them)."""
+    if hulls is None:
+        return np.zeros((len(centroids), 0, 2, 2))
+    units = np.column_stack([np.cos(PLAY_DIRECTIONS), np.sin(PLAY_DIRECTIONS)])
+    out = np.zeros((len(hulls), len(units), 2, 2))
+    for b, (hull, c) in enumerate(zip(hulls, centroids, strict=True)):
+        lever = cross2((hull - c)[None, :, :], units[:, None, :])  # (D, V)
+        out[b, :, 0] = hull[lever.argmax(axis=1)]
+        out[b, :, 1] = hull[lever.argmin(axis=1)]
+    return out
 
 
 def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:

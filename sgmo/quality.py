@@ -16,11 +16,14 @@ from .errors import SolverError
 from .immobility import matrix_rank
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
 
-__all__ = ["body_qualities", "farthest", "inscribed_radius", "play", "slides"]
+__all__ = ["PLAY_COS", "PLAY_DIRECTIONS", "body_qualities", "farthest", "inscribed_radius",
+           "play", "slides"]
 
-#: In-plane directions (radians) along which the translation play is maximised; the
-#: largest of them is within cos(pi/8) = 0.92 of the true largest translation.
-_PLAY_DIRECTIONS = np.arange(8) * np.pi / 4
+#: In-plane directions (radians) along which a play is maximised; the largest of them is
+#: at least ``PLAY_COS = cos(pi/8) = 0.92`` of the true largest motion, so dividing by it
+#: gives a bound that is never below the truth (and at most 8 % above it).
+PLAY_DIRECTIONS = np.arange(8) * np.pi / 4
+PLAY_COS = float(np.cos(np.pi / 8))
 
 
 def inscribed_radius(wrenches: np.ndarray) -> float:
@@ -68,7 +71,7 @@ def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length:
     out = np.zeros((n, 2))
     for b in range(n):
         out[b, 0] = max(_largest(lp, _in_block(b, n, [np.cos(a), np.sin(a), 0.0]))
-                        for a in _PLAY_DIRECTIONS)
+                        for a in PLAY_DIRECTIONS)
         out[b, 1] = max(_largest(lp, _in_block(b, n, [0.0, 0.0, s]))
                         for s in (1.0, -1.0)) / length
     return out

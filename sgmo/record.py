@@ -54,7 +54,9 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
     slack = _side(lambda: play(problem.internal, problem.rows(picks),
                                clearance=options.clearance, length=tol.length,
                                gaps=problem.gaps), "play", missing)
-    slip = _slip(problem, picks, solution, options, missing)
+    slip = _slip(problem, picks, options, missing)
+    point = _side(lambda: problem.point_play(picks, clearance=options.clearance),
+                  "point play", missing)
     paper_held = None if paper is None else _side(
         lambda: check_immobility(problem.matrix(paper)).immobilized,
         "paper's Algorithm 3 verdict", missing)
@@ -95,6 +97,9 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
         reinforced=0 if solution is None else solution.reinforced,
         unheld=dict(unheld),
         not_computed=tuple(dict.fromkeys(missing)),
+        point_play={pid: math.nan for pid in ids} if point is None else {
+            pid: float(v) for pid, v in zip(ids, point, strict=True)},
+        max_play_limit=options.max_play,
     )
 
 
@@ -108,10 +113,8 @@ def _side(compute: Callable[[], T], what: str, missing: list[str]) -> T | None:
         return None
 
 
-def _slip(problem: FingerProblem, picks: Picks, solution: FingerSolution | None,
-          options: PlanOptions, missing: list[str]) -> float | None:
-    if solution is not None and picks is solution.picks and solution.slip_margin is not None:
-        return solution.slip_margin
+def _slip(problem: FingerProblem, picks: Picks, options: PlanOptions, missing: list[str]
+          ) -> float | None:
     margins = _side(lambda: problem.slip_margins(picks, clearance=options.clearance)[0],
                     "slip margins", missing)
     if margins is None:

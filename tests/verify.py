@@ -126,6 +126,38 @@ def wrench_rows(plan: dict) -> np.ndarray:
     return np.vstack(rows) if rows else np.zeros((0, n_cols))
 
 
+def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
+    """How far any hull vertex of each part can move within the play, mm, from plan.json
+    alone: contact rows may open by their ``gaps_mm``, finger rows by the clearance
+    (grasp-math.md, "Play under clearance"); for every hull vertex and each of
+    ``directions`` directions one LP (scipy). A lower bound on the truth, within
+    ``1 - cos(pi / directions)`` of it (0.4 % with 36)."""
+    from scipy.optimize import linprog
+
+    a = wrench_rows(plan)
+    gaps = [g for c in plan["contacts"] for g in (c.get("gaps_mm") or [0.0] * len(c["points"]))]
+    lower = np.concatenate([-np.asarray(gaps, float),
+                            np.full(len(a) - len(gaps), -float(plan["play"]["clearance_mm"]))])
+    objects = plan["objects"]
+    length = float(plan["quality"]["torque_length_mm"])
+    out = {}
+    for i, o in enumerate(objects):
+        v = np.asarray(o["vertices"], float)
+        c = _centroid(v)
+        hull = np.asarray(ShapelyPolygon(v).convex_hull.exterior.coords)[:-1]
+        best = 0.0
+        for angle in np.arange(directions) * 2 * np.pi / directions:
+            d = np.array([np.cos(angle), np.sin(angle)])
+            for p in hull:
+                q = np.zeros(a.shape[1])
+                q[3 * i:3 * i + 3] = [d[0], d[1], float(_cross(p - c, d)) / length]
+                res = linprog(-q, A_ub=-a, b_ub=-lower, bounds=[(None, None)] * a.shape[1],
+                              method="highs")
+                best = max(best, np.inf if res.status == 3 else -res.fun)
+        out[o["id"]] = best
+    return out
+
+
 def immobility(a: np.ndarray) -> tuple[bool, int, float]:
     """(immobilised, rank, Stiemke margin s*) of rows ``a`` (grasp-math.md, Stiemke).
 

@@ -1,0 +1,87 @@
+"""The play limit (issue 12): the point play bound against an independent LP, --max-play
+at the planner and the CLI, exit codes 2 and 4."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cli import EXIT_LOOSE, EXIT_OK, EXIT_USAGE, main
+from sgmo.errors import InputError
+from sgmo.planner import PlanOptions, plan_object_set
+from sgmo.quality import PLAY_COS
+from sgmo.sets import builtin_set
+
+from .conftest import problem_of, square
+from .verify import point_play
+
+
+def test_point_play_bounds_the_farthest_vertex_motion_of_a_held_square():
+    """A 20 mm square, one pin on each side off the middle (no pinwheel, no spin): our
+    bound is never below the farthest motion over every vertex and 360 directions, and
+    at most 1 / cos(pi / 8) above it."""
+    _, problem, _ = problem_of([square(20.0)])
+    picks = ((0, 0.2), (1, 0.8), (2, 0.2), (3, 0.8))
+    bound = problem.point_play(picks, clearance=0.2)[0]
+    from scipy.optimize import linprog
+
+    rows = problem.rows(picks)
+    truth = 0.0
+    for angle in np.radians(np.arange(0, 360, 1.0)):
+        d = np.array([math.cos(angle), math.sin(angle)])
+        for p in square(20.0).vertices:
+            c = np.array([10.0, 10.0])
+            q = np.array([d[0], d[1], ((p - c)[0] * d[1] - (p - c)[1] * d[0]) / problem.length])
+            res = linprog(-q, A_ub=-rows, b_ub=np.full(4, 0.2), bounds=[(None, None)] * 3,
+                          method="highs")
+            truth = max(truth, -res.fun)
+    assert truth <= bound <= truth / PLAY_COS + 1e-9
+    # translation alone already takes any point 0.2 mm: the play is at least the clearance
+    assert truth >= 0.2
+
+
+@pytest.mark.parametrize("name", ["2-triangles", "10-squares"])
+def test_a_plan_within_the_limit_keeps_every_vertex_within_it(name):
+    """Recomputed from plan.json alone (every hull vertex, 36 directions, scipy), the
+    plan meets the bound it says it meets; and it needs more pins than the loosest."""
+    tight = plan_object_set(builtin_set(name), options=PlanOptions(max_play=1.0))
+    loose = plan_object_set(builtin_set(name))
+    assert tight.tight and loose.max_point > 1.0
+    recomputed = point_play(tight.to_dict())
+    assert max(recomputed.values()) <= 1.0
+    assert max(recomputed.values()) <= tight.max_point + 1e-9
+    assert len(tight.fingers) > len(loose.fingers)
+
+
+def test_a_limit_below_the_clearance_is_refused():
+    with pytest.raises(InputError, match="below the clearance"):
+        PlanOptions(max_play=0.1, clearance=0.2)
+
+
+def test_cli_limit_below_the_clearance_is_one_line_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["2-triangles", "--out", str(out), "--max-play", "0.1"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "clearance" in err[0] and not out.exists()
+
+
+def test_cli_held_but_looser_than_asked_exits_4_with_every_file(tmp_path, capsys):
+    """Six triangles at 1 mm: the planner's reinforcement reaches 1.28 mm, held; files
+    written, exit 4, the summary says how loose."""
+    out = tmp_path / "o"
+    code = main(["6-triangles", "--out", str(out), "--max-play", "1"])
+    plan = json.loads((out / "plan.json").read_text())
+    assert code == EXIT_LOOSE and plan["held"] and not plan["play"]["within_limit"]
+    assert plan["play"]["max_point_mm"] > plan["play"]["limit_mm"] == 1.0
+    assert "LOOSER THAN --max-play" in capsys.readouterr().out
+    for name in plan["files"]:
+        assert (out / name).stat().st_size > 0
+
+
+def test_cli_within_the_limit_exits_0(tmp_path):
+    out = tmp_path / "o"
+    assert main(["10-squares", "--out", str(out), "--max-play", "1", "--quiet"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["play"]["within_limit"] and plan["play"]["max_point_mm"] <= 1.0
+    assert all(o["point_mm"] <= 1.0 for o in plan["play"]["per_object"].values())
