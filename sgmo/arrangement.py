@@ -88,9 +88,10 @@ class Placement:
         tightest concavity, the most boundary shared with the parts already placed, then
         the fewest vertices landing on outline vertices: "edge aligned preferably to an
         edge with non equal length" (Algorithm 2, line 6), so that steps and new
-        concavities form (bricks rather than a grid, whose rows slide); last, the part
-        nearest the middle of the outline, so that the set grows compact and its plate
-        fits a printer's bed.
+        concavities form (bricks rather than a grid, whose rows slide); last, with
+        ``compact``, the part nearest the middle of the outline, so that the set grows
+        compact (a plate that fits a bed, 47 pins for 50 mixed parts against 54; but 20
+        against 8 for a set of random polygons: the search tries both).
     """
 
     pose: Pose
@@ -179,8 +180,8 @@ def _vertex_frames(part: Polygon, tol: Tolerances) -> Iterator[tuple[int, float,
 
 def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
                outline: Polygon | None = None, limit: int | None = None,
-               every_move: bool = False, extent: tuple[float, float] | None = None
-               ) -> list[Placement]:
+               every_move: bool = False, extent: tuple[float, float] | None = None,
+               compact: bool = False) -> list[Placement]:
     """Non-overlapping placements of ``part`` (its own frame) against ``placed``.
 
     Parameters
@@ -195,6 +196,8 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
     extent : (width, height), mm, optional
         Only placements that keep the whole set's bounding box within this (the plate
         must fit the printer's bed).
+    compact : bool
+        Break the last ties of :attr:`Placement.key` toward the middle of the outline.
 
     Returns
     -------
@@ -205,7 +208,7 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
     for tier in _tiers(part, outline, tol):
         room = None if limit is None else limit - (0 if every_move else len(found))
         found += _keep_clear(part, placed, outline, _within(tier, part, outline, extent),
-                             tol, room)
+                             tol, room, compact)
         if limit is not None and len(found) >= limit and not every_move:
             break
     return found
@@ -374,7 +377,7 @@ def _at_midpoint(rp: Polygon, re: int, cp: Polygon, ce: int) -> Pose:
 
 
 def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: list,
-                tol: Tolerances, limit: int | None) -> list[Placement]:
+                tol: Tolerances, limit: int | None, compact: bool) -> list[Placement]:
     """The best ``limit`` placements that overlap no placed part, touch the others along an
     edge (the set stays one connected region) and repeat no earlier one. Keys are cheap,
     overlap tests are not: test in key order and stop at ``limit``. Overlap is measured
@@ -407,7 +410,7 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
         if shared[j] > fit:
             pose, move, slack, alpha = found[f]
             steps = _length_step(np.array([shared[j]]), tol)[0]
-            reach = float(np.linalg.norm(stack[f].mean(axis=0) - centre))
+            reach = float(np.linalg.norm(stack[f].mean(axis=0) - centre)) if compact else 0.0
             rank = (_MOVE_RANK[move], int(_angle_step(alpha)),
                     int(_angle_step(slack)) if np.isfinite(slack) else 0, -int(steps),
                     int(flush[j]), int(_length_step(np.array([reach]), tol)[0]))
@@ -473,7 +476,7 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
             choose: Callable[[list[Placement], list[Polygon]], Placement] | None = None,
             width: int = 1, root: tuple[int, Pose, int | None, Pose | None] | None = None,
             clock: SafetyClock | None = None, every_move: bool = False,
-            extent: tuple[float, float] | None = None) -> list[Pose]:
+            extent: tuple[float, float] | None = None, compact: bool = False) -> list[Pose]:
     """Stack every part (the paper's Algorithm 2) and return one pose per part.
 
     Parameters
@@ -498,6 +501,8 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
     extent : (width, height), mm, optional
         Keep the set's bounding box within this where any placement can (see
         :func:`placements`); where none can, the best unbounded one is taken.
+    compact : bool
+        See :func:`placements`.
 
     Raises
     ------
@@ -523,8 +528,9 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
             raise SearchLimitError("the safety time cap stopped the arrangement")
         outline = _outline(_shrink(grown, tol), placed, tol)
         cands = placements(parts[k], placed, tol, outline=outline, limit=width,
-                           every_move=every_move, extent=extent) or placements(
-            parts[k], placed, tol, outline=outline, limit=width, every_move=every_move)
+                           every_move=every_move, extent=extent, compact=compact) or placements(
+            parts[k], placed, tol, outline=outline, limit=width, every_move=every_move,
+            compact=compact)
         if not cands:
             raise InfeasibleError(f"found no place for part {k}")
         chosen = choose(cands, placed) if choose is not None else cands[0]

@@ -22,7 +22,12 @@ import shapely
 from .geometry import Polygon, cross2
 from .tolerance import ANGLE_TOL, Tolerances
 
-__all__ = ["Notch", "Segment", "notch_pins", "pin_segments"]
+__all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments"]
+
+#: A vertex turning by less than this (rad, 12 degrees) between two short chords lies on
+#: a smooth run: a sampled curve (CAD chords at 0.01 mm turn 3.6 degrees a vertex on a
+#: 5 mm radius, 11.5 on 2 mm) rather than a designed corner.
+SMOOTH_TURN = 0.21
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,6 +36,9 @@ class Segment:
 
     ``s`` is the edge parameter (0 at vertex ``edge``, 1 at vertex ``edge + 1``);
     ``p0``, ``p1`` (mm) are the stretch's ends and ``normal`` the edge's unit inward normal.
+    A stretch with ``s0 == s1`` is a single point on a smooth run of the outline (a
+    chord of a sampled curve, :func:`curve_pins`): its normal is the curve's there, and it
+    has no corner to slip off.
     """
 
     body: int
@@ -48,6 +56,8 @@ class Segment:
     def to_end(self, u: float) -> tuple[np.ndarray, float]:
         """At fraction ``u``: the unit direction along the edge toward its nearer end, and
         the distance (mm) to that end."""
+        if self.s1 == self.s0:
+            return np.array([self.normal[1], -self.normal[0]]), np.inf
         s, _ = self.at(u)
         along = (self.p1 - self.p0) / (self.s1 - self.s0)  # the whole edge, vertex to vertex
         length = float(np.linalg.norm(along))
@@ -144,6 +154,52 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
             d = ends[e] - starts[e]
             out.append(Segment(int(owner[e]), int(index[e]), float(s0), float(s1),
                                starts[e] + s0 * d, starts[e] + s1 * d, normals[e]))
+    return out
+
+
+def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol: Tolerances
+               ) -> list[Segment]:
+    """Points on the smooth runs of every outline where a pin fits, though no edge there is
+    long enough for a stretch (:func:`pin_segments`): the middle of each chord shorter
+    than ``2 * end_margin`` whose neighbours are short too (three chords at least: a
+    sampled curve, not one bevel) and whose both ends turn less than
+    :data:`SMOOTH_TURN`, at least ``reach`` apart along the run. The pin there touches the
+    chord at its middle, which is within the chord error of the true curve, with the
+    curve's normal; its centre must keep ``reach`` (less the fit tolerance) from every
+    outline and lie outside every part.
+
+    Returns
+    -------
+    list of Segment, each a single point (``s0 == s1 == 0.5``), body then edge order.
+    """
+    if reach <= 0:
+        return []
+    shapes = [p.shape for p in polygons]
+    union = shapely.union_all(shapes)
+    rings = shapely.boundary(np.array(shapes, dtype=object))
+    out = []
+    for b, poly in enumerate(polygons):
+        turn = np.pi - poly.interior_angles
+        smooth = np.abs(turn) < SMOOTH_TURN
+        short = poly.edge_lengths < 2.0 * end_margin
+        last = -np.inf
+        run = 0.0
+        for e in range(len(poly)):
+            run += float(poly.edge_lengths[e])
+            n = len(poly)
+            if not (short[e] and short[e - 1] and short[(e + 1) % n] and smooth[e]
+                    and smooth[(e + 1) % n]):
+                continue
+            if run - last < reach:
+                continue
+            a, c = poly.edge(e)
+            mid = 0.5 * (a + c)
+            centre = mid - reach * poly.inward_normals[e]
+            if shapely.contains_xy(union, centre[0], centre[1]) or float(
+                    shapely.distance(rings, shapely.Point(centre)).min()) < reach - tol.fit:
+                continue
+            last = run
+            out.append(Segment(b, e, 0.5, 0.5, mid, mid, poly.inward_normals[e]))
     return out
 
 

@@ -18,7 +18,12 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .errors import InvalidPolygonError
 from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL
 
-__all__ = ["Polygon", "Pose", "clean_vertices", "cross2", "rotation"]
+__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "clean_vertices", "cross2", "rotation"]
+
+
+#: Fewest vertices of an outline read as a circle (a hexadecagon turns 22.5 degrees a
+#: vertex; fewer is a polygon a pin can hold by its edges).
+ROUND_VERTICES = 16
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -175,6 +180,15 @@ class Polygon:
                     np.roll(angles, shift), angles, atol=max(atol / scale, ANGLE_TOL), rtol=0):
                 return shift
         return n
+
+    def is_round(self, fit: float) -> bool:
+        """The outline is a circle within ``fit`` mm (at least :data:`ROUND_VERTICES`
+        vertices, all that close to one circle about the centroid): the part's rotation
+        about its centre moves none of its material."""
+        if len(self) < ROUND_VERTICES:
+            return False
+        r = np.linalg.norm(self.vertices - self.centroid, axis=1)
+        return float(r.max() - r.min()) <= 2.0 * fit
 
     @cached_property
     def area(self) -> float:

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.sparse import csr_matrix, vstack
 
 from .lp import LinearProgram, LPResult
-from .problem import FingerProblem, counting_bound, own_rows
+from .problem import FingerProblem, own_rows
 from .tolerance import FINGER_BIG_M, LP_TOL
 
 __all__ = ["FingerMilp"]
@@ -94,7 +94,7 @@ class FingerMilp:
             on = np.isin(p.end_bodies, comp).sum(axis=1)
             weights = np.where(notch, on, on > 0).astype(float)
             key = weights.tobytes()
-            lo = max(floors.get(key, (0, weights))[0], counting_bound(p.internal, comp))
+            lo = max(floors.get(key, (0, weights))[0], p.counting_bound(comp))
             floors[key] = (lo, weights)
         # identical rows are merged: HiGHS presolve has declared such MILPs infeasible
         return [(self._z(weights)[None], np.array([lo]), np.array([np.inf]))

@@ -35,7 +35,8 @@ def _pts(a: np.ndarray) -> list[list[float]]:
 class PlacedObject:
     """A part at its planned pose. ``vertices`` (mm, counter-clockwise, plate frame) equal
     ``R(theta) @ input + (x, y)``; ``input_vertices`` are the cleaned input outline;
-    ``input_holes`` its through-holes (clockwise) in the same input frame."""
+    ``input_holes`` its through-holes (clockwise) in the same input frame; ``round``: the
+    outline is a circle, held up to its rotation (which moves none of its material)."""
 
     id: str
     x: float
@@ -45,6 +46,7 @@ class PlacedObject:
     vertices: tuple[tuple[float, float], ...]
     input_vertices: tuple[tuple[float, float], ...]
     input_holes: tuple[tuple[tuple[float, float], ...], ...] = ()
+    round: bool = False
 
     @property
     def holes(self) -> list[np.ndarray]:
@@ -56,6 +58,7 @@ class PlacedObject:
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "vertices": _pts(self.vertices),
                 "holes": [_pts(h) for h in self.holes], "height": self.height,
+                "held_up_to": "rotation" if self.round else None,
                 "pose": {"x": self.x, "y": self.y, "theta_deg": math.degrees(self.theta)}}
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .arrangement import apart, footprint
-from .candidates import notch_pins, pin_segments
+from .candidates import curve_pins, notch_pins, pin_segments
 from .contacts import Contact, contact_graph, find_contacts
 from .effort import SafetyClock
 from .errors import (
@@ -134,7 +134,8 @@ class Evaluation:
 
 def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOptions
                    ) -> tuple[list[Contact], FingerProblem]:
-    """Contacts of placed polygons and the finger problem they pose (rows, candidates).
+    """Contacts of placed polygons and the finger problem they pose (rows, candidates:
+    straight stretches, points on curves, notches; round parts held up to rotation).
 
     A contact between parts that a slide of less than ``end_margin + corner_allowance``
     would lose (a vertex that near its edge's end, an overlap that short) is left out:
@@ -148,10 +149,13 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
     components = [sorted(c) for c in nx.connected_components(graph)]
     segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
                             tol=tol)
+    curves = curve_pins(polygons, reach=options.reach, end_margin=options.end_margin, tol=tol)
+    segments = sorted(segments + curves, key=lambda s: (s.body, s.edge, s.s0))
     notches = notch_pins(segments, reach=options.reach, tol=tol)
     hulls = [np.asarray(p.shape.convex_hull.exterior.coords)[:-1] for p in polygons]
+    round_bodies = tuple(b for b, p in enumerate(polygons) if p.is_round(tol.fit))
     return contacts, FingerProblem.build(contacts, segments, notches, centroids, tol.length,
-                                         components, hulls)
+                                         components, hulls, round_bodies)
 
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,

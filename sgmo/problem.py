@@ -57,6 +57,11 @@ class FingerProblem:
         ``t``, the motion of a point ``p`` along ``d`` is ``W(p, d) . t``, linear in ``p``,
         so its largest over the part is at one of these two (grasp-math.md, "Play").
         Empty (``D = 0``) where the hulls were not given.
+    round_bodies : tuple of int
+        Bodies whose outline is a circle: held up to their rotation, which moves none of
+        their material. Each gets two rows more in ``internal``, ``+e_w`` and ``-e_w`` on
+        its rotation (as if two contacts stopped it both ways), so that every test of the
+        set (immobility, MILP, play) leaves that rotation out exactly.
     gaps : (m,) float, mm
         How far each inter-object row's contact stands open (:attr:`Contact.gaps`: a fit
         within the fit tolerance counts as touching); the play keeps it (a row may go
@@ -74,16 +79,22 @@ class FingerProblem:
     contacts: list[Contact]
     gaps: np.ndarray
     extremes: np.ndarray
+    round_bodies: tuple[int, ...] = ()
 
     @classmethod
     def build(cls, contacts: list[Contact], segments: list[Segment], notches: list[Notch],
               centroids: np.ndarray, length: float, components: list[list[int]],
-              hulls: list[np.ndarray] | None = None) -> FingerProblem:
+              hulls: list[np.ndarray] | None = None, round_bodies: tuple[int, ...] = ()
+              ) -> FingerProblem:
         """Rows of the contacts and of every candidate; ``centroids`` ``(N, 2)`` mm,
         ``length`` the torque scale; ``hulls`` the bodies' convex hull vertices (mm), for
-        the point play (:meth:`point_play`)."""
+        the point play (:meth:`point_play`); ``round_bodies`` those held up to rotation."""
         n_cols = 3 * len(centroids)
         internal = contact_rows(contacts, centroids, length)
+        turns = np.zeros((2 * len(round_bodies), n_cols))
+        for k, b in enumerate(round_bodies):
+            turns[2 * k, 3 * b + 2], turns[2 * k + 1, 3 * b + 2] = 1.0, -1.0
+        internal = np.vstack([internal, turns])
         if segments:
             bodies = np.repeat([s.body for s in segments], 2)
             points = np.vstack([np.array([s.p0, s.p1]) for s in segments])
@@ -97,10 +108,10 @@ class FingerProblem:
             pairs = np.array([n.ends for n in notches])  # (J, 2, [stretch, end])
             ends = np.concatenate([ends, ends[pairs[..., 0], pairs[..., 1]]])
             end_bodies = np.concatenate([end_bodies, end_bodies[pairs[..., 0], pairs[..., 1]]])
-        gaps = np.concatenate([c.gaps for c in contacts]) if contacts else np.zeros(0)
+        gaps = np.concatenate([*(c.gaps for c in contacts), np.zeros(len(turns))])
         centroids = np.asarray(centroids, dtype=float)
         return cls(internal, segments, notches, ends, end_bodies, components, centroids,
-                   length, contacts, gaps, _extremes(hulls, centroids))
+                   length, contacts, gaps, _extremes(hulls, centroids), tuple(round_bodies))
 
     @property
     def n_bodies(self) -> int:
@@ -235,7 +246,13 @@ class FingerProblem:
 
     def least_fingers(self) -> int:
         """The counting bound of the whole set, in fingers: no choice has fewer."""
-        return self.finger_floor(counting_bound(self.internal, list(range(self.n_bodies))))
+        return self.finger_floor(self.counting_bound(list(range(self.n_bodies))))
+
+    def counting_bound(self, bodies: list[int]) -> int:
+        """:func:`counting_bound` of ``bodies``; a round part alone needs 3 rows, not 4
+        (its rotation is no freedom: only its two translations are left for the pins)."""
+        floor = 3 if len(bodies) == 1 and bodies[0] in self.round_bodies else 4
+        return counting_bound(self.internal, bodies, floor=floor)
 
     def finger_floor(self, rows: int) -> int:
         """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
@@ -255,16 +272,17 @@ def _extremes(hulls: list[np.ndarray] | None, centroids: np.ndarray) -> np.ndarr
     return out
 
 
-def counting_bound(internal: np.ndarray, bodies: list[int]) -> int:
-    """``max(4, 3n - rank, 3n + 1 - rows)`` for the bodies' own rows (grasp-math.md,
+def counting_bound(internal: np.ndarray, bodies: list[int], *, floor: int = 4) -> int:
+    """``max(floor, 3n - rank, 3n + 1 - rows)`` for the bodies' own rows (grasp-math.md,
     "Lower bound"): finger rows that any placement needs, whatever the candidates (as many
-    fingers without notch pins; see :meth:`FingerProblem.finger_floor`)."""
+    fingers without notch pins; see :meth:`FingerProblem.finger_floor`). ``floor``: 4, the
+    rows that hold the bodies as one rigid body in the plane."""
     cols = np.concatenate([np.arange(3 * b, 3 * b + 3) for b in bodies])
     rest = np.setdiff1d(np.arange(internal.shape[1]), cols)
     own = internal[np.all(internal[:, rest] == 0, axis=1)][:, cols] if len(internal) else \
         np.zeros((0, len(cols)))
     n = 3 * len(bodies)
-    return max(4, n - matrix_rank(own), n + 1 - distinct_rows(own))
+    return max(floor, n - matrix_rank(own), n + 1 - distinct_rows(own))
 
 
 def own_rows(internal: np.ndarray, body: int) -> np.ndarray:

@@ -68,8 +68,9 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
         pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)}
     return Plan(
         name=object_set.name,
-        objects=tuple(_placed(part, pose, poly, own) for part, pose, poly, own in
-                      zip(object_set.parts, best.poses, best.polygons, parts, strict=True)),
+        objects=tuple(_placed(part, pose, poly, own, k in problem.round_bodies)
+                      for k, (part, pose, poly, own) in enumerate(
+                          zip(object_set.parts, best.poses, best.polygons, parts, strict=True))),
         contacts=tuple(_contact_record(c, ids) for c in best.contacts),
         fingers=fingers,
         finger_radius=options.finger_radius,
@@ -122,11 +123,12 @@ def _slip(problem: FingerProblem, picks: Picks, options: PlanOptions, missing: l
     return float(margins.min()) if len(margins) else math.inf
 
 
-def _placed(part: Part, pose: Pose, poly: Polygon, own: Polygon) -> PlacedObject:
+def _placed(part: Part, pose: Pose, poly: Polygon, own: Polygon, rounded: bool
+            ) -> PlacedObject:
     return PlacedObject(part.id, pose.x, pose.y, pose.theta, part.height,
                         tuple(map(tuple, poly.vertices.tolist())),
                         tuple(map(tuple, own.vertices.tolist())),
-                        tuple(tuple(map(tuple, h.tolist())) for h in part.holes))
+                        tuple(tuple(map(tuple, h.tolist())) for h in part.holes), rounded)
 
 
 def _contact_record(c: Contact, ids: list[str]) -> ContactRecord:

@@ -7,7 +7,9 @@ distinct shapes (0 is Algorithm 2's own choice). Candidates come in this order:
 1. the paper's greedy Algorithms 1-2 (every choice 0): always scored, so searching never
    makes a plan worse;
 2. neighbours of the best recipe so far (one choice changed): a local search that moves
-   to every strict improvement at once and explores around it;
+   to every strict improvement at once and explores around it; after the greedy's, the
+   greedy grown compact (ties toward the middle; it and the plain greedy trade places
+   from :data:`_COMPACT_FIRST` parts on);
 3. random restarts (another root, order and choices), and their neighbours when they win.
 
 Each candidate is scored by the exact planner (:func:`sgmo.planner.evaluate`). The same
@@ -32,6 +34,11 @@ __all__ = ["ArrangementSearch", "Recipe", "signature"]
 #: A step chooses among this many best-keyed placements.
 _TOP = 8
 
+#: From this many parts on, the compact greedy goes first: with so many, the printer's bed
+#: binds before the pins do (50 mixed parts: 47 pins on a plate that fits, against 54),
+#: and the first arrangement may be the only one the budget scores.
+_COMPACT_FIRST = 25
+
 #: A neighbour takes the next distinct shape at one step.
 _ALTERNATIVES = (1,)
 
@@ -46,7 +53,8 @@ class Recipe:
     has ``explore``, the chance to take the best placement at a step; otherwise it takes
     a shape no earlier candidate made at that depth, and records what it took.
     ``every_move`` offers each step the best placements of every move, not only of the
-    preferred ones (see :func:`sgmo.arrangement.placements`).
+    preferred ones; ``compact`` breaks the last ties toward the middle (see
+    :func:`sgmo.arrangement.placements`).
     """
 
     label: str
@@ -55,6 +63,7 @@ class Recipe:
     choices: tuple[int, ...] = ()
     explore: float | None = None
     every_move: bool = False
+    compact: bool = False
 
     def choice(self, depth: int) -> int:
         return self.choices[depth] if depth < len(self.choices) else 0
@@ -84,7 +93,10 @@ class ArrangementSearch:
         self.restarts = 0
         self.visited: list[set[tuple[float, ...]]] = [set() for _ in range(len(parts) + 1)]
         greedy = Recipe("greedy (Algorithms 1-2)")
-        self.queue: deque[Recipe] = deque([greedy, *self._neighbours(greedy)])
+        compact = Recipe("greedy, compact", compact=True)
+        if len(parts) >= _COMPACT_FIRST:
+            greedy, compact = compact, greedy
+        self.queue: deque[Recipe] = deque([greedy, *self._neighbours(greedy), compact])
         self.first = True
 
     def next(self) -> tuple[Recipe, list[Pose]]:
@@ -104,7 +116,8 @@ class ArrangementSearch:
         poses = arrange(self.parts, self.tol, order=None if recipe.order is None else
                         list(recipe.order), root=recipe.root, width=_TOP,
                         choose=partial(self._choose, recipe, made), clock=clock,
-                        every_move=recipe.every_move, extent=self.extent)
+                        every_move=recipe.every_move, extent=self.extent,
+                        compact=recipe.compact)
         if recipe.explore is not None:
             choices = tuple(made.get(d, 0) for d in range(len(self.parts)))
             recipe = replace(recipe, choices=choices, explore=None)
@@ -166,7 +179,8 @@ class ArrangementSearch:
             if cands:
                 root = (root[0], Pose(), child, cands[int(rng.integers(len(cands)))].pose)
         return Recipe(f"restart {self.restarts}", root, order,
-                      explore=float(rng.uniform(0.2, 0.8)), every_move=bool(rng.random() < 0.5))
+                      explore=float(rng.uniform(0.2, 0.8)), every_move=bool(rng.random() < 0.5),
+                      compact=bool(rng.random() < 0.5))
 
 
 def signature(polygons: list[Polygon], digits: int = 6) -> tuple[float, ...]:

@@ -32,7 +32,7 @@ from tests.verify import immobility, verify_plan, wrench_rows
 CASES = Path(__file__).parent / "data" / "cases"
 TWIN_KINDS = ("rounded", "turned", "inches", "x0.5")
 #: The one shared case that may exit 3, when plan.json names a part that no pin can hold.
-MAY_BE_UNHOLDABLE = {"robust/smooth-outlines"}
+MAY_BE_UNHOLDABLE: set[str] = set()  # smooth-outlines is held since round parts are
 #: Where plan.json names those parts: ``{id: why}``.
 UNHOLDABLE_KEY = "unheld_parts"
 

@@ -49,3 +49,32 @@ def test_an_unsupported_file_is_one_line_and_touches_nothing(tmp_path, capsys):
     assert main([str(bad), "--out", str(out)]) == EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unsupported format" in err[0] and not out.exists()
+
+
+def test_a_disc_alone_is_held_by_three_pins_up_to_its_rotation(tmp_path):
+    """A CIRCLE entity: no straight edge at all; three pins on the curve hold it, its
+    rotation (which moves no material) left out, and plan.json says so."""
+    out = tmp_path / "o"
+    assert main([str(CAD / "disc.dxf"), "--out", str(out), "--quiet"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert len(plan["fingers"]) == 3 and plan["held"]
+    assert plan["objects"][0]["held_up_to"] == "rotation"
+    assert plan["verification"]["rank"] == 3
+
+
+def test_the_cad_mix_plans_from_its_json_and_from_the_command_line(tmp_path):
+    """cad-mix.json names link.dxf x2, nut.stl x2 and disc.dxf; the same files on the
+    command line give the same pins."""
+    for name in ("link.dxf", "nut.stl", "disc.dxf"):
+        shutil.copy(CAD / name, tmp_path / name)
+    (tmp_path / "cad-mix.json").write_text(json.dumps({"units": "mm", "height": 8, "objects": [
+        {"id": "link", "file": "link.dxf", "count": 2},
+        {"id": "nut", "file": "nut.stl", "count": 2},
+        {"id": "disc", "file": "disc.dxf", "count": 1}]}))
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main([str(tmp_path / "cad-mix.json"), "--out", str(a), "--quiet"]) == EXIT_OK
+    assert main([f"{CAD / 'link.dxf'}:2", f"{CAD / 'nut.stl'}:2", str(CAD / "disc.dxf"),
+                 "--out", str(b), "--quiet", "--height", "8"]) == EXIT_OK
+    pa, pb = (json.loads((d / "plan.json").read_text()) for d in (a, b))
+    assert pa["held"] and pb["held"]
+    assert [o["id"] for o in pa["objects"]] == [o["id"] for o in pb["objects"]]

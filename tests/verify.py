@@ -26,6 +26,9 @@ from shapely.geometry import Polygon as ShapelyPolygon
 
 __all__ = ["UNITS_MM", "Verdict", "immobility", "verify_plan", "wrench_rows"]
 
+#: A part marked round must have every vertex this close (mm) to one circle.
+ROUND_MM = 0.05
+
 #: Relative singular-value threshold of the rank test.
 RANK_TOL = 1e-9
 #: The Stiemke LP margin above which the set is immobilised.
@@ -126,6 +129,27 @@ def wrench_rows(plan: dict) -> np.ndarray:
     return np.vstack(rows) if rows else np.zeros((0, n_cols))
 
 
+def turn_rows(plan: dict) -> np.ndarray:
+    """A round part (``held_up_to: "rotation"``) is held up to its rotation, which moves
+    none of its material: checked here only if its outline is a circle (every vertex
+    within 0.05 mm of one about its centroid), then the rotation is stopped both ways
+    (rows +e_w, -e_w), so that the whole-set test leaves it out."""
+    objects = plan["objects"]
+    rows = []
+    for i, o in enumerate(objects):
+        if o.get("held_up_to") != "rotation":
+            continue
+        v = np.asarray(o["vertices"], float)
+        r = np.linalg.norm(v - _centroid(v), axis=1)
+        if r.max() - r.min() > ROUND_MM:
+            continue
+        for sign in (1.0, -1.0):
+            row = np.zeros(3 * len(objects))
+            row[3 * i + 2] = sign
+            rows.append(row)
+    return np.vstack(rows) if rows else np.zeros((0, 3 * len(objects)))
+
+
 def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
     """How far any hull vertex of each part can move within the play, mm, from plan.json
     alone: contact rows may open by their ``gaps_mm``, finger rows by the clearance
@@ -134,10 +158,12 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
     ``1 - cos(pi / directions)`` of it (0.4 % with 36)."""
     from scipy.optimize import linprog
 
-    a = wrench_rows(plan)
+    a, turns = wrench_rows(plan), turn_rows(plan)
     gaps = [g for c in plan["contacts"] for g in (c.get("gaps_mm") or [0.0] * len(c["points"]))]
     lower = np.concatenate([-np.asarray(gaps, float),
-                            np.full(len(a) - len(gaps), -float(plan["play"]["clearance_mm"]))])
+                            np.full(len(a) - len(gaps), -float(plan["play"]["clearance_mm"])),
+                            np.zeros(len(turns))])
+    a = np.vstack([a, turns])
     objects = plan["objects"]
     length = float(plan["quality"]["torque_length_mm"])
     out = {}
@@ -331,7 +357,7 @@ def verify_plan(plan: dict, *, input_set: dict | None = None) -> Verdict:
     """Check a plan.json document; ``input_set`` (the input JSON) adds the pose check."""
     polys = _polygons(plan)
     problems = [f"{pid} is not a valid polygon" for pid, p in polys.items() if not p.is_valid]
-    held, rank, margin = immobility(a := wrench_rows(plan))
+    held, rank, margin = immobility(a := np.vstack([wrench_rows(plan), turn_rows(plan)]))
     overlaps = _overlaps(polys, float(plan.get("fit_tolerance_mm") or DEFAULT_FIT_MM))
     inside, notches = _pin_problems(plan, polys)
     poses = _pose_problems(plan, input_set) if input_set is not None else []
