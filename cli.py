@@ -162,16 +162,34 @@ def _load(sources: list[str], args: argparse.Namespace) -> ObjectSet:
     return ObjectSet(name=objects.name, parts=parts, note=objects.note, healed=objects.healed)
 
 
-def _progress(enabled: bool):
-    if not enabled:
-        return None
+#: Progress shows once the search has run this long (s): shorter runs print nothing.
+_PROGRESS_AFTER_S = 1.0
 
-    def report(evaluated: int, best: float) -> None:
-        shown = "none yet" if best == float("inf") else f"{int(best)} fingers"
-        print(f"\rsearching arrangements: {evaluated} scored, best {shown}", end="",
-              file=sys.stderr, flush=True)
 
-    return report
+class _Progress:
+    """One self-overwriting line on a terminal's stderr while the search runs longer than
+    :data:`_PROGRESS_AFTER_S`: arrangements scored, best pins so far, budget used. The
+    clock here only decides what is shown, never the plan."""
+
+    def __init__(self) -> None:
+        self.start, self.shown = time.monotonic(), False
+
+    def __call__(self, evaluated: int, best: float, spent: int, budget: int) -> None:
+        if time.monotonic() - self.start < _PROGRESS_AFTER_S:
+            return
+        pins = "none yet" if best == math.inf else f"{int(best)} pins"
+        used = min(100, round(100 * spent / max(budget, 1)))
+        print(f"\rsearching: {evaluated} arrangements scored, best {pins}, budget {used} % "
+              "used", end="", file=sys.stderr, flush=True)
+        self.shown = True
+
+    def done(self) -> None:
+        if self.shown:
+            print(file=sys.stderr)
+
+
+def _progress(enabled: bool) -> _Progress | None:
+    return _Progress() if enabled else None
 
 
 def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
@@ -188,7 +206,7 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
     with _report_worker() as worker:
         plan = plan_object_set(objects, options=options, progress=progress)
         if progress is not None:
-            print(file=sys.stderr)
+            progress.done()
         t0 = time.monotonic()
         fixture = build_fixture(plan, options=FixtureOptions(
             plate_thickness=args.plate_thickness, margin=args.margin, mount=args.mount,

@@ -187,7 +187,8 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
 
 
 def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: SafetyClock,
-            progress: Callable[[int, float], None] | None) -> tuple[Evaluation, SearchStats]:
+            progress: Callable[[int, float, int, int], None] | None
+            ) -> tuple[Evaluation, SearchStats]:
     """Score the candidates of :class:`sgmo.search.ArrangementSearch` until the budget
     (work units) is spent, telling it of every improvement so that it searches around it.
 
@@ -230,7 +231,7 @@ def _search(parts: list[Polygon], tol: Tolerances, options: PlanOptions, clock: 
                 search.improved(recipe)
             best = ev
         if progress is not None:
-            progress(evaluated, best.fingers)
+            progress(evaluated, best.fingers, spent, options.budget)
     if best is None:
         raise SearchLimitError("no arrangement of the parts could be laid")
     if best.solution is None or best.fingers > 4 * n:
@@ -305,7 +306,7 @@ VERTEX_WORK = 30
 
 
 def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None,
-                    progress: Callable[[int, float], None] | None = None) -> Plan:
+                    progress: Callable[[int, float, int, int], None] | None = None) -> Plan:
     """Arrange, grasp, prove and measure one object set.
 
     Parameters
@@ -313,7 +314,9 @@ def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None
     object_set : ObjectSet
     options : PlanOptions, optional
     progress : callable, optional
-        ``progress(evaluated, best_fingers)`` after each scored arrangement.
+        ``progress(evaluated, best_fingers, spent, budget)`` after each scored arrangement
+        (work units of :attr:`PlanOptions.budget`). It only watches: nothing it does or
+        when it is called changes the plan.
 
     Returns
     -------
@@ -336,7 +339,7 @@ def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None
 
 
 def _plan(object_set: ObjectSet, options: PlanOptions,
-          progress: Callable[[int, float], None] | None) -> Plan:
+          progress: Callable[[int, float, int, int], None] | None) -> Plan:
     clock = SafetyClock(options.time_cap)
     parts = [_fitted(p, options.fit) for p in object_set.parts]
     tol = Tolerances.for_polygons([p.vertices for p in parts], fit=options.fit)

@@ -219,3 +219,16 @@ def test_report_drawn_in_turn_where_fork_is_not_used(tmp_path, monkeypatch):
     assert main([SET, "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
     for name in FILES:
         assert (out / name).stat().st_size > 0
+
+
+def test_progress_shows_only_after_a_second_and_says_the_budget_used(capsys):
+    from cli import _Progress
+
+    progress = _Progress()
+    progress(1, float("inf"), 10, 100)
+    assert capsys.readouterr().err == ""  # a quick search prints nothing
+    progress.start -= 2.0
+    progress(3, 7, 50, 100)
+    progress.done()
+    line = capsys.readouterr().err
+    assert "3 arrangements scored, best 7 pins, budget 50 % used" in line and line.endswith("\n")
