@@ -158,6 +158,7 @@ def _load(sources: list[str], args: argparse.Namespace) -> ObjectSet:
         objects = load_object_set(sources, chord_error=args.chord_error, up=args.up)
     if args.height is None:
         return objects
+    # a height asked for makes every part a prism of that height, a mesh's too
     parts = tuple(Part(p.id, p.polygon, args.height, p.holes) for p in objects.parts)
     return ObjectSet(name=objects.name, parts=parts, note=objects.note, healed=objects.healed)
 

@@ -57,12 +57,16 @@ class Part:
     holes : tuple of (k, 2) float arrays, mm
         Through-holes in the same frame, clockwise: cut through the part's file; the
         planner holds the part by its outline.
+    solid : (vertices (V, 3) float mm, faces (F, 3) int) or None
+        The real part, for a mesh input, in the same frame resting on z = 0: the output
+        carries it instead of a prism of the outline.
     """
 
     id: str
     polygon: Polygon
     height: float
     holes: tuple[np.ndarray, ...] = ()
+    solid: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -177,11 +181,26 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
             raise InputError("duplicate id", source=source, object_id=pid)
         outlines[pid], heights[pid], holes[pid] = verts, height, inner
     parsed = ObjectSet.from_vertices(name, outlines)
+    solids = {o["id"]: o.get(SOLID_KEY) for o in objects if isinstance(o, dict)}
     parts = tuple(Part(p.id, p.polygon, heights[p.id],
-                       _holes(p.polygon, holes[p.id], source=source, object_id=p.id))
+                       _holes(p.polygon, holes[p.id], source=source, object_id=p.id),
+                       _solid(solids.get(p.id)))
                   for p in parsed.parts)
     note = data.get("note", "")
     return ObjectSet(name=name, parts=parts, note=note if isinstance(note, str) else "")
+
+
+#: The key under which :mod:`sgmo.inputs` hands a mesh part's solid to the parser, in
+#: memory (not part of the file format: a file's value there is ignored).
+SOLID_KEY = "_solid"
+
+
+def _solid(value: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """A ``(vertices, faces)`` pair of arrays, or ``None`` for anything else."""
+    if (isinstance(value, tuple) and len(value) == 2
+            and all(isinstance(a, np.ndarray) for a in value)):
+        return value
+    return None
 
 
 def _holes(outline: Polygon, rings: tuple[np.ndarray, ...], *, source: str, object_id: str

@@ -36,7 +36,9 @@ class PlacedObject:
     """A part at its planned pose. ``vertices`` (mm, counter-clockwise, plate frame) equal
     ``R(theta) @ input + (x, y)``; ``input_vertices`` are the cleaned input outline;
     ``input_holes`` its through-holes (clockwise) in the same input frame; ``round``: the
-    outline is a circle, held up to its rotation (which moves none of its material)."""
+    outline is a circle, held up to its rotation (which moves none of its material);
+    ``solid``: the real part of a mesh input, in the input frame (not in plan.json: the
+    fixture writes it as the part's file)."""
 
     id: str
     x: float
@@ -47,6 +49,7 @@ class PlacedObject:
     input_vertices: tuple[tuple[float, float], ...]
     input_holes: tuple[tuple[tuple[float, float], ...], ...] = ()
     round: bool = False
+    solid: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def holes(self) -> list[np.ndarray]:

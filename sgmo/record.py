@@ -128,7 +128,8 @@ def _placed(part: Part, pose: Pose, poly: Polygon, own: Polygon, rounded: bool
     return PlacedObject(part.id, pose.x, pose.y, pose.theta, part.height,
                         tuple(map(tuple, poly.vertices.tolist())),
                         tuple(map(tuple, own.vertices.tolist())),
-                        tuple(tuple(map(tuple, h.tolist())) for h in part.holes), rounded)
+                        tuple(tuple(map(tuple, h.tolist())) for h in part.holes), rounded,
+                        part.solid)
 
 
 def _contact_record(c: Contact, ids: list[str]) -> ContactRecord:

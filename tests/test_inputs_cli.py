@@ -78,3 +78,22 @@ def test_the_cad_mix_plans_from_its_json_and_from_the_command_line(tmp_path):
     pa, pb = (json.loads((d / "plan.json").read_text()) for d in (a, b))
     assert pa["held"] and pb["held"]
     assert [o["id"] for o in pa["objects"]] == [o["id"] for o in pb["objects"]]
+
+
+def test_a_mesh_part_comes_out_as_the_real_part_not_a_prism(tmp_path):
+    """A 30x20x10 box with a 4 mm knob on top: the part's STL and the 3MF carry the knob
+    (the real volume, 14 mm tall), the plan holds it by its silhouette."""
+    box = trimesh.creation.box(extents=(30, 20, 10))
+    knob = trimesh.creation.cylinder(radius=5, height=4)
+    knob.apply_translation([0, 0, 7])
+    part = trimesh.boolean.union([box, knob], engine="manifold")
+    part.export(tmp_path / "knob.stl")
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "knob.stl"), "--out", str(out), "--quiet"]) == EXIT_OK
+    written = trimesh.load_mesh(out / "objects" / "knob.stl")
+    assert written.is_watertight
+    assert abs(written.volume - part.volume) < 1e-3 * part.volume
+    assert abs(written.extents[2] - 14.0) < 1e-6  # a prism would be 6000 mm^3 x 14 mm
+    scene = trimesh.load(out / "gripper.3mf")
+    assert any(abs(g.volume - part.volume) < 1e-3 * part.volume
+               for g in scene.geometry.values())

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..objectset import UNITS_TO_MM, ObjectSet, parse_object_set, read_json
+from ..objectset import SOLID_KEY, UNITS_TO_MM, ObjectSet, parse_object_set, read_json
 from .outline import Outline, ReadResult
 
 __all__ = ["CAD_SUFFIXES", "DEFAULT_CHORD_MM", "load_object_set", "read_file"]
@@ -129,6 +129,8 @@ def _entries(outlines: tuple[Outline, ...], stem: str, count: int, *, scale: flo
                 "holes": [(np.asarray(h) / scale).tolist() for h in outline.holes]}
             if outline.height is not None:
                 entry["height"] = outline.height / scale
+            if outline.solid is not None:
+                entry[SOLID_KEY] = outline.solid
             out.append(entry)
     return out
 
