@@ -1,6 +1,7 @@
 """Wall time of whole ``make-gripper`` runs, as a user starts them (a fresh process each).
 
-Issue #4's figure: the 20-triangle run stays under 3 s with the default budget.
+Issue #4's figure: the 20-triangle run stays under 3 s with the default budget; issue 11's:
+30 mixed parts under 10 s, 50 under 20 s (planned, built and written).
 
     python benchmarks/cli.py [--repeat N]
 """
@@ -16,8 +17,11 @@ import tempfile
 import time
 from pathlib import Path
 
-#: Issue #4's target, by set; the others are shown for scale.
-TARGETS = {"6-triangles": None, "20-triangles": 3.0, "20-squares": None}
+CASES = Path(__file__).parents[1] / "tests" / "data" / "cases" / "robust"
+
+#: The targets (s), by input; the others are shown for scale.
+TARGETS = {"6-triangles": None, "20-triangles": 3.0, "20-squares": None,
+           str(CASES / "mixed-30.json"): 10.0, str(CASES / "mixed-50.json"): 20.0}
 
 
 def _command() -> list[str]:
@@ -30,18 +34,20 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     print(f"{'set':16s} {'best s':>7s} {'median s':>9s} {'target s':>9s}  verdict")
+    print("-" * 52)
     with tempfile.TemporaryDirectory() as tmp:
         for name, target in TARGETS.items():
             times = []
             for _ in range(args.repeat):
                 t = time.perf_counter()
-                subprocess.run([*_command(), name, "--out", str(Path(tmp) / name), "--quiet"],
-                               check=True)
+                subprocess.run([*_command(), name, "--out", str(Path(tmp) / Path(name).stem),
+                                "--quiet"], check=True)
                 times.append(time.perf_counter() - t)
             median = statistics.median(times)
             verdict = "-" if target is None else "under" if median < target else "OVER"
             shown = "-" if target is None else f"{target:.1f}"
-            print(f"{name:16s} {min(times):7.2f} {median:9.2f} {shown:>9s}  {verdict}")
+            print(f"{Path(name).stem:16s} {min(times):7.2f} {median:9.2f} {shown:>9s}  "
+                  f"{verdict}")
 
 
 if __name__ == "__main__":
