@@ -247,6 +247,11 @@ def _report_worker() -> Iterator[ProcessPoolExecutor | None]:
 
 
 def _import_report() -> None:
+    # the PDF backend alone takes 0.34 s to import, at the first savefig: here it overlaps
+    # the planning instead of delaying the report
+    import matplotlib.backends.backend_pdf
+    import matplotlib.backends.backend_svg  # noqa: F401
+
     import fixtures.report  # noqa: F401
 
 
