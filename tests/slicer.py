@@ -1,5 +1,6 @@
-"""The real-slicer check shared by the plate tests: PrusaSlicer headless (cad-notes.md),
-and what its G-code says, read back rather than trusted from its exit code."""
+"""Slicing checks shared by the plate tests: a mesh's section at a height, and the real
+slicer (PrusaSlicer headless, cad-notes.md) with what its G-code says, read back rather
+than trusted from its exit code."""
 
 from __future__ import annotations
 
@@ -8,12 +9,23 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import shapely
+import trimesh
 
 PROFILE = Path(__file__).parent / "data" / "fdm-0.4mm.ini"
 
 #: Skips a test where PrusaSlicer is not installed (.ci/run installs it).
 needs_slicer = pytest.mark.skipif(shutil.which("prusa-slicer") is None,
                                   reason="prusa-slicer is not installed (.ci/run installs it)")
+
+
+def section(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
+    """The mesh's material at height ``z`` as a shapely region (loops even-odd)."""
+    cut = mesh.section(plane_origin=[0, 0, z], plane_normal=[0, 0, 1])
+    region = shapely.Polygon()
+    for loop in cut.discrete:
+        region = region.symmetric_difference(shapely.Polygon(loop[:, :2]).buffer(0))
+    return region
 
 
 def info(stl: Path) -> str:

@@ -14,15 +14,6 @@ from . import slicer
 from .slicer import needs_slicer
 
 
-def _slice(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
-    """The mesh's cross-section at height ``z`` as a shapely region (loops even-odd)."""
-    section = mesh.section(plane_origin=[0, 0, z], plane_normal=[0, 0, 1])
-    region = shapely.Polygon()
-    for loop in section.discrete:
-        region = region.symmetric_difference(shapely.Polygon(loop[:, :2]).buffer(0))
-    return region
-
-
 def _planned(name: str):
     from sgmo.planner import plan_object_set
     from sgmo.sets import builtin_set
@@ -73,7 +64,7 @@ def test_pins_stand_exactly_the_clearance_off_their_edges(which, request):
     heights = {o.id: o.height for o in plan.objects}
     for finger in plan.fingers:
         for c in finger.contacts:  # a notch pin: both its edges
-            material = _slice(fx.plate, t + 0.5 * heights[c.object])
+            material = slicer.section(fx.plate, t + 0.5 * heights[c.object])
             p, n = np.asarray(c.point), np.asarray(c.normal)
             outside = shapely.Point(p - (plan.clearance + 0.05) * n)
             assert material.contains(outside), "no pin material just outside the edge"
@@ -98,7 +89,7 @@ def test_3mf_parts_stand_at_their_planned_poses(default_plan, default_fixture):
         v = np.asarray(obj.vertices)
         assert np.allclose(mesh.bounds[:, :2], [v.min(axis=0), v.max(axis=0)], atol=1e-4)
         assert np.allclose(mesh.bounds[:, 2], [t, t + obj.height], atol=1e-6)
-        top = _slice(mesh, t + 0.5 * obj.height)
+        top = slicer.section(mesh, t + 0.5 * obj.height)
         assert top.symmetric_difference(shapely.Polygon(v)).area < 1e-3
 
 
@@ -128,7 +119,7 @@ def test_mount_holes_are_drilled_when_they_fit():
     plan = plan_object_set(big, options=PlanOptions(budget=10))
     fx = build_fixture(plan, options=FixtureOptions(mount="iso9409-50"))
     assert len(fx.holes) == 5
-    material = _slice(fx.plate, 0.5 * fx.options.plate_thickness)
+    material = slicer.section(fx.plate, 0.5 * fx.options.plate_thickness)
     for hole in fx.holes:
         assert not material.contains(shapely.Point(hole.center))
         for pin in fx.pins:

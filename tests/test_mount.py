@@ -4,7 +4,6 @@
 import numpy as np
 import pytest
 import shapely
-import trimesh
 
 from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import write_stl
@@ -16,13 +15,6 @@ from .slicer import needs_slicer
 MOUNT = "iso9409-50"
 
 
-def _section(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
-    """The mesh's material at height ``z`` (loops even-odd)."""
-    section = mesh.section(plane_origin=[0, 0, z], plane_normal=[0, 0, 1])
-    region = shapely.Polygon()
-    for loop in section.discrete:
-        region = region.symmetric_difference(shapely.Polygon(loop[:, :2]).buffer(0))
-    return region
 
 
 @pytest.fixture(scope="module", params=["default", "20-squares"])
@@ -69,15 +61,15 @@ def test_holes_open_below_and_never_reach_the_top(mounted):
     o = fx.options
     hub = hub_depth(o)
     below_engraving = o.plate_thickness - o.engrave_depth - 0.5 * MOUNT_SKIN_MM
-    solid_skin = _section(fx.plate, below_engraving)
+    solid_skin = slicer.section(fx.plate, below_engraving)
     for hole in fx.holes:
         disk = shapely.Point(hole.center).buffer(0.5 * hole.diameter)
-        inside = _section(fx.plate, -hub + 0.5 * hole.depth)
+        inside = slicer.section(fx.plate, -hub + 0.5 * hole.depth)
         assert not inside.contains(shapely.Point(hole.center)), "the hole is not drilled"
-        assert _section(fx.plate, -hub + hole.depth + 0.2).contains(disk), "hole goes on"
+        assert slicer.section(fx.plate, -hub + hole.depth + 0.2).contains(disk), "hole goes on"
         assert solid_skin.contains(disk), "a hole reaches the engraved top"
     # the top the parts sit on is whole where no groove is: every part's inside
-    top = _section(fx.plate, o.plate_thickness - 0.5 * o.engrave_depth)
+    top = slicer.section(fx.plate, o.plate_thickness - 0.5 * o.engrave_depth)
     for obj in mounted[0].objects:
         inner = shapely.Polygon(obj.vertices).buffer(-2 * o.groove_width)
         assert top.intersection(inner).area >= 0.9 * inner.area
