@@ -465,8 +465,8 @@ def footprint(polygons: list[Polygon]) -> float:
 
 
 #: At most this many (placement, part edge, outline edge) triples are keyed in one move
-#: (:func:`_keep_clear`): ~0.3 s; the built-in sets stay far below it.
-_KEYING_WORK = 4_000_000
+#: (:func:`_keep_clear`): ~0.1 s; the built-in sets stay far below it.
+_KEYING_WORK = 1_500_000
 
 #: Rank of each move: the paper's order of preference (section IV), then ours.
 _MOVE_RANK = {VERTEX_IN_CONCAVITY: 0, EDGE_INTO_CONCAVITY: 1, EDGE_TO_EDGE: 2, TIP_TO_TIP: 3}

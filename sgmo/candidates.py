@@ -29,6 +29,10 @@ __all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments"]
 #: 5 mm radius, 11.5 on 2 mm) rather than a designed corner.
 SMOOTH_TURN = 0.21
 
+#: Points on a curve are this many pin reaches apart along it (a 24 mm disc: 14 points):
+#: finer costs the MILP a column each and gains a position a few mm away.
+_CURVE_SPACING = 2.0
+
 
 @dataclass(frozen=True, eq=False)
 class Segment:
@@ -162,11 +166,11 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
     """Points on the smooth runs of every outline where a pin fits, though no edge there is
     long enough for a stretch (:func:`pin_segments`): the middle of each chord shorter
     than ``2 * end_margin`` whose neighbours are short too (three chords at least: a
-    sampled curve, not one bevel) and whose both ends turn less than
-    :data:`SMOOTH_TURN`, at least ``reach`` apart along the run. The pin there touches the
-    chord at its middle, which is within the chord error of the true curve, with the
-    curve's normal; its centre must keep ``reach`` (less the fit tolerance) from every
-    outline and lie outside every part.
+    sampled curve, not one bevel) and whose both ends turn less than :data:`SMOOTH_TURN`,
+    :data:`_CURVE_SPACING` reaches apart along the run. The pin there touches the chord at
+    its middle, which is within the chord error of the true curve, with the curve's
+    normal; its centre must keep ``reach`` (less the fit tolerance) from every outline and
+    lie outside every part.
 
     Returns
     -------
@@ -190,7 +194,7 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
             if not (short[e] and short[e - 1] and short[(e + 1) % n] and smooth[e]
                     and smooth[(e + 1) % n]):
                 continue
-            if run - last < reach:
+            if run - last < _CURVE_SPACING * reach:
                 continue
             a, c = poly.edge(e)
             mid = 0.5 * (a + c)
