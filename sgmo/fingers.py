@@ -124,7 +124,7 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                                          corner=corner, max_play=max_play, most=room)
         # out of reach of the play limit, still held where every contact keeps its place
         held = excess > 0 or (math.isfinite(max_play)
-                              and _slip(problem, picks, clearance) > corner)
+                              and problem.least_slip(picks, clearance=clearance) > corner)
         if held and (at_most is None or len(picks) <= at_most):
             return FingerSolution(picks, False, hunt.bound, excess, hunt.optimum, added,
                                   within=excess > 0)
@@ -269,12 +269,6 @@ def reinforce(problem: FingerProblem, picks: tuple[tuple[int, float], ...], *,
     margins, _, _ = problem.excess(picks, clearance=clearance, corner=corner,
                                    max_play=max_play)
     return picks, float(margins.min()) if len(margins) else math.inf, added
-
-
-def _slip(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float
-          ) -> float:
-    margins, _ = problem.slip_margins(picks, clearance=clearance)
-    return float(margins.min()) if len(margins) else math.inf
 
 
 def _reinforcement(problem: FingerProblem, picks: tuple[tuple[int, float], ...],

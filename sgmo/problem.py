@@ -158,12 +158,14 @@ class FingerProblem:
         two edges near their common corner, and two parts touching along a short overlap,
         are the cases that need it.
         """
-        rooms, owners, queries = self.slip_queries(picks)
-        if not len(rooms):
-            return rooms, owners
-        slide = slides(self.internal, self.rows(picks), queries, clearance=clearance,
-                       gaps=self.gaps)
-        return rooms - slide, owners
+        margins, owners, _ = self.excess(picks, clearance=clearance, corner=0.0,
+                                         max_play=math.inf)
+        return margins, owners
+
+    def least_slip(self, picks: tuple[tuple[int, float], ...], *, clearance: float) -> float:
+        """The least of :meth:`slip_margins` (mm; ``inf`` with no contact to slip)."""
+        margins, _ = self.slip_margins(picks, clearance=clearance)
+        return float(margins.min()) if len(margins) else math.inf
 
     def excess(self, picks: tuple[tuple[int, float], ...], *, clearance: float,
                corner: float, max_play: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

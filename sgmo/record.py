@@ -54,7 +54,8 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
     slack = _side(lambda: play(problem.internal, problem.rows(picks),
                                clearance=options.clearance, length=tol.length,
                                gaps=problem.gaps), "play", missing)
-    slip = _slip(problem, picks, options, missing)
+    slip = _side(lambda: problem.least_slip(picks, clearance=options.clearance),
+                 "slip margins", missing)
     point = _side(lambda: problem.point_play(picks, clearance=options.clearance),
                   "point play", missing)
     paper_held = None if paper is None else _side(
@@ -112,15 +113,6 @@ def _side(compute: Callable[[], T], what: str, missing: list[str]) -> T | None:
     except SolverError:
         missing.append(what)
         return None
-
-
-def _slip(problem: FingerProblem, picks: Picks, options: PlanOptions, missing: list[str]
-          ) -> float | None:
-    margins = _side(lambda: problem.slip_margins(picks, clearance=options.clearance)[0],
-                    "slip margins", missing)
-    if margins is None:
-        return None
-    return float(margins.min()) if len(margins) else math.inf
 
 
 def _placed(part: Part, pose: Pose, poly: Polygon, own: Polygon, rounded: bool

@@ -33,7 +33,14 @@ from ezdxf.units import unit_name
 
 from ..errors import InputError
 from .outline import ReadResult
-from .rings import Piece, arc_points, assemble, check_chord_error, common_circle
+from .rings import (
+    Piece,
+    arc_points,
+    assemble,
+    check_chord_error,
+    common_circle,
+    ignored_note,
+)
 
 __all__ = ["read_dxf"]
 
@@ -81,8 +88,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
             ignored[entity.dxftype()] += 1
         else:
             pieces.append(_scaled(piece, scale))
-    if ignored:
-        healed.append("ignored " + ", ".join(f"{n} {kind}" for kind, n in sorted(ignored.items())))
+    healed += ignored_note(ignored)
     if not pieces:
         what = f" (only {', '.join(sorted(ignored))})" if ignored else ""
         raise InputError(f"no outline entities in the modelspace{what}", source=source)

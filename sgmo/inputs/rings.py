@@ -18,7 +18,7 @@ Unusable geometry raises :class:`~sgmo.errors.InputError` with a one-line proble
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -42,6 +42,7 @@ __all__ = [
     "assemble",
     "check_chord_error",
     "common_circle",
+    "ignored_note",
     "sample_curve",
 ]
 
@@ -355,3 +356,11 @@ def _outline(exterior: _Ring, holes: list[_Ring]) -> Outline:
     return Outline(name=exterior.name, exterior=exterior.points,
                    holes=tuple(h.points for h in holes), smooth=exterior.smooth,
                    circle=exterior.circle)
+
+
+def ignored_note(ignored: Mapping[str, int]) -> list[str]:
+    """The ``healed`` note for what a reader passed over (``{kind: count}``): one phrase,
+    or none when nothing was."""
+    if not ignored:
+        return []
+    return ["ignored " + ", ".join(f"{n} {kind}" for kind, n in sorted(ignored.items()))]

@@ -30,7 +30,15 @@ import svgelements as se
 
 from ..errors import InputError
 from .outline import Outline, ReadResult
-from .rings import Piece, arc_segments, assemble, check_chord_error, common_circle, sample_curve
+from .rings import (
+    Piece,
+    arc_segments,
+    assemble,
+    check_chord_error,
+    common_circle,
+    ignored_note,
+    sample_curve,
+)
 
 __all__ = ["read_svg"]
 
@@ -75,8 +83,7 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
             ignored[kind] += 1
         elif isinstance(element, se.Shape):
             pieces.extend(_pieces(element, error_px=error_px, height_px=float(svg.height)))
-    healed = ["ignored " + ", ".join(f"{n} {kind}" for kind, n in sorted(ignored.items()))
-              ] if ignored else []
+    healed = ignored_note(ignored)
     outlines, joined = assemble(pieces, source=source, open_chains="ignore")
     return ReadResult(_unique_names(outlines), tuple(healed) + joined)
 
