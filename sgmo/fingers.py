@@ -28,10 +28,10 @@ from .milp import FingerMilp
 from .placing import place_fingers, settle
 from .problem import FingerProblem
 from .quality import slides
-from .tighten import deepest_cuts, fewest_within, tighten
+from .tighten import deepest_cuts, fewest_within, out_of_reach, tighten
 from .tolerance import LP_TOL
 
-__all__ = ["FingerSolution", "minimum_fingers", "reinforce"]
+__all__ = ["FingerSolution", "minimum_fingers", "reinforce", "tightest"]
 
 #: A MILP answer that fails a test is cut off and re-solved at most this often.
 _MAX_CUTS = 25
@@ -91,7 +91,7 @@ class FingerSolution:
 def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                     at_most: int | None = None, clearance: float | None = None,
                     corner: float = 0.0, max_play: float = math.inf,
-                    clock: SafetyClock | None = None) -> FingerSolution:
+                    clock: SafetyClock | None = None, quick: bool = False) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
     With ``clearance``, every answer has its sliding fingers centred in their allowed
@@ -108,7 +108,8 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     With a finite ``max_play`` (mm) the held answer is then tightened until no point of
     any part moves farther (:func:`sgmo.tighten.tighten`); its count stays the lower
     bound. Where that fails, or needs more than ``at_most`` pins, the held answer comes
-    back with ``within=False`` (held, but looser than asked).
+    back with ``within=False`` (held, but looser than asked), tightened as far as it went
+    (:func:`tightest`).
 
     Parameters
     ----------
@@ -122,6 +123,10 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
         its best so far lets HiGHS prune at once).
     clock : SafetyClock, optional
         The safety cap; each solve stops when it runs out (and the clock says so).
+    quick : bool
+        Where no choice can meet ``max_play`` (:func:`sgmo.tighten.out_of_reach`), return
+        the held answer as it is (``within=False``), not tightened as far as it goes: what
+        a search needs that scores many arrangements and tightens only the one it keeps.
 
     Raises
     ------
@@ -136,8 +141,11 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                           clearance=clearance, corner=corner, clock=clock)
     if clearance is None or not math.isfinite(max_play):
         return found
-    return _tightened(problem, found, clearance=clearance, corner=corner, max_play=max_play,
-                      at_most=at_most)
+    if quick and out_of_reach(problem, found.picks, clearance=clearance, corner=corner,
+                              max_play=max_play):
+        return _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)
+    return tightest(problem, found, clearance=clearance, corner=corner, max_play=max_play,
+                    at_most=at_most)
 
 
 def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int | None,
@@ -164,12 +172,19 @@ def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int
                            "within the work limits")
 
 
-def _tightened(problem: FingerProblem, held: FingerSolution, *, clearance: float,
-               corner: float, max_play: float, at_most: int | None) -> FingerSolution:
-    """``held`` tightened to ``max_play`` (:func:`sgmo.tighten.tighten`, then on small
-    sets the exact play MILP, :func:`_fewer_within`); where that falls short, the tightest
-    choice that still keeps every contact in place, marked as not within the limit
-    (``held`` itself where the added pins do not help)."""
+def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
+             corner: float, max_play: float, at_most: int | None = None) -> FingerSolution:
+    """``held`` (immobilising, every contact in place) tightened to the finite
+    ``max_play`` (mm; :func:`sgmo.tighten.tighten`, then on small sets the exact play
+    MILP, :func:`_fewer_within`), with at most ``at_most`` pins; where that falls short,
+    the tightest choice that still keeps every contact in place, marked as not within the
+    limit (``held`` itself where the added pins do not help).
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
     picks, excess, added = tighten(problem, held.picks, clearance=clearance, corner=corner,
                                    max_play=max_play,
                                    most=_TIGHTEN_PINS * problem.n_bodies + _TIGHTEN_EXTRA)
@@ -181,12 +196,18 @@ def _tightened(problem: FingerProblem, held: FingerSolution, *, clearance: float
                               max_play=max_play)
         if at_most is None or len(found.picks) <= at_most:
             return found
-    loose = replace(held, within=False, excess=problem.least_excess(
-        held.picks, clearance=clearance, corner=corner, max_play=max_play))
+    loose = _loose(problem, held, clearance=clearance, corner=corner, max_play=max_play)
     if fits and excess > loose.excess and problem.least_slip(picks, clearance=clearance) > corner:
         return replace(loose, picks=picks, proven=False, excess=excess,
                        reinforced=held.reinforced + added)
     return loose
+
+
+def _loose(problem: FingerProblem, held: FingerSolution, *, clearance: float, corner: float,
+           max_play: float) -> FingerSolution:
+    """``held`` marked as looser than ``max_play``, with its least margin."""
+    return replace(held, within=False, excess=problem.least_excess(
+        held.picks, clearance=clearance, corner=corner, max_play=max_play))
 
 
 def _fewer_within(problem: FingerProblem, found: FingerSolution, *, clearance: float,

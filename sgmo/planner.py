@@ -28,7 +28,7 @@ from .errors import (
     SearchLimitError,
     SolverError,
 )
-from .fingers import FingerSolution, minimum_fingers
+from .fingers import FingerSolution, minimum_fingers, tightest
 from .geometry import Polygon, Pose, clean_vertices
 from .immobility import check_immobility
 from .lanes import LANES, POOL_VERTICES, merge, run_lanes
@@ -200,7 +200,7 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
             solution = minimum_fingers(problem, nodes=options.nodes, seed=options.seed,
                                        at_most=at_most, clearance=options.clearance,
                                        corner=options.corner_allowance,
-                                       max_play=options.max_play, clock=clock)
+                                       max_play=options.max_play, clock=clock, quick=True)
         except (InfeasibleError, SearchLimitError, SolverError):
             solution = None
     quality = 0.0
@@ -428,19 +428,32 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     contacts, problem = finger_problem(polygons, tol, options, holes=placed_holes)
     label = ("apart (each part held on its own)" if size == 1 else
              f"groups of {size} apart (each group held on its own)")
-    solutions = []
+    solutions, solved = [], {}
     for g in groups:
+        shape = _shape_key([polygons[i] for i in g], [placed_holes[i] for i in g])
+        if shape in solved:
+            # the same parts laid the same way (copies of a part): the same pins, moved
+            alone, sol = solved[shape]
+            if (picks := _lift(alone, sol.picks, problem, g)) is not None:
+                solutions.append((g, picks, sol))
+                continue
         _, alone = finger_problem([polygons[i] for i in g], tol, options,
                                   holes=[placed_holes[i] for i in g])
         try:
-            solutions.append((g, alone, minimum_fingers(
-                alone, nodes=options.nodes, seed=options.seed, clearance=options.clearance,
-                corner=options.corner_allowance, max_play=options.max_play, clock=clock)))
+            sol = minimum_fingers(alone, nodes=options.nodes, seed=options.seed,
+                                  clearance=options.clearance,
+                                  corner=options.corner_allowance,
+                                  max_play=options.max_play, clock=clock, quick=True)
         except (InfeasibleError, SearchLimitError, SolverError):
             return Evaluation(label, poses, polygons, contacts, problem, None,
                               footprint(polygons), 0.0)
-    picks = tuple(pick for g, alone, sol in solutions
-                  for pick in _lift(alone, sol.picks, problem, g))
+        solved.setdefault(shape, (alone, sol))
+        solutions.append((g, _lift(alone, sol.picks, problem, g), sol))
+    if any(lifted is None for _, lifted, _ in solutions):
+        # a group's stretches are not the whole set's (round-off at a group's edge): no plan
+        return Evaluation(label, poses, polygons, contacts, problem, None,
+                          footprint(polygons), 0.0)
+    picks = tuple(pick for _, lifted, _ in solutions for pick in lifted)
     if not check_immobility(problem.matrix(picks)).immobilized:
         # a group's grip that rests on round-off: no plan
         return Evaluation(label, poses, polygons, contacts, problem, None,
@@ -458,21 +471,46 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
 
 
 def _lift(alone: FingerProblem, picks: tuple[tuple[int, float], ...], whole: FingerProblem,
-          bodies: list[int]) -> list[tuple[int, float]]:
+          bodies: list[int]) -> list[tuple[int, float]] | None:
     """Picks of a group's own problem (its body ``k`` is ``bodies[k]`` of the whole set)
-    as candidates of the whole set's: a group far from the others has the same stretches
-    and notches in both (matched by body, ring, edge and span)."""
-    def key(body: int, seg) -> tuple[int, int, int, float, float]:
-        return body, seg.ring, seg.edge, round(seg.s0, 9), round(seg.s1, 9)
+    as candidates of the whole set's, or ``None`` where some pick has no match: a group
+    far from the others has the same stretches and notches in both, matched by body, ring
+    and edge and by their ends along the edge within :data:`_SAME_SPAN` (a copy of the
+    group laid elsewhere differs from it by round-off only)."""
+    spans: dict[tuple[int, int, int], list[tuple[int, float, float]]] = {}
+    for k, s in enumerate(whole.segments):
+        spans.setdefault((s.body, s.ring, s.edge), []).append((k, s.s0, s.s1))
 
-    index = {key(s.body, s): k for k, s in enumerate(whole.segments)}
-    stretch = [index[key(bodies[s.body], s)] for s in alone.segments]
+    def match(seg) -> int | None:
+        for k, s0, s1 in spans.get((bodies[seg.body], seg.ring, seg.edge), ()):
+            if abs(s0 - seg.s0) <= _SAME_SPAN and abs(s1 - seg.s1) <= _SAME_SPAN:
+                return k
+        return None
+
+    stretch = [match(s) for s in alone.segments]
     notches = {tuple((stretch[j], end) for j, end in n.ends): k
                for k, n in enumerate(alone.notches)}
     lifted = {k: len(whole.segments) + j for j, n in enumerate(whole.notches)
               if (k := notches.get(tuple(n.ends))) is not None}
-    return [(lifted[k - len(alone.segments)], u) if alone.is_notch(k) else (stretch[k], u)
-            for k, u in picks]
+    out = [lifted.get(k - len(alone.segments)) if alone.is_notch(k) else stretch[k]
+           for k, _ in picks]
+    if any(k is None for k in out):
+        return None
+    return [(k, u) for k, (_, u) in zip(out, picks, strict=True)]
+
+
+#: Ends of a stretch along its edge (fractions of the edge) that :func:`_lift` takes as the
+#: same: round-off of a copy laid elsewhere, far below any stretch a pin can tell apart.
+_SAME_SPAN = 1e-9
+
+
+def _shape_key(polygons: list[Polygon], holes: Holes) -> tuple[bytes, ...]:
+    """The shape of a laid group up to a translation, rounded to 1e-9 mm: two groups with
+    the same key are copies (:func:`_grouped` solves one and lifts its pins to the other,
+    where :func:`_lift` finds them all)."""
+    origin = np.vstack([p.vertices for p in polygons]).min(axis=0)
+    rings = [p.vertices for p in polygons] + [h for hs in holes for h in hs]
+    return tuple(np.round(r - origin, 9).tobytes() for r in rings)
 
 
 def _fallback_sizes(best: Evaluation, n: int, options: PlanOptions) -> list[int]:
@@ -555,7 +593,7 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
     holes = [p.holes for p in object_set.parts]
     tol = Tolerances.for_polygons([p.vertices for p in parts], fit=options.fit)
     best, stats = _search(parts, holes, tol, options, clock, progress, jobs)
-    solution = _proved(best, options, clock)
+    solution = _as_tight(best.problem, _proved(best, options, clock), options)
     unheld = {} if solution is not None else _unheld(object_set, parts, holes, tol, options,
                                                      clock)
     return assemble(object_set, parts, best, solution, options, tol, stats, unheld,
@@ -583,13 +621,28 @@ def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock
         again = minimum_fingers(best.problem, nodes=options.proof_nodes, seed=options.seed,
                                 clearance=options.clearance,
                                 corner=options.corner_allowance, max_play=options.max_play,
-                                clock=clock)
+                                clock=clock, quick=True)
     except (InfeasibleError, SearchLimitError, SolverError):
         return found
     if again.rank() <= found.rank():
         return again
     return FingerSolution(found.picks, False, max(found.lower_bound, again.lower_bound),
                           found.excess, reinforced=found.reinforced, within=found.within)
+
+
+def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: PlanOptions
+              ) -> FingerSolution | None:
+    """``found`` tightened as far as it goes where it is looser than the play limit: the
+    search scores such arrangements untightened where no choice meets the limit
+    (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it."""
+    if found is None or found.within or not math.isfinite(options.max_play):
+        return found
+    try:
+        tight = tightest(problem, found, clearance=options.clearance,
+                         corner=options.corner_allowance, max_play=options.max_play)
+    except SolverError:
+        return found
+    return tight if tight.rank() <= found.rank() else found
 
 
 def _unheld(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,

@@ -25,9 +25,10 @@ from scipy.sparse import coo_matrix, vstack
 from .immobility import holds
 from .lp import LinearProgram
 from .problem import FingerProblem, kept
-from .quality import farthest, slides
+from .quality import farthest, margins_until, slides
+from .tolerance import MARGIN_TIE
 
-__all__ = ["deepest_cuts", "fewest_within", "play_positions", "tighten"]
+__all__ = ["deepest_cuts", "fewest_within", "out_of_reach", "play_positions", "tighten"]
 
 #: Fractions of a stretch's slip-free part at which a pin is offered: its ends (the longest
 #: lever arms) and its middle. Finer grids did worse: the look-ahead's deepest cuts then
@@ -85,6 +86,28 @@ def play_positions(problem: FingerProblem, *, keep: float) -> list[tuple[int, fl
     return out + [(len(problem.segments) + j, 0.0) for j in range(len(problem.notches))]
 
 
+def out_of_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
+                 max_play: float) -> bool:
+    """Whether a limit shared by every choice (a part's point, a contact between parts, of
+    :meth:`FingerProblem.limits`) is broken even with a pin at every
+    :func:`play_positions` besides ``picks``. Removing pins only widens the play polytope,
+    so then no choice among them keeps it and :func:`tighten` is bound to fail: the inner
+    triangles of a dense cluster (10 and 20 triangles) are out of every pin's reach.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
+    every = tuple(dict.fromkeys((*picks, *play_positions(problem, keep=max_play + corner))))
+    rooms, owners, queries = problem.limits(every, corner=corner, max_play=max_play)
+    shared = owners < 0
+    margins = kept(rooms[shared], slides(problem.internal, problem.rows(every),
+                                         queries[shared], clearance=clearance,
+                                         gaps=problem.gaps))
+    return bool((margins <= 0).any())
+
+
 def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
             max_play: float, most: int) -> tuple[Picks, float, int]:
     """Add pins to the immobilising ``picks`` until every margin of
@@ -96,9 +119,12 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
 
     A pin cuts the twist ``t`` behind a margin (:func:`sgmo.quality.farthest`) when its
     row ``r`` has ``r . t < -clearance``. While more than :data:`_BATCH_FROM` parts move
-    too far (on sets of up to :data:`_BOTH_WAYS` parts, also never: the better run is
-    kept), each of them gets the pin among :func:`play_positions` that cuts its own
-    worst twist deepest, all at once. Then pins are added one at a time: of the
+    too far, each of them gets the pin among :func:`play_positions` that cuts its own
+    worst twist deepest, all at once. Sets of up to :data:`_BOTH_WAYS` parts are also
+    tightened without batches, and sets of up to :data:`_RELOCATE_PARTS` also from
+    ``picks`` moved first to the play positions that leave the largest least margin
+    (2 and 6 squares: 6 and 10 pins, their first-order minima); the fewest pins win.
+    Then pins are added one at a time: of the
     :data:`_LOOK_AHEAD` deepest cuts of the worst twist, the one leaving the largest least
     margin. Either phase ends once :data:`_STALL` steps in a row have not raised the
     least margin (parts inside a dense cluster can be out of the pins' reach). Deletion
@@ -114,25 +140,31 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     """
     options = play_positions(problem, keep=max_play + corner)
     free = frozenset(o for o in options if not problem.is_notch(o[0]))
+    gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play, free=free)
+    budget = len(picks) + most
+    if gauge(tuple(picks), full=True)[0] == -math.inf:
+        return tuple(picks), -math.inf, 0  # a grip on round-off (:func:`sgmo.immobility.holds`)
+    batched = _batches(gauge, tuple(picks), options, budget, _BATCH_FROM)
     # small sets are tightened both ways, the better kept: batches over-add on some
     # (5 squares: 16 pins one at a time, 11 in batches) and under-serve others (5
-    # triangles: 12 one at a time, 15 in batches)
-    ways = (_BATCH_FROM, math.inf) if problem.n_bodies <= _BOTH_WAYS else (_BATCH_FROM,)
-    tried = [_tightened(_Gauge(problem, clearance=clearance, corner=corner,
-                               max_play=max_play, free=free), tuple(picks), options,
-                        most=len(picks) + most, batch_from=batch) for batch in ways]
+    # triangles: 12 one at a time, 15 in batches); where no batch was added, both are one
+    starts = [batched]
+    if problem.n_bodies <= _BOTH_WAYS and batched != tuple(picks):
+        starts.append(tuple(picks))
+    if problem.n_bodies <= _RELOCATE_PARTS:
+        margin, _ = gauge(tuple(picks), full=True)
+        moved, _ = _relocation(gauge, tuple(picks), margin, options)
+        if moved not in starts:
+            starts.append(moved)
+    tried = [_tightened(gauge, start, options, budget=budget) for start in starts]
     best, margin = min(tried, key=lambda t: (t[1] <= 0, len(t[0]), -t[1]))
     return best, margin, max(0, len(best) - len(picks))
 
 
 def _tightened(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]], *,
-               most: int, batch_from: float) -> tuple[Picks, float]:
-    """One run of :func:`tighten`, with batches while more than ``batch_from`` parts move
-    too far, and at most ``most`` pins before deletion."""
-    budget = most
-    if gauge(picks, full=True)[0] == -math.inf:
-        return picks, -math.inf  # a grip on round-off (:func:`sgmo.immobility.holds`)
-    picks = _batches(gauge, picks, options, budget, batch_from)
+               budget: int) -> tuple[Picks, float]:
+    """One run of :func:`tighten` from ``picks`` (after its batches, or none): pins one at
+    a time up to ``budget`` pins, then deletion and relocation."""
     margin, query = gauge(picks, full=True)
     stalled, best = 0, margin
     while margin <= 0 and query is not None and len(picks) < budget and stalled < _STALL:
@@ -193,9 +225,14 @@ class _Gauge:
         self.on: np.ndarray | None = None  # (shared limits, N): the parts each one moves
         self.last: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 0)))
 
-    def __call__(self, picks: Picks, *, full: bool = False, bodies: set[int] | None = None
-                 ) -> tuple[float, np.ndarray | None]:
-        """``(-inf, None)`` when ``picks`` do not immobilise the set."""
+    def __call__(self, picks: Picks, *, full: bool = False, bodies: set[int] | None = None,
+                 floor: float = -math.inf) -> tuple[float, np.ndarray | None]:
+        """The least margin and its query; ``(-inf, None)`` when ``picks`` do not
+        immobilise the set. With a ``floor``, the limits likeliest to bind come first (the
+        pins' own, then the lowest at the last full evaluation) and the first margin at or
+        below it ends the call (:func:`sgmo.quality.margins_until`): the answer is exact
+        above ``floor`` and at most ``floor`` otherwise, and a full call so ended watches
+        nothing new."""
         p = self.problem
         if not holds(p.matrix(picks)):
             return -math.inf, None
@@ -208,14 +245,28 @@ class _Gauge:
                 keep &= self.on[:, sorted(bodies)].any(axis=1)
             take[np.flatnonzero(shared)] = keep
             take[~shared] = [picks[i] not in self.free for i in owners[~shared]]
-        if not take.any():
+        order = np.flatnonzero(take)
+        if not len(order):
             return math.inf, None
-        margins = kept(rooms[take], slides(p.internal, p.rows(picks), queries[take],
-                                           clearance=self.clearance, gaps=p.gaps))
-        if full:
+        if floor > -math.inf:
+            order = order[np.argsort(self._priority(owners)[order], kind="stable")]
+        got = margins_until(p.internal, p.rows(picks), queries[order], rooms[order],
+                            clearance=self.clearance, gaps=p.gaps, floor=floor)
+        if full and not np.isnan(got).any():
+            margins = np.empty(len(rooms))
+            margins[order] = got
             self._watch(margins[shared], queries[shared])
-        worst = int(np.argmin(margins))
-        return float(margins[worst]), queries[take][worst]
+        worst = int(np.argmin(np.where(np.isnan(got), np.inf, got)))
+        return float(got[worst]), queries[order[worst]]
+
+    def _priority(self, owners: np.ndarray) -> np.ndarray:
+        """Sort keys of the limits of a call: the pins' own first, then the shared ones by
+        their margins at the last full evaluation."""
+        out = np.full(len(owners), -math.inf)
+        shared = np.flatnonzero(owners < 0)
+        last = self.last[0]
+        out[shared] = last if len(last) == len(shared) else 0.0
+        return out
 
     def _watch(self, margins: np.ndarray, queries: np.ndarray) -> None:
         self.last = (margins, queries)
@@ -267,8 +318,10 @@ def _addition(gauge: _Gauge, picks: Picks, query: np.ndarray,
     for j in deepest_cuts(gauge.problem, picks, query, options, clearance=gauge.clearance,
                           count=_LOOK_AHEAD):
         trial = (*picks, options[j])
-        margin, worst = gauge(trial)
-        if worst is not None and (best is None or margin > best[1]):
+        # a trial at or below the best so far cannot win: its first such limit ends it
+        floor = -math.inf if best is None else best[1] + MARGIN_TIE
+        margin, worst = gauge(trial, floor=floor)
+        if worst is not None and margin > floor:
             best = (trial, margin)
     if best is None:
         return None
@@ -287,11 +340,12 @@ def _relocation(gauge: _Gauge, picks: Picks, margin: float,
             if option[0] != k or option == (k, u) or option in picks:
                 continue
             trial = (*picks[:i], option, *picks[i + 1:])
-            watched, _ = gauge(trial)
-            if watched > margin + _RISE and (best is None or watched > best[0]):
+            floor = margin + _RISE if best is None else best[0] + MARGIN_TIE
+            watched, _ = gauge(trial, floor=floor)
+            if watched > floor:
                 best = (watched, trial)
         if best is not None:
-            full, _ = gauge(best[1], full=True)
+            full, _ = gauge(best[1], full=True, floor=margin + _RISE)
             if full > margin + _RISE:
                 picks, margin = best[1], full
     return picks, margin
@@ -306,18 +360,26 @@ def _deletion(gauge: _Gauge, picks: Picks, margin: float) -> tuple[Picks, float]
     """
     # ordered by the limits of the parts each pin touches: a necessary test, so one
     # that fails there fails in full, and so do all after it
-    order = sorted(((gauge(picks[:i] + picks[i + 1:], bodies=gauge.bodies(pick))[0], i)
-                    for i, pick in enumerate(picks)), key=lambda x: (-x[0], x[1]))
+    order = sorted(((gauge(picks[:i] + picks[i + 1:], bodies=gauge.bodies(pick), floor=0.0)[0],
+                     i)
+                    for i, pick in enumerate(picks)),
+                   key=lambda x: (-_level(x[0]), x[1]))
     gone: set[int] = set()
     for watched, i in order:
         if watched <= 0 or len(gone) + 1 >= len(picks):
             break
         trial = tuple(p for j, p in enumerate(picks) if j != i and j not in gone)
-        full, _ = gauge(trial, full=True)
+        full, _ = gauge(trial, full=True, floor=0.0)
         if full > 0:
             gone.add(i)
             margin = full
     return tuple(p for j, p in enumerate(picks) if j not in gone), margin
+
+
+def _level(margin: float) -> float:
+    """A margin on the grid of :data:`~sgmo.tolerance.MARGIN_TIE`: margins that tie sort
+    alike (infinite ones stay as they are)."""
+    return float(round(margin / MARGIN_TIE)) if math.isfinite(margin) else margin
 
 
 def fewest_within(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
@@ -360,7 +422,7 @@ def fewest_within(problem: FingerProblem, picks: Picks, *, clearance: float, cor
         if chosen is None:
             break
         trial = tuple(options[j] for j in chosen)
-        margin, _ = gauge(trial, full=True)
+        margin, _ = gauge(trial, full=True, floor=0.0)
         if margin > 0:
             return trial  # the fewest for the limits so far, and it keeps them all
         broken = _broken(gauge, trial, owners)

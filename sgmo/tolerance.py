@@ -45,6 +45,12 @@ LP_TOL = 1e-7
 #: that thin is no grip. Ten times :data:`LP_TOL`.
 HOLD_MARGIN = 1e-6
 
+#: Numerical, mm: margins of the play LPs (:mod:`sgmo.tighten`) this close are equal, and the
+#: earlier candidate keeps the tie. LP values carry HiGHS's feasibility tolerance
+#: (:data:`LP_TOL`), and copies of a part give exact ties that round-off breaks one way for
+#: one order of solves and the other way for another. Ten times :data:`LP_TOL`.
+MARGIN_TIE = 1e-6
+
 #: Singular values below this fraction of the largest are zero in rank tests (well above
 #: the ~1e-13 round-off of O(1) entries, well below any geometric rank gap we meet).
 RANK_TOL = 1e-9

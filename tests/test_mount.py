@@ -250,10 +250,10 @@ def test_the_cli_writes_a_mounted_cad_set(tmp_path):
 
 
 def test_no_place_on_the_bed_is_refused_in_one_line(tmp_path, capsys):
-    """Two triangles make a 67 x 55 mm plate, too small for the pattern; on a 70 x 60 bed
+    """Two triangles make a 67 x 64 mm plate, too small for the pattern; on a 70 x 70 bed
     the pad it would need does not fit either: exit 2, one line, nothing written."""
     out = tmp_path / "o"
-    code = main(["2-triangles", "--mount", MOUNT, "--bed", "70x60", "--budget", "30",
+    code = main(["2-triangles", "--mount", MOUNT, "--bed", "70x70", "--budget", "30",
                  "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_USAGE and not out.exists()
@@ -265,7 +265,8 @@ def test_a_plate_too_small_for_the_pattern_grows_a_pad(builtin_plans):
     plain = build_fixture(plan)
     fx = build_fixture(plan, options=FixtureOptions(mount=MOUNT))
     assert fx.mount.pad == pytest.approx(PATTERN.circle + PATTERN.counterbore + 2 * 6.0)
-    pad = shapely.Point(fx.mount.center).buffer(0.5 * fx.mount.pad - 1e-3, quad_segs=16)
+    # the pad is a polygon of chords (its sagitta well under 0.05 mm) on a 1 um grid
+    pad = shapely.Point(fx.mount.center).buffer(0.5 * fx.mount.pad - 0.05, quad_segs=16)
     assert fx.outline.contains(pad) and not plain.outline.contains(pad)
 
 
