@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from fixtures.errors import FixtureError
 from sgmo.errors import InputError, SgmoError
@@ -32,6 +33,9 @@ from sgmo.objectset import ObjectSet, Part
 from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM
+
+if TYPE_CHECKING:  # the fixture package imports manifold3d: only where a plan is built
+    from fixtures import FixtureOptions
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED, EXIT_LOOSE = 0, 1, 2, 3, 4
 
@@ -200,26 +204,36 @@ def _progress(enabled: bool) -> _Progress | None:
     return _Progress() if enabled else None
 
 
-def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
-    from fixtures import FixtureOptions, build_fixture
-
-    progress = _progress(not args.quiet and sys.stderr.isatty())
+def plan_options(args: argparse.Namespace) -> PlanOptions:
+    """The planner's options for parsed command-line ``args`` (:func:`build_parser`)."""
     # the plate is the parts' box, a pin's width beyond it and the border: the arrangement
     # keeps to what the bed leaves for the parts
     border = 2.0 * (args.margin + args.pin_diameter + args.clearance)
-    options = PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
-                          fit=args.fit_tolerance, budget=args.budget, time_cap=args.time_cap,
-                          extent=(args.bed[0] - border, args.bed[1] - border),
-                          max_play=args.max_play, seed=args.seed)
+    return PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
+                       fit=args.fit_tolerance, budget=args.budget, time_cap=args.time_cap,
+                       extent=(args.bed[0] - border, args.bed[1] - border),
+                       max_play=args.max_play, seed=args.seed)
+
+
+def fixture_options(args: argparse.Namespace) -> FixtureOptions:
+    """The fixture's options (:class:`fixtures.FixtureOptions`) for parsed ``args``."""
+    from fixtures import FixtureOptions
+
+    return FixtureOptions(plate_thickness=args.plate_thickness, margin=args.margin,
+                          mount=args.mount, bed=args.bed, engrave=not args.no_engrave)
+
+
+def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
+    from fixtures import build_fixture
+
+    progress = _progress(not args.quiet and sys.stderr.isatty())
     with _report_worker() as worker:
-        plan = plan_object_set(objects, options=options, progress=progress,
+        plan = plan_object_set(objects, options=plan_options(args), progress=progress,
                                jobs=args.jobs or default_jobs())
         if progress is not None:
             progress.done()
         t0 = time.monotonic()
-        fixture = build_fixture(plan, options=FixtureOptions(
-            plate_thickness=args.plate_thickness, margin=args.margin, mount=args.mount,
-            bed=args.bed, engrave=not args.no_engrave))
+        fixture = build_fixture(plan, options=fixture_options(args))
         timings = {"plan_s": plan.plan_s, "fixture_s": time.monotonic() - t0}
         simulation = None
         if args.simulate:

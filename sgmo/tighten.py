@@ -123,7 +123,10 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     worst twist deepest, all at once. Sets of up to :data:`_BOTH_WAYS` parts are also
     tightened without batches, and sets of up to :data:`_RELOCATE_PARTS` also from
     ``picks`` moved first to the play positions that leave the largest least margin
-    (2 and 6 squares: 6 and 10 pins, their first-order minima); the fewest pins win.
+    (2 and 6 squares: 6 and 10 pins, their first-order minima); the fewest pins win. Of
+    trials whose margins tie, the later, shallower cut wins (on the 16 built-in sets at
+    1 mm: 206 pins in all, against 216 where the deepest wins); where no start then meets
+    the limit, each runs again with the deepest winning (3 squares' greedy).
     Then pins are added one at a time: of the
     :data:`_LOOK_AHEAD` deepest cuts of the worst twist, the one leaving the largest least
     margin. Either phase ends once :data:`_STALL` steps in a row have not raised the
@@ -156,19 +159,24 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
         moved, _ = _relocation(gauge, tuple(picks), margin, options)
         if moved not in starts:
             starts.append(moved)
-    tried = [_tightened(gauge, start, options, budget=budget) for start in starts]
+    tried = [_tightened(gauge, start, options, budget=budget, later=True) for start in starts]
+    if all(margin <= 0 for _, margin in tried):
+        # ties the other way: where the later, shallower cuts lead nowhere (3 squares'
+        # greedy), the deepest may
+        tried += [_tightened(gauge, start, options, budget=budget, later=False)
+                  for start in starts]
     best, margin = min(tried, key=lambda t: (t[1] <= 0, len(t[0]), -t[1]))
     return best, margin, max(0, len(best) - len(picks))
 
 
 def _tightened(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]], *,
-               budget: int) -> tuple[Picks, float]:
+               budget: int, later: bool) -> tuple[Picks, float]:
     """One run of :func:`tighten` from ``picks`` (after its batches, or none): pins one at
     a time up to ``budget`` pins, then deletion and relocation."""
     margin, query = gauge(picks, full=True)
     stalled, best = 0, margin
     while margin <= 0 and query is not None and len(picks) < budget and stalled < _STALL:
-        step = _addition(gauge, picks, query, options)
+        step = _addition(gauge, picks, query, options, later=later)
         if step is None:
             break
         picks, margin, query = step
@@ -311,15 +319,17 @@ def deepest_cuts(problem: FingerProblem, picks: Picks, query: np.ndarray,
 
 
 def _addition(gauge: _Gauge, picks: Picks, query: np.ndarray,
-              options: list[tuple[int, float]]) -> tuple[Picks, float, np.ndarray] | None:
+              options: list[tuple[int, float]], *, later: bool
+              ) -> tuple[Picks, float, np.ndarray] | None:
     """One pin of :func:`tighten`'s second phase, or ``None`` when no option cuts the
-    worst motion."""
+    worst motion. Of margins that tie (:data:`~sgmo.tolerance.MARGIN_TIE`), the ``later``
+    (shallower) cut wins, or the earlier."""
     best = None
     for j in deepest_cuts(gauge.problem, picks, query, options, clearance=gauge.clearance,
                           count=_LOOK_AHEAD):
         trial = (*picks, options[j])
-        # a trial at or below the best so far cannot win: its first such limit ends it
-        floor = -math.inf if best is None else best[1] + MARGIN_TIE
+        # a trial below the best so far cannot win: its first such limit ends it
+        floor = -math.inf if best is None else best[1] + (-MARGIN_TIE if later else MARGIN_TIE)
         margin, worst = gauge(trial, floor=floor)
         if worst is not None and margin > floor:
             best = (trial, margin)

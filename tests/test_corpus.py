@@ -404,14 +404,20 @@ def test_paper_set_at_the_default_play_limit_is_held_within_it_and_mounted(case,
     verified from plan.json alone, and no hull vertex moves farther than 1 mm (36
     directions, scipy). Issue 15: each takes the ISO 9409 mount, its plate closed and no
     pin within a wall of a screw hole, counterbore or the dowel (tests/test_mount.py takes
-    a few of them apart)."""
-    from cli import main
+    a few of them apart). Planned with the options the command line gives (cli.plan_options,
+    cli.fixture_options) but without the report: the corpus above runs the CLI whole."""
+    from cli import build_parser, fixture_options, plan_options
+    from fixtures import build_fixture
+    from fixtures.export import write_stl
     from fixtures.mount import MOUNT_WALL_MM
+    from sgmo.inputs import load_object_set
+    from sgmo.planner import plan_object_set
     from tests.verify import point_play
 
-    out = tmp_path / case.stem
-    assert main([str(case), "--out", str(out), "--quiet", "--mount", "iso9409-50"]) == 0
-    plan = json.loads((out / "plan.json").read_text())
+    args = build_parser().parse_args([str(case), "--mount", "iso9409-50"])
+    made = plan_object_set(load_object_set([str(case)]), options=plan_options(args))
+    fixture = build_fixture(made, options=fixture_options(args))
+    plan = json.loads(json.dumps({**made.to_dict(), "fixture": fixture.to_dict()}))
     assert plan["held"] and plan["play"]["within_limit"] and plan["play"]["limit_mm"] == 1.0
     verdict = verify_plan(plan)
     assert verdict.immobilized and verdict.sound, verdict.problems
@@ -421,7 +427,8 @@ def test_paper_set_at_the_default_play_limit_is_held_within_it_and_mounted(case,
     clear = [math.dist(h["center"], p["center"]) - 0.5 * max(h["diameter"], h["counterbore"] or 0)
              - p["radius"] >= MOUNT_WALL_MM - 1e-9 for h in holes for p in pins]
     assert len(clear) == 5 * len(plan["fingers"]) and all(clear)
-    assert trimesh.load_mesh(out / "plate.stl").is_watertight
+    write_stl(fixture.plate, tmp_path / "plate.stl")
+    assert trimesh.load_mesh(tmp_path / "plate.stl").is_watertight
 
 
 def test_a_plan_stopped_by_the_time_cap_still_writes_every_file(tmp_path):

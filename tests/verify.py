@@ -156,8 +156,9 @@ def turn_rows(plan: dict) -> np.ndarray:
 def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
     """How far any hull vertex of each part can move within the play, mm, from plan.json
     alone: contact rows may open by their ``gaps_mm``, finger rows by the clearance
-    (grasp-math.md, "Play under clearance"); for every hull vertex and each of
-    ``directions`` directions one LP (scipy). A lower bound on the truth, within
+    (grasp-math.md, "Play under clearance"); for each of ``directions`` directions, one LP
+    (scipy) for each of the two hull vertices with the largest and the least lever about
+    the centroid (the farthest vertex is one of them). A lower bound on the truth, within
     ``1 - cos(pi / directions)`` of it (0.4 % with 36)."""
     from scipy.optimize import linprog
 
@@ -177,9 +178,12 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
         best = 0.0
         for angle in np.arange(directions) * 2 * np.pi / directions:
             d = np.array([np.cos(angle), np.sin(angle)])
-            for p in hull:
+            # a vertex's motion along d is d . (vx, vy) + w * cross(p - c, d): linear in
+            # that lever, so the farthest vertex has the largest or the least of it
+            levers = np.array([float(_cross(p - c, d)) for p in hull])
+            for lever in {levers.max(), levers.min()}:
                 q = np.zeros(a.shape[1])
-                q[3 * i:3 * i + 3] = [d[0], d[1], float(_cross(p - c, d)) / length]
+                q[3 * i:3 * i + 3] = [d[0], d[1], lever / length]
                 res = _largest(linprog, -q, -a, -lower)
                 best = max(best, np.inf if res.status == 3 else -res.fun)
         out[o["id"]] = best
