@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 import shapely
@@ -34,7 +34,7 @@ import shapely
 from .geometry import Polygon, cross2
 from .tolerance import ANGLE_TOL, Tolerances
 
-__all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments"]
+__all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments", "round_centre"]
 
 #: Holes of each body, placed: per body a tuple of clockwise ``(k, 2)`` rings, mm.
 Holes = list[tuple[np.ndarray, ...]]
@@ -232,9 +232,15 @@ def _hole_rings(holes: Holes | None, *, reach: float, tol: Tolerances) -> list[_
         for k, ring in enumerate(rings):
             if shapely.Polygon(ring).buffer(tol.distance - reach).is_empty:
                 continue
-            disc = Polygon(ring[::-1])  # the hole as a counter-clockwise polygon
-            out.append(_Ring(b, k, ring, disc.centroid if disc.is_round(tol.fit) else None))
+            out.append(_Ring(b, k, ring, round_centre(ring, tol.fit)))
     return out
+
+
+def round_centre(hole: np.ndarray, fit: float) -> np.ndarray | None:
+    """The centre (mm) of a clockwise hole ring that is a circle within ``fit``
+    (:meth:`Polygon.is_round`), else ``None``."""
+    disc = Polygon(hole[::-1])  # the hole as a counter-clockwise polygon
+    return disc.centroid if disc.is_round(fit) else None
 
 
 def _stretches(rings: list[_Ring], *, reach: float, end_margin: float, tol: Tolerances,
@@ -288,12 +294,16 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
     """
     if reach <= 0:
         return []
-    shapes = _shapes(polygons, holes)
-    union = shapely.union_all(shapes)
-    boundaries = shapely.boundary(np.array(shapes, dtype=object))
     rings = [_Ring(b, None, p.vertices) for b, p in enumerate(polygons)]
 
+    @cache
+    def material() -> tuple[shapely.Geometry, np.ndarray]:
+        # only where some ring has a smooth run: most sets have none
+        shapes = _shapes(polygons, holes)
+        return shapely.union_all(shapes), shapely.boundary(np.array(shapes, dtype=object))
+
     def free(centre: np.ndarray) -> bool:
+        union, boundaries = material()
         return not shapely.contains_xy(union, centre[0], centre[1]) and float(
             shapely.distance(boundaries, shapely.Point(centre)).min()) >= reach - tol.fit
 

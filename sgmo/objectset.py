@@ -174,17 +174,18 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     outlines: dict[str, np.ndarray] = {}
     heights: dict[str, float] = {}
     holes: dict[str, tuple[np.ndarray, ...]] = {}
+    solids: dict[str, Any] = {}
     for index, obj in enumerate(objects):
         pid, verts, height, inner = _parse_object(obj, index, scale, set_height,
                                                   source=source)
         if pid in outlines:
             raise InputError("duplicate id", source=source, object_id=pid)
         outlines[pid], heights[pid], holes[pid] = verts, height, inner
+        solids[pid] = obj.get(SOLID_KEY)
     parsed = ObjectSet.from_vertices(name, outlines)
-    solids = {o["id"]: o.get(SOLID_KEY) for o in objects if isinstance(o, dict)}
     parts = tuple(Part(p.id, p.polygon, heights[p.id],
                        _holes(p.polygon, holes[p.id], source=source, object_id=p.id),
-                       _solid(solids.get(p.id)))
+                       _solid(solids[p.id]))
                   for p in parsed.parts)
     note = data.get("note", "")
     return ObjectSet(name=name, parts=parts, note=note if isinstance(note, str) else "")

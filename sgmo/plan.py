@@ -22,6 +22,7 @@ __all__ = [
     "Plan",
     "Reach",
     "SearchStats",
+    "json_number",
 ]
 
 PLAN_FORMAT = "sgmo-plan"
@@ -328,14 +329,14 @@ class Plan:
             "quality": {"per_object": dict(self.quality), "min": self.min_quality,
                         "torque_length_mm": self.torque_length},
             "play": {"clearance_mm": self.clearance,
-                     "slip_margin_mm": _finite(self.slip_margin),
+                     "slip_margin_mm": json_number(self.slip_margin),
                      "corner_allowance_mm": self.corner_allowance,
-                     "max_point_mm": _finite(self.max_point),
-                     "limit_mm": _finite(self.max_play_limit),
+                     "max_point_mm": json_number(self.max_point),
+                     "limit_mm": json_number(self.max_play_limit),
                      "within_limit": not self.max_point > self.max_play_limit,
                      "per_object": {
-                k: {"translation_mm": _finite(t), "rotation_deg": _finite(math.degrees(r)),
-                    "point_mm": _finite(self.point_play.get(k, math.nan)),
+                k: {"translation_mm": json_number(t), "rotation_deg": json_number(math.degrees(r)),
+                    "point_mm": json_number(self.point_play.get(k, math.nan)),
                     **_reach_dict(self.reach.get(k))}
                 for k, (t, r) in self.play.items()}},
             "free_motion": None if self.free_motion is None else {
@@ -349,6 +350,7 @@ def _reach_dict(reach: Reach | None) -> dict[str, Any]:
     return dict(_NO_REACH) if reach is None else reach.to_dict()
 
 
-def _finite(value: float) -> float | None:
-    """JSON has no infinity or NaN: unbounded or not computed is ``null``."""
+def json_number(value: float) -> float | None:
+    """``value`` for plan.json: JSON has no infinity or NaN, so unbounded or not computed
+    is ``null``."""
     return value if math.isfinite(value) else None

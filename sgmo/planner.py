@@ -18,7 +18,7 @@ import shapely
 from threadpoolctl import threadpool_limits
 
 from .arrangement import apart, arrange, footprint
-from .candidates import Holes, curve_pins, notch_pins, pin_segments
+from .candidates import Holes, curve_pins, notch_pins, pin_segments, round_centre
 from .contacts import Contact, contact_graph, find_contacts
 from .effort import SafetyClock
 from .errors import (
@@ -39,6 +39,7 @@ from .problem import FingerProblem
 from .quality import body_qualities
 from .record import assemble
 from .search import ArrangementSearch, signature
+from .tighten import out_of_reach
 from .tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM, Tolerances
 
 __all__ = ["VERTEX_WORK", "Evaluation", "PlanOptions", "evaluate", "finger_problem",
@@ -174,11 +175,9 @@ def _turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -
     moves as it turns, and a pin in it can stop the turn)."""
     if not outline.is_round(fit):
         return False
-    for ring in holes:
-        disc = Polygon(ring[::-1])  # the hole as a counter-clockwise polygon
-        if not disc.is_round(fit) or np.linalg.norm(disc.centroid - outline.centroid) > 2 * fit:
-            return False
-    return True
+    centres = [round_centre(ring, fit) for ring in holes]
+    return all(c is not None and np.linalg.norm(c - outline.centroid) <= 2 * fit
+               for c in centres)
 
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
@@ -435,7 +434,7 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
             # the same parts laid the same way (copies of a part): the same pins, moved
             alone, sol = solved[shape]
             if (picks := _lift(alone, sol.picks, problem, g)) is not None:
-                solutions.append((g, picks, sol))
+                solutions.append((picks, sol))
                 continue
         _, alone = finger_problem([polygons[i] for i in g], tol, options,
                                   holes=[placed_holes[i] for i in g])
@@ -448,23 +447,21 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
             return Evaluation(label, poses, polygons, contacts, problem, None,
                               footprint(polygons), 0.0)
         solved.setdefault(shape, (alone, sol))
-        solutions.append((g, _lift(alone, sol.picks, problem, g), sol))
-    if any(lifted is None for _, lifted, _ in solutions):
+        solutions.append((_lift(alone, sol.picks, problem, g), sol))
+    if any(lifted is None for lifted, _ in solutions):
         # a group's stretches are not the whole set's (round-off at a group's edge): no plan
         return Evaluation(label, poses, polygons, contacts, problem, None,
                           footprint(polygons), 0.0)
-    picks = tuple(pick for _, lifted, _ in solutions for pick in lifted)
+    picks = tuple(pick for lifted, _ in solutions for pick in lifted)
     if not check_immobility(problem.matrix(picks)).immobilized:
         # a group's grip that rests on round-off: no plan
         return Evaluation(label, poses, polygons, contacts, problem, None,
                           footprint(polygons), 0.0)
+    sols = [sol for _, sol in solutions]
     joined = FingerSolution(
-        picks, all(sol.proven for *_, sol in solutions),
-        sum(sol.lower_bound for *_, sol in solutions),
-        min(sol.excess for *_, sol in solutions),
-        all(sol.bound_is_optimum for *_, sol in solutions),
-        sum(sol.reinforced for *_, sol in solutions),
-        all(sol.within for *_, sol in solutions))
+        picks, all(sol.proven for sol in sols), sum(sol.lower_bound for sol in sols),
+        min(sol.excess for sol in sols), all(sol.bound_is_optimum for sol in sols),
+        sum(sol.reinforced for sol in sols), all(sol.within for sol in sols))
     quality = float(body_qualities(problem.matrix(picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, joined,
                       footprint(polygons), quality)
@@ -634,12 +631,16 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
               ) -> FingerSolution | None:
     """``found`` tightened as far as it goes where it is looser than the play limit: the
     search scores such arrangements untightened where no choice meets the limit
-    (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it."""
+    (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it.
+    Where some choice could meet the limit, the search tightened ``found`` already."""
     if found is None or found.within or not math.isfinite(options.max_play):
         return found
+    limits = {"clearance": options.clearance, "corner": options.corner_allowance,
+              "max_play": options.max_play}
     try:
-        tight = tightest(problem, found, clearance=options.clearance,
-                         corner=options.corner_allowance, max_play=options.max_play)
+        if not out_of_reach(problem, found.picks, **limits):
+            return found
+        tight = tightest(problem, found, **limits)
     except SolverError:
         return found
     return tight if tight.rank() <= found.rank() else found

@@ -122,13 +122,17 @@ class ArrangementSearch:
         first = {"greedy": greedy, "twin": compact, "restarts": None,
                  "every move": replace(greedy, label=f"{greedy.label}, every move",
                                        every_move=True)}[start]
-        if lane and first is not None:
-            first = replace(first, label=f"lane {lane}: {first.label}")
+        if first is not None:
+            first = replace(first, label=self._label(first.label))
         self.queue: deque[Recipe] = deque() if first is None else deque(
             [first, *self._neighbours(first)])
         if lane == 0:
             self.queue.append(compact)
         self.opening, self.first = first, lane == 0
+
+    def _label(self, label: str) -> str:
+        """A recipe's label, named by its lane past lane 0."""
+        return f"lane {self.lane}: {label}" if self.lane else label
 
     def next(self) -> tuple[Recipe, list[Pose]]:
         """The next recipe and its poses.
@@ -212,9 +216,7 @@ class ArrangementSearch:
             cands = placements(parts[child], [parts[root[0]]], self.tol)
             if cands:
                 root = (root[0], Pose(), child, cands[int(rng.integers(len(cands)))].pose)
-        label = f"restart {self.restarts}" if self.lane == 0 else \
-            f"lane {self.lane}: restart {self.restarts}"
-        return Recipe(label, root, order,
+        return Recipe(self._label(f"restart {self.restarts}"), root, order,
                       explore=float(rng.uniform(0.2, 0.8)), every_move=bool(rng.random() < 0.5),
                       compact=bool(rng.random() < 0.5))
 

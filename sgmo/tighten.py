@@ -24,8 +24,8 @@ from scipy.sparse import coo_matrix, vstack
 
 from .immobility import holds
 from .lp import LinearProgram
-from .problem import FingerProblem, kept
-from .quality import farthest, margins_until, slides
+from .problem import FingerProblem
+from .quality import farthest, margins_until
 from .tolerance import MARGIN_TIE
 
 __all__ = ["deepest_cuts", "fewest_within", "out_of_reach", "play_positions", "tighten"]
@@ -102,9 +102,8 @@ def out_of_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corn
     every = tuple(dict.fromkeys((*picks, *play_positions(problem, keep=max_play + corner))))
     rooms, owners, queries = problem.limits(every, corner=corner, max_play=max_play)
     shared = owners < 0
-    margins = kept(rooms[shared], slides(problem.internal, problem.rows(every),
-                                         queries[shared], clearance=clearance,
-                                         gaps=problem.gaps))
+    margins = margins_until(problem.internal, problem.rows(every), queries[shared],
+                            rooms[shared], clearance=clearance, gaps=problem.gaps, floor=0.0)
     return bool((margins <= 0).any())
 
 
@@ -123,17 +122,16 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     worst twist deepest, all at once. Sets of up to :data:`_BOTH_WAYS` parts are also
     tightened without batches, and sets of up to :data:`_RELOCATE_PARTS` also from
     ``picks`` moved first to the play positions that leave the largest least margin
-    (2 and 6 squares: 6 and 10 pins, their first-order minima); the fewest pins win. Of
-    trials whose margins tie, the later, shallower cut wins (on the 16 built-in sets at
-    1 mm: 206 pins in all, against 216 where the deepest wins); where no start then meets
-    the limit, each runs again with the deepest winning (3 squares' greedy).
-    Then pins are added one at a time: of the
-    :data:`_LOOK_AHEAD` deepest cuts of the worst twist, the one leaving the largest least
-    margin. Either phase ends once :data:`_STALL` steps in a row have not raised the
-    least margin (parts inside a dense cluster can be out of the pins' reach). Deletion
-    then drops, in one pass, every pin the others do without (:func:`_deletion`); on up
-    to :data:`_RELOCATE_PARTS` parts pins are moved along their stretches and deleted
-    again. The set stays immobilised throughout, with a margin of
+    (2 squares: 6 pins, its first-order minimum); the fewest pins win. Then pins are
+    added one at a time: of the :data:`_LOOK_AHEAD` deepest cuts of the worst twist, the
+    one leaving the largest least margin; of margins that tie, the later, shallower cut
+    (on the 16 built-in sets at 1 mm: 206 pins in all, against 216 where the deepest
+    wins), and where no start then meets the limit, each runs again with the deepest
+    winning (3 squares' greedy). Either phase ends once :data:`_STALL` steps in a row
+    have not raised the least margin (parts inside a dense cluster can be out of the
+    pins' reach). Deletion then drops, in one pass, every pin the others do without
+    (:func:`_deletion`); on up to :data:`_RELOCATE_PARTS` parts pins are moved along their
+    stretches and deleted again. The set stays immobilised throughout, with a margin of
     :data:`sgmo.tolerance.HOLD_MARGIN` (:func:`sgmo.immobility.holds`).
 
     Raises
@@ -144,19 +142,22 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     options = play_positions(problem, keep=max_play + corner)
     free = frozenset(o for o in options if not problem.is_notch(o[0]))
     gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play, free=free)
+    picks = tuple(picks)
     budget = len(picks) + most
-    if gauge(tuple(picks), full=True)[0] == -math.inf:
-        return tuple(picks), -math.inf, 0  # a grip on round-off (:func:`sgmo.immobility.holds`)
-    batched = _batches(gauge, tuple(picks), options, budget, _BATCH_FROM)
+    first, _ = gauge(picks, full=True)
+    if first == -math.inf:
+        return picks, -math.inf, 0  # a grip on round-off (:func:`sgmo.immobility.holds`)
+    batched = _batches(gauge, picks, options, budget, _BATCH_FROM)
     # small sets are tightened both ways, the better kept: batches over-add on some
     # (5 squares: 16 pins one at a time, 11 in batches) and under-serve others (5
     # triangles: 12 one at a time, 15 in batches); where no batch was added, both are one
     starts = [batched]
-    if problem.n_bodies <= _BOTH_WAYS and batched != tuple(picks):
-        starts.append(tuple(picks))
+    if problem.n_bodies <= _BOTH_WAYS and batched != picks:
+        starts.append(picks)
     if problem.n_bodies <= _RELOCATE_PARTS:
-        margin, _ = gauge(tuple(picks), full=True)
-        moved, _ = _relocation(gauge, tuple(picks), margin, options)
+        # after batches the gauge watches the batched picks: back to these first
+        margin = first if batched == picks else gauge(picks, full=True)[0]
+        moved, _ = _relocation(gauge, picks, margin, options)
         if moved not in starts:
             starts.append(moved)
     tried = [_tightened(gauge, start, options, budget=budget, later=True) for start in starts]

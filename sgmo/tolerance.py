@@ -19,6 +19,7 @@ __all__ = [
     "FIT_ANGLE",
     "HOLD_MARGIN",
     "LP_TOL",
+    "MARGIN_TIE",
     "RANK_TOL",
     "REGION_WEIGHT",
     "REL_DISTANCE_TOL",
@@ -46,9 +47,9 @@ LP_TOL = 1e-7
 HOLD_MARGIN = 1e-6
 
 #: Numerical, mm: margins of the play LPs (:mod:`sgmo.tighten`) this close are equal, and the
-#: earlier candidate keeps the tie. LP values carry HiGHS's feasibility tolerance
-#: (:data:`LP_TOL`), and copies of a part give exact ties that round-off breaks one way for
-#: one order of solves and the other way for another. Ten times :data:`LP_TOL`.
+#: caller's order of the candidates decides the tie. LP values carry HiGHS's feasibility
+#: tolerance (:data:`LP_TOL`), and copies of a part give exact ties that round-off breaks
+#: one way for one order of solves and the other way for another. Ten times :data:`LP_TOL`.
 MARGIN_TIE = 1e-6
 
 #: Singular values below this fraction of the largest are zero in rank tests (well above
