@@ -12,6 +12,7 @@ The first part of this file tests the verifier itself on closed forms.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.util
 import io
 import json
@@ -27,7 +28,7 @@ import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.verify import immobility, verify_plan, wrench_rows
+from tests.verify import immobility, verify_plan, without_timings, wrench_rows
 
 CASES = Path(__file__).parent / "data" / "cases"
 TWIN_KINDS = ("rounded", "turned", "inches", "x0.5")
@@ -238,8 +239,8 @@ class Run:
         return len(self.plan["fingers"])
 
 
-def run_cli(case: Path, out: Path, *options: str) -> Run:
-    """``make-gripper CASE --out OUT --quiet --max-play inf OPTIONS`` in process (imported
+def run_cli(case: Path, out: Path) -> Run:
+    """``make-gripper CASE --out OUT --quiet --max-play inf`` in process (imported
     here, so that the verifier's own tests above run even while the planner does not
     import). The corpus checks issue 11's claims on the paper's objective, the fewest pins
     however loose; the default play limit has its own tests below."""
@@ -248,8 +249,7 @@ def run_cli(case: Path, out: Path, *options: str) -> Run:
         from cli import main
 
         with contextlib.redirect_stderr(err):
-            code = main([str(case), "--out", str(out), "--quiet", "--max-play", "inf",
-                         *options])
+            code = main([str(case), "--out", str(out), "--quiet", "--max-play", "inf"])
     except SystemExit as exc:  # argparse
         code = exc.code if isinstance(exc.code, int) else 2
     except Exception:
@@ -354,16 +354,6 @@ def test_halved_set_is_held_with_at_most_one_more_finger(case, runs):
     assert half.fingers <= exact.fingers + 1
 
 
-def without_timings(doc):
-    """plan.json less its timings: the ``timings`` section and every ``*_s`` field."""
-    if isinstance(doc, dict):
-        return {k: without_timings(v) for k, v in doc.items()
-                if k != "timings" and not k.endswith("_s")}
-    if isinstance(doc, list):
-        return [without_timings(v) for v in doc]
-    return doc
-
-
 SAME_TWICE = CASES / "robust" / "6-triangles-rounded.json"
 
 
@@ -374,8 +364,7 @@ def test_same_input_twice_gives_same_plan(case, runs, tmp_path):
     assert without_timings(again.plan) == without_timings(first.plan)
 
 
-@settings(max_examples=5, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(name=st.sampled_from(["3-triangles", "4-squares", "fig5e-three-isosceles-and-concave"]),
        digits=st.integers(2, 6), turn=st.floats(0.0, 2 * math.pi),
        shift=st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000)))
@@ -390,11 +379,20 @@ def test_rounded_turned_moved_sets_plan_within_one_finger(name, digits, turn, sh
     c, s = math.cos(turn), math.sin(turn)
     moved = {p.id: np.round(p.polygon.vertices @ np.array([[c, s], [-s, c]]) + shift, digits)
              for p in exact.parts}
-    loose = PlanOptions(max_play=math.inf)
-    twin = plan_object_set(ObjectSet.from_vertices(name, moved), options=loose)
-    base = plan_object_set(exact, options=loose)
+    twin = plan_object_set(ObjectSet.from_vertices(name, moved),
+                           options=PlanOptions(max_play=math.inf))
     assert twin.held and verify_plan(twin.to_dict()).immobilized
-    assert abs(len(twin.fingers) - len(base.fingers)) <= 1
+    assert abs(len(twin.fingers) - _exact_fingers(name)) <= 1
+
+
+@functools.cache
+def _exact_fingers(name: str) -> int:
+    """The fingers of the exact built-in set at ``--max-play inf``, planned once a name."""
+    from sgmo.planner import PlanOptions, plan_object_set
+    from sgmo.sets import builtin_set
+
+    return len(plan_object_set(builtin_set(name),
+                               options=PlanOptions(max_play=math.inf)).fingers)
 
 
 @pytest.mark.parametrize("case", sorted((CASES / "paper").glob("*.json")),

@@ -4,23 +4,18 @@ is never covered; plan.json, the checker and the printed plate treat them as any
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
-import ezdxf
 import numpy as np
 import shapely
-import trimesh
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from cli import EXIT_OK, main
 from sgmo.candidates import curve_pins, pin_segments
 from sgmo.geometry import Polygon, clean_vertices, cross2
 from sgmo.planner import PlanOptions
 from sgmo.tolerance import Tolerances
 
-from .verify import verify_plan
+from .cad import plan_files, write_dxf
 
 REACH = PlanOptions().reach  # 2.7 mm: a 5 mm pin and 0.2 mm clearance
 
@@ -76,27 +71,6 @@ def test_a_hole_too_small_for_the_pin_gets_none():
     assert len(with_hole) == len(without)
 
 
-def dxf(tmp_path: Path, name: str, draw) -> str:
-    doc = ezdxf.new("R2010")
-    doc.header["$INSUNITS"] = 4
-    draw(doc.modelspace())
-    path = tmp_path / f"{name}.dxf"
-    doc.saveas(path)
-    return str(path)
-
-
-def plan_of(tmp_path: Path, *sources: str, options: tuple[str, ...] = ()) -> dict:
-    out = tmp_path / "out"
-    code = main([*sources, "--out", str(out), "--budget", "30", "--quiet", *options])
-    plan = json.loads((out / "plan.json").read_text())
-    assert code == EXIT_OK, plan["not_held_because"]
-    assert plan["held"]
-    verdict = verify_plan(plan)
-    assert verdict.immobilized and verdict.sound, verdict.problems
-    assert trimesh.load_mesh(out / "plate.stl").is_watertight
-    return plan
-
-
 def hole_pins(plan: dict) -> list[tuple[dict, dict]]:
     """(contact, printed pin) of every pin contact on a hole's edge, checked to stand in
     that hole."""
@@ -117,9 +91,9 @@ def test_a_disc_with_an_off_centre_hole_is_held_by_a_pin_in_the_hole(tmp_path):
     turn, and the hole, off the centre, moves as it turns, so the part is not round. A
     pin in the hole stops it: held, not up to rotation (loosely: a pin 6 mm from the
     centre stops the turn, and the rim 20 mm out moves farther than the default 1 mm)."""
-    path = dxf(tmp_path, "cam", lambda msp: (msp.add_circle((0, 0), 20.0),
+    path = write_dxf(tmp_path / "cam.dxf", lambda msp: (msp.add_circle((0, 0), 20.0),
                                              msp.add_circle((8, 0), 6.0)))
-    plan = plan_of(tmp_path, path, options=("--max-play", "inf"))
+    plan = plan_files(tmp_path, path, options=("--max-play", "inf"))
     assert plan["objects"][0]["held_up_to"] is None
     assert hole_pins(plan)
 
@@ -133,16 +107,16 @@ def test_a_plate_with_two_holes_is_held(tmp_path):
         msp.add_circle((0, 12), 7.0)
         msp.add_circle((30, 12), 7.0)
 
-    plan = plan_of(tmp_path, dxf(tmp_path, "link", draw))
+    plan = plan_files(tmp_path, write_dxf(tmp_path / "link.dxf", draw))
     assert hole_pins(plan)
 
 
 def test_a_washer_is_held_up_to_its_rotation(tmp_path):
     """A washer (r 20 mm, a concentric 8 mm hole): round with its hole, held up to its
     rotation, by pins inside or outside."""
-    path = dxf(tmp_path, "washer", lambda msp: (msp.add_circle((0, 0), 20.0),
+    path = write_dxf(tmp_path / "washer.dxf", lambda msp: (msp.add_circle((0, 0), 20.0),
                                                 msp.add_circle((0, 0), 8.0)))
-    plan = plan_of(tmp_path, path)
+    plan = plan_files(tmp_path, path)
     assert plan["objects"][0]["held_up_to"] == "rotation"
     assert plan["verification"]["rank"] == 3
     hole_pins(plan)
@@ -155,7 +129,7 @@ def test_a_hole_too_small_is_never_used_nor_covered(tmp_path):
         msp.add_lwpolyline([(0, 0), (40, 0), (40, 30), (0, 30)], close=True)
         msp.add_circle((20, 15), REACH - 0.1)
 
-    plan = plan_of(tmp_path, dxf(tmp_path, "plate", draw))
+    plan = plan_files(tmp_path, write_dxf(tmp_path / "plate.dxf", draw))
     assert not hole_pins(plan)
     outline = ShapelyPolygon(plan["objects"][0]["vertices"])
     assert all(not outline.contains(shapely.Point(p["center"]))

@@ -6,7 +6,6 @@ import json
 import math
 from pathlib import Path
 
-import ezdxf
 import numpy as np
 import pytest
 import shapely
@@ -18,6 +17,8 @@ from sgmo.errors import InputError
 from sgmo.inputs.dxf import read_dxf
 from sgmo.inputs.rings import arc_points, sample_curve
 from sgmo.inputs.svg import read_svg
+
+from .cad import write_dxf
 
 DATA = Path(__file__).parent / "data" / "cad"
 
@@ -60,13 +61,7 @@ STADIUM_XYB = [(0, 0, 0), (STADIUM_L, 0, 1), (STADIUM_L, 2 * STADIUM_R, 0),
 
 
 def dxf_file(tmp_path: Path, draw, *, version: str = "R2010", units: int | None = 4) -> Path:
-    doc = ezdxf.new(version)
-    if units is not None:
-        doc.header["$INSUNITS"] = units
-    draw(doc.modelspace())
-    path = tmp_path / "part.dxf"
-    doc.saveas(path)
-    return path
+    return write_dxf(tmp_path / "part.dxf", draw, units=units, version=version)
 
 
 def test_lwpolyline_with_bulges_and_a_circle_hole(tmp_path):

@@ -69,8 +69,10 @@ def test_a_disc_alone_is_held_by_three_pins_up_to_its_rotation(tmp_path):
 
 def test_the_cad_mix_plans_from_its_json_and_from_the_command_line(tmp_path):
     """The shared cad-mix.json names link.dxf x2, nut.stl x2 and disc.dxf (paths relative
-    to itself); the same files on the command line give the same parts. Both held within
-    the default play limit, and verified from plan.json alone."""
+    to itself); the same files on the command line give the same parts, by id (the nuts
+    are as tall as their mesh in the JSON, which sets the height of the parts without
+    their own, and as ``--height``, which sets every part's, on the command line). Both
+    held within the default play limit, and verified from plan.json alone."""
     mix = json.loads((CAD / "cad-mix.json").read_text())
     a, b = tmp_path / "a", tmp_path / "b"
     assert main([str(CAD / "cad-mix.json"), "--out", str(a), "--quiet"]) == EXIT_OK
@@ -78,7 +80,7 @@ def test_the_cad_mix_plans_from_its_json_and_from_the_command_line(tmp_path):
     height = ["--height", str(mix["height"])] if "height" in mix else []
     assert main([*files, "--out", str(b), "--quiet", *height]) == EXIT_OK
     pa, pb = (json.loads((d / "plan.json").read_text()) for d in (a, b))
-    assert pa["held"] and pb["held"] and pa["play"]["within_limit"]
+    assert pa["held"] and pb["held"] and pa["play"]["within_limit"] and pb["play"]["within_limit"]
     assert [o["id"] for o in pa["objects"]] == [o["id"] for o in pb["objects"]]
     for plan in (pa, pb):
         verdict = verify_plan(plan)

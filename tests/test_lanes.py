@@ -12,6 +12,8 @@ from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.search import ArrangementSearch
 from sgmo.sets import builtin_set
 
+from .verify import without_timings
+
 
 def _pid(task: int) -> tuple[int, int]:
     return task, os.getpid()
@@ -39,20 +41,12 @@ def test_merge_takes_the_least_key_then_the_lowest_lane():
         merge([])
 
 
-def _without_timings(doc: dict) -> dict:
-    doc = json.loads(json.dumps(doc))
-    doc.pop("plan_s", None)
-    doc.pop("timings", None)
-    doc["search"].pop("used_s")
-    return doc
-
-
 def _one_and_two(name: str, budget: int):
     s, opts = builtin_set(name), PlanOptions(budget=budget, max_play=math.inf)
     one = plan_object_set(s, options=opts, jobs=1)
     two = plan_object_set(s, options=opts, jobs=2)
     assert one.search.lanes == LANES  # the lanes ran, in a pool with two jobs
-    assert _without_timings(one.to_dict()) == _without_timings(two.to_dict())
+    assert without_timings(one.to_dict()) == without_timings(two.to_dict())
     return one
 
 
@@ -77,7 +71,7 @@ def test_cli_plan_json_is_the_same_with_jobs_1_and_2(tmp_path):
         assert main(["4-squares", "--out", str(out), "--quiet", "--budget", "3000",
                      "--max-play", "inf",
                      "--jobs", str(jobs)]) == 0
-        docs.append(_without_timings(json.loads((out / "plan.json").read_text())))
+        docs.append(without_timings(json.loads((out / "plan.json").read_text())))
     assert docs[0]["search"]["lanes"] == LANES
     assert docs[0] == docs[1]
 
@@ -116,7 +110,7 @@ def test_the_counting_bound_rejects_no_arrangement_that_could_win(name, monkeypa
     monkeypatch.setattr(planner, "_may_hold", lambda problem, at_most: True)
     without = plan_object_set(s, options=opts)
     assert any(rejected)
-    assert _without_timings(with_bound.to_dict()) == _without_timings(without.to_dict())
+    assert without_timings(with_bound.to_dict()) == without_timings(without.to_dict())
 
 
 @pytest.mark.parametrize("lane", range(LANES))

@@ -9,7 +9,7 @@ import pytest
 import shapely
 import trimesh
 
-from cli import EXIT_OK, EXIT_USAGE, main
+from cli import EXIT_OK, EXIT_USAGE, build_parser, main, plan_options
 from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import write_stl
 from fixtures.mount import (
@@ -22,8 +22,7 @@ from fixtures.mount import (
     mount_hardware,
     mount_stack,
 )
-from fixtures.plate import hub_depth
-from sgmo.planner import PlanOptions, plan_object_set
+from sgmo.planner import plan_object_set
 from sgmo.sets import builtin_set
 
 from . import slicer
@@ -33,8 +32,8 @@ MOUNT = "iso9409-50"
 PATTERN = MOUNTS[MOUNT]
 BED = FixtureOptions().bed
 CAD = Path(__file__).parent / "data" / "cad"
-#: One xdist worker runs this module: its fixtures plan every built-in set once (at the
-#: default play limit, 30 s), which two workers would each do.
+#: One xdist worker runs this module: its fixtures plan the :data:`SETS` and the CAD mix
+#: once (at the default play limit), which two workers would each do.
 pytestmark = pytest.mark.xdist_group("mount")
 
 #: The CAD mix of tests/test_inputs_cli.py: two links, two nuts and a disc.
@@ -42,10 +41,9 @@ CAD_SET = [f"{CAD / 'link.dxf'}:2", f"{CAD / 'nut.stl'}:2", str(CAD / "disc.dxf"
 
 
 def _plan(objects):
-    """A small-budget plan kept to the bed as the CLI keeps it (pins 5 mm, margin 6)."""
-    border = 2.0 * (6.0 + 5.0 + 0.2)
-    return plan_object_set(objects, options=PlanOptions(
-        budget=30, extent=(BED[0] - border, BED[1] - border)))
+    """A small-budget plan kept to the bed as the CLI keeps it (:func:`cli.plan_options`)."""
+    return plan_object_set(objects, options=plan_options(build_parser().parse_args(
+        ["--budget", "30"])))
 
 
 #: The sets whose mounted plates are taken apart here: the smallest (a pad), the default,
@@ -153,12 +151,12 @@ def test_a_builtin_set_that_fits_the_bed_takes_the_mount(name, builtin_plans, tm
         return
     fx = build_fixture(plan, options=FixtureOptions(mount=MOUNT))
     assert [h.kind for h in fx.holes] == ["screw"] * PATTERN.count + ["dowel"]
-    assert fx.plate.bounds[0, 2] == pytest.approx(-hub_depth(fx.options), abs=1e-5)
+    assert fx.plate.bounds[0, 2] == pytest.approx(-fx.hub, abs=1e-5)
     write_stl(fx.plate, tmp_path / "plate.stl")  # reads it back: closed, same volume
     assert _pin_checks(fx) == len(fx.holes) * len(fx.pins) >= 5 * 3
     o = fx.options
     under_top = slicer.section(fx.plate, o.plate_thickness - o.engrave_depth - 0.1)
-    bottom = slicer.section(fx.plate, -hub_depth(o) + 0.1)
+    bottom = slicer.section(fx.plate, -fx.hub + 0.1)
     solid_under = [p for p in fx.pins
                    if under_top.contains(shapely.Point(p.center).buffer(p.radius + 0.9))
                    and bottom.contains(shapely.Point(p.center).buffer(p.radius + 0.9))]
@@ -278,7 +276,7 @@ def test_real_slicer_prints_the_mounted_plate_without_supports(default_plan, tmp
     assert "manifold = yes" in slicer.info(stl)
     text = slicer.gcode(stl, tmp_path)
     layers = slicer.extrusion_by_layer(text)
-    top = max(p.z[1] for p in fx.pins) + hub_depth(fx.options)
+    top = max(p.z[1] for p in fx.pins) + fx.hub
     assert max(z for z, n in layers.items() if n) == pytest.approx(top, abs=0.21)
     assert "; support_material = 0" in text, "the plate needs no supports"
     assert layers.get(0.2, 0) > 0, "the hub's underside lies on the bed"

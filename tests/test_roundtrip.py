@@ -14,11 +14,8 @@ against their parts' areas. ``--budget 30`` scores the greedy arrangement only: 
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
-import ezdxf
 import numpy as np
 import pytest
 import trimesh
@@ -27,10 +24,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from cli import EXIT_OK, main
 from sgmo.inputs.dxf import read_dxf
 
-from .verify import verify_plan
+from .cad import plan_files, write_dxf
 
 REL = 1e-3
 INCH = 25.4
@@ -53,20 +49,6 @@ def rounded_rectangle(w: float, h: float, r: float) -> tuple[float, float]:
     return w * h - (4 - math.pi) * r**2, 2 * (w + h) - 8 * r + 2 * math.pi * r
 
 
-def plan_files(tmp_path: Path, *sources: str) -> dict:
-    """Plan ``sources`` end to end; the plan.json, checked held, sound and printable."""
-    out = tmp_path / "out"
-    code = main([*sources, "--out", str(out), "--budget", "30", "--quiet"])
-    plan = json.loads((out / "plan.json").read_text())
-    assert code == EXIT_OK, plan["not_held_because"]
-    assert plan["held"] and plan["immobilized"]
-    verdict = verify_plan(plan)
-    assert verdict.immobilized and verdict.sound, verdict.problems
-    plate = trimesh.load_mesh(out / "plate.stl")
-    assert plate.is_watertight and plate.is_volume and plate.volume > 0
-    return plan
-
-
 def check_shapes(plan: dict, expected: dict[str, Shape]) -> None:
     objects = {o["id"]: o for o in plan["objects"]}
     assert sorted(objects) == sorted(expected)
@@ -81,14 +63,6 @@ def check_shapes(plan: dict, expected: dict[str, Shape]) -> None:
 
 
 # --- DXF ------------------------------------------------------------------------------------
-
-
-def write_dxf(path: Path, draw, *, units: int) -> str:
-    doc = ezdxf.new("R2010")
-    doc.header["$INSUNITS"] = units
-    draw(doc.modelspace())
-    doc.saveas(path)
-    return str(path)
 
 
 SLOT_L, SLOT_R, SLOT_HOLE = 30.0, 8.0, 4.0
@@ -156,7 +130,7 @@ def test_dxf_spline_half_disc(tmp_path):
                  {"half": Shape(0.5 * math.pi * r**2, math.pi * r + 2 * r)})
 
 
-@settings(max_examples=12, deadline=None, derandomize=True)
+@settings(max_examples=12, deadline=None)
 @given(w=st.floats(5.0, 80.0), h=st.floats(5.0, 80.0), turn=st.floats(0.0, 360.0),
        inch=st.booleans())
 def test_dxf_rectangles_read_back_at_any_size_and_turn(tmp_path_factory, w, h, turn, inch):

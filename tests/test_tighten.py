@@ -15,7 +15,7 @@ from sgmo.tighten import fewest_within, play_positions, tighten
 from sgmo.tolerance import Tolerances
 
 from .conftest import problem_of, square
-from .verify import immobility, point_play, turn_rows, wrench_rows
+from .verify import point_play, verify_plan
 
 LIMIT, CLEARANCE, CORNER = 1.0, 0.2, 0.4
 
@@ -64,11 +64,13 @@ def _greedy(name: str, options: PlanOptions):
     return evaluate(polygons, poses, tol, options)
 
 
-@pytest.mark.parametrize("name", ["2-squares", "3-squares"])
-def test_the_play_milp_keeps_every_limit_with_no_more_pins(name):
-    """On the greedy arrangement: the play MILP's answer (where it finds one) keeps every
-    limit by the exact LPs and has fewer pins than the heuristic's; the planner's own
-    answer for the arrangement is minimal in the sense that no pin can go."""
+@pytest.mark.parametrize(("name", "fewer"), [("2-squares", False), ("3-squares", True)])
+def test_the_play_milp_keeps_every_limit_with_no_more_pins(name, fewer):
+    """On the greedy arrangement: the play MILP's answer keeps every limit by the exact
+    LPs and has fewer pins than the heuristic's tightening of the fewest held pins (3
+    squares: 7 against 13; 2 squares' 6 are its first-order minimum, which none beats);
+    the planner's own answer for the arrangement is minimal in the sense that no pin can
+    go."""
     ev = _greedy(name, PlanOptions(max_play=LIMIT))
     problem, picks = ev.problem, ev.solution.picks
     assert ev.solution.within and _margin(problem, picks) > 0
@@ -76,12 +78,14 @@ def test_the_play_milp_keeps_every_limit_with_no_more_pins(name):
         rest = picks[:i] + picks[i + 1:]
         assert not check_immobility(problem.matrix(rest)).immobilized \
             or _margin(problem, rest) <= 0
-    held = _greedy(name, PlanOptions()).solution.picks
+    # the fewest pins that hold, however loose: what tightening starts from
+    held = _greedy(name, PlanOptions(max_play=math.inf)).solution.picks
     heuristic, margin, _ = tighten(problem, held, clearance=CLEARANCE, corner=CORNER,
                                    max_play=LIMIT, most=12)
     assert margin > 0
     exact = fewest_within(problem, heuristic, clearance=CLEARANCE, corner=CORNER,
                           max_play=LIMIT, nodes=40)
+    assert (exact is not None) == fewer
     if exact is not None:
         assert len(exact) < len(heuristic) and _margin(problem, exact) > 0
 
@@ -91,8 +95,7 @@ def test_the_whole_plan_meets_the_limit_from_plan_json_alone():
     independent checker finds them held and every hull vertex within 1 mm."""
     plan = plan_object_set(builtin_set("3-squares"), options=PlanOptions(max_play=LIMIT))
     doc = plan.to_dict()
-    held, _, _ = immobility(np.vstack([wrench_rows(doc), turn_rows(doc)]))
-    assert plan.tight and held and max(point_play(doc).values()) <= LIMIT
+    assert plan.tight and verify_plan(doc).immobilized and max(point_play(doc).values()) <= LIMIT
     assert len(plan.fingers) <= 7
 
 

@@ -25,7 +25,8 @@ from scipy.optimize import linprog
 from shapely.geometry import LinearRing, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
-__all__ = ["UNITS_MM", "Verdict", "immobility", "verify_plan", "wrench_rows"]
+__all__ = ["UNITS_MM", "Verdict", "immobility", "point_play", "turn_rows", "verify_plan",
+           "without_timings", "wrench_rows"]
 
 #: A part marked round must have every vertex this close (mm) to one circle.
 ROUND_MM = 0.05
@@ -160,8 +161,6 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
     (scipy) for each of the two hull vertices with the largest and the least lever about
     the centroid (the farthest vertex is one of them). A lower bound on the truth, within
     ``1 - cos(pi / directions)`` of it (0.4 % with 36)."""
-    from scipy.optimize import linprog
-
     a, turns = wrench_rows(plan), turn_rows(plan)
     gaps = [g for c in plan["contacts"] for g in (c.get("gaps_mm") or [0.0] * len(c["points"]))]
     lower = np.concatenate([-np.asarray(gaps, float),
@@ -184,13 +183,13 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
             for lever in {levers.max(), levers.min()}:
                 q = np.zeros(a.shape[1])
                 q[3 * i:3 * i + 3] = [d[0], d[1], lever / length]
-                res = _largest(linprog, -q, -a, -lower)
+                res = _largest(-q, -a, -lower)
                 best = max(best, np.inf if res.status == 3 else -res.fun)
         out[o["id"]] = best
     return out
 
 
-def _largest(linprog, c: np.ndarray, a_ub: np.ndarray, b_ub: np.ndarray):
+def _largest(c: np.ndarray, a_ub: np.ndarray, b_ub: np.ndarray):
     """``linprog`` solved to optimal or unbounded: HiGHS now and then ends a tiny LP
     "Not Set"; the dual simplex or the interior point then answers it."""
     for method in ("highs", "highs-ds", "highs-ipm"):
@@ -392,3 +391,14 @@ def verify_plan(plan: dict, *, input_set: dict | None = None) -> Verdict:
     return Verdict(immobilized=held, rank=rank, dof=3 * len(polys), margin=margin,
                    rows=len(a), overlaps=overlaps, pins_inside_parts=inside,
                    pose_mismatches=poses, problems=problems)
+
+
+def without_timings(doc):
+    """plan.json less its timings: the ``timings`` section and every ``*_s`` field (the
+    one part of a plan that may differ between runs)."""
+    if isinstance(doc, dict):
+        return {k: without_timings(v) for k, v in doc.items()
+                if k != "timings" and not k.endswith("_s")}
+    if isinstance(doc, list):
+        return [without_timings(v) for v in doc]
+    return doc
