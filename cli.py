@@ -296,6 +296,15 @@ def _run_on(worker: ProcessPoolExecutor | None, fn: Callable, *args, **kwargs) -
     return done
 
 
+def print_settings(args: argparse.Namespace) -> dict[str, str]:
+    """The report's print settings, from the parsed command line."""
+    return {"pins": f"{args.pin_diameter:g} mm diameter, {args.clearance:g} mm clearance",
+            "plate": f"{args.plate_thickness:g} mm thick, {args.margin:g} mm border; "
+                     f"bed {args.bed[0]:g} x {args.bed[1]:g} mm",
+            "mount": args.mount or "none",
+            "print": "plate down, pins up, no supports; parts flat side down"}
+
+
 def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namespace,
                  timings: dict[str, float], worker: ProcessPoolExecutor | None) -> dict:
     """Every output file into ``staging``; returns the plan.json document."""
@@ -303,13 +312,7 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
 
     files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
              "gripper.3mf", "report.svg", "report.pdf", "preview.png"]
-    settings = {"pin diameter": f"{args.pin_diameter:g} mm",
-                "clearance": f"{args.clearance:g} mm",
-                "plate thickness": f"{args.plate_thickness:g} mm",
-                "margin": f"{args.margin:g} mm", "mount": args.mount or "none",
-                "bed": f"{args.bed[0]:g} x {args.bed[1]:g} mm",
-                "print": "plate down, pins up, no supports; parts flat side down"}
-    info = {"settings": settings, "files": tuple(files),
+    info = {"settings": print_settings(args),
             "timings": {"plan": timings["plan_s"], "fixture (solids)": timings["fixture_s"]},
             "simulation": None if simulation is None else simulation.to_dict()}
     t0 = time.monotonic()

@@ -8,7 +8,7 @@ import pytest
 
 from fixtures.report import RunInfo, write_report
 
-INFO = RunInfo({"pin diameter": "5 mm"}, ("plan.json", "plate.stl"), {"plan": 0.5})
+INFO = RunInfo({"pin diameter": "5 mm"}, {"plan": 0.5})
 
 
 @pytest.fixture(scope="module")
@@ -59,6 +59,33 @@ def test_twenty_parts_with_a_mount_take_two_identical_pages(squares, tmp_path):
         write_report(plan, fixture, INFO, svg=tmp_path / f"{run}.svg", pdf=tmp_path / f"{run}.pdf")
     assert _pages(tmp_path / "a.pdf") <= 2
     assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
+
+
+def test_twenty_triangles_at_forty_pins_take_two_pages_and_list_every_pin(tmp_path):
+    """Issue 15: sets of up to 20 parts report on two pages. 20 triangles at the 1 mm play
+    limit is the built-in set with the most pins (40, 7 of them in notches: 47 finger
+    rows); with the mount its settings table has the hardware lines too. Every pin's row
+    is on page 2, and no table was dropped to get there."""
+    from cli import build_parser, fixture_options, plan_options, print_settings
+    from fixtures import build_fixture
+    from sgmo.planner import plan_object_set
+    from sgmo.sets import builtin_set
+
+    args = build_parser().parse_args(["20-triangles", "--mount", "iso9409-50"])
+    plan = plan_object_set(builtin_set("20-triangles"), options=plan_options(args))
+    assert len(plan.fingers) >= 40
+    fixture = build_fixture(plan, options=fixture_options(args))
+    info = RunInfo(print_settings(args), {"plan": 4.5, "fixture (solids)": 0.6})
+    write_report(plan, fixture, info, svg=tmp_path / "r.svg", pdf=tmp_path / "r.pdf")
+    assert _pages(tmp_path / "r.pdf") == 2
+    if shutil.which("pdftotext") is None:
+        return
+    text = subprocess.run(["pdftotext", "-f", "2", "-l", "2", "-layout", str(tmp_path / "r.pdf"),
+                           "-"], capture_output=True, text=True, timeout=60, check=True).stdout
+    for title in ("Fingers", "Parts", "Proof", "Search and run", "Print settings"):
+        assert title in text, title
+    rows = {int(m) for m in re.findall(r"^\s*(\d+)\s+triangle-\d+\s+\d+\s", text, re.M)}
+    assert set(range(len(plan.fingers))) <= rows
 
 
 def test_a_set_left_free_is_reported(default_plan, tmp_path):
