@@ -152,8 +152,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the arrangement search (default: 0)")
     p.add_argument("--jobs", type=_count, default=None, metavar="N",
-                   help=f"processes for the search's {LANES} lanes; any number gives the "
-                        "same plan (default: every core this process may use)")
+                   help=f"processes for the search's {LANES} lanes and the tightening's "
+                        "runs; any number gives the same plan (default: every core this "
+                        "process may use)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p
 

@@ -91,7 +91,8 @@ class FingerSolution:
 def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                     at_most: int | None = None, clearance: float | None = None,
                     corner: float = 0.0, max_play: float = math.inf,
-                    clock: SafetyClock | None = None, quick: bool = False) -> FingerSolution:
+                    clock: SafetyClock | None = None, quick: bool = False,
+                    jobs: int = 1) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
     With ``clearance``, every answer has its sliding fingers centred in their allowed
@@ -127,6 +128,9 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
         Where no choice can meet ``max_play`` (:func:`sgmo.tighten.out_of_reach`), return
         the held answer as it is (``within=False``), not tightened as far as it goes: what
         a search needs that scores many arrangements and tightens only the one it keeps.
+    jobs : int
+        Processes the tightening may use (:func:`sgmo.tighten.tighten`); any number gives
+        the same answer.
 
     Raises
     ------
@@ -145,7 +149,7 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                               max_play=max_play):
         return _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)
     return tightest(problem, found, clearance=clearance, corner=corner, max_play=max_play,
-                    at_most=at_most)
+                    at_most=at_most, jobs=jobs)
 
 
 def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int | None,
@@ -173,12 +177,14 @@ def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int
 
 
 def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
-             corner: float, max_play: float, at_most: int | None = None) -> FingerSolution:
+             corner: float, max_play: float, at_most: int | None = None,
+             jobs: int = 1) -> FingerSolution:
     """``held`` (immobilising, every contact in place) tightened to the finite
     ``max_play`` (mm; :func:`sgmo.tighten.tighten`, then on small sets the exact play
     MILP, :func:`_fewer_within`), with at most ``at_most`` pins; where that falls short,
     the tightest choice that still keeps every contact in place, marked as not within the
-    limit (``held`` itself where the added pins do not help).
+    limit (``held`` itself where the added pins do not help). ``jobs``: processes the
+    tightening may use, with the same answer for any number.
 
     Raises
     ------
@@ -187,7 +193,8 @@ def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
     """
     picks, excess, added = tighten(problem, held.picks, clearance=clearance, corner=corner,
                                    max_play=max_play,
-                                   most=_TIGHTEN_PINS * problem.n_bodies + _TIGHTEN_EXTRA)
+                                   most=_TIGHTEN_PINS * problem.n_bodies + _TIGHTEN_EXTRA,
+                                   jobs=jobs)
     fits = at_most is None or len(picks) <= at_most
     if excess > 0:
         found = FingerSolution(picks, held.proven and not added, held.lower_bound, excess,

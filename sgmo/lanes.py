@@ -20,6 +20,7 @@ from typing import TypeVar
 
 from threadpoolctl import threadpool_limits
 
+from .lp import add_iterations, iterations
 from .search import LANE_STARTS
 
 __all__ = ["LANES", "POOL_VERTICES", "default_jobs", "merge", "run_lanes"]
@@ -57,7 +58,8 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
     process), each taking the next task as it finishes one, so lanes of unequal length
     still share the cores. Otherwise all run here, in order. ``done(result)`` is called
     for each result in that order as it is in (for progress only). An exception in a lane
-    is raised here, once the pool is shut down.
+    is raised here, once the pool is shut down. The workers' simplex iterations are
+    added to this process's (:func:`sgmo.lp.iterations`), as if they had run here.
     """
     tell = done or (lambda result: None)
     out: list[R] = []
@@ -71,16 +73,21 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
                              mp_context=multiprocessing.get_context("fork")) as pool:
         futures: list[Future] = [pool.submit(_one_thread, job, task) for task in tasks]
         for future in futures:
-            out.append(future.result())
+            result, work = future.result()
+            add_iterations(work)
+            out.append(result)
             tell(out[-1])
     return out
 
 
-def _one_thread(job: Callable[[T], R], task: T) -> R:
+def _one_thread(job: Callable[[T], R], task: T) -> tuple[R, int]:
+    """``job(task)`` and the simplex iterations it took."""
     # fork copies the parent's BLAS thread setting, but a pool worker may outlive the
     # parent's `with`: say it again here
+    before = iterations()
     with threadpool_limits(limits=1, user_api="blas"):
-        return job(task)
+        result = job(task)
+    return result, iterations() - before
 
 
 def merge(results: Sequence[tuple[int, tuple, R]]) -> tuple[int, R]:

@@ -23,7 +23,7 @@ from scipy.sparse import csr_matrix
 from .errors import SolverError
 
 __all__ = ["INFEASIBLE", "LIMIT", "OPTIMAL", "TIME_LIMIT", "UNBOUNDED", "LPResult",
-           "LinearProgram", "iterations"]
+           "LinearProgram", "add_iterations", "iterations"]
 
 OPTIMAL, INFEASIBLE, UNBOUNDED = "optimal", "infeasible", "unbounded"
 #: A MILP stopped at its work limit (nodes): deterministic, the same on any machine.
@@ -66,6 +66,14 @@ def iterations() -> int:
     planner's measure of work, the same on every machine and under any load (HiGHS is
     deterministic on one thread), unlike seconds."""
     return _iterations
+
+
+def add_iterations(count: int) -> None:
+    """Count ``count`` simplex iterations that a forked worker did for this process
+    (:func:`sgmo.lanes.run_lanes`), so that :func:`iterations` is the same whether work
+    ran here or there."""
+    global _iterations
+    _iterations += count
 
 
 @contextlib.contextmanager

@@ -182,9 +182,11 @@ def _turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
              *, label: str = "", at_most: int | None = None,
-             clock: SafetyClock | None = None, holes: Holes | None = None) -> Evaluation:
+             clock: SafetyClock | None = None, holes: Holes | None = None,
+             jobs: int = 1) -> Evaluation:
     """Contacts, candidates and the fewest fingers for one arrangement (``holes``: the
-    parts' holes in their own frames, clockwise, moved with them).
+    parts' holes in their own frames, clockwise, moved with them; ``jobs``: processes
+    the tightening may use, :func:`sgmo.tighten.tighten`, the same answer for any).
 
     ``at_most``: look only for plans of at most this many fingers (the search asks for
     fewer than its best so far); with none, the evaluation has no solution. The counting
@@ -199,7 +201,8 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
             solution = minimum_fingers(problem, nodes=options.nodes, seed=options.seed,
                                        at_most=at_most, clearance=options.clearance,
                                        corner=options.corner_allowance,
-                                       max_play=options.max_play, clock=clock, quick=True)
+                                       max_play=options.max_play, clock=clock, quick=True,
+                                       jobs=jobs)
         except (InfeasibleError, SearchLimitError, SolverError):
             solution = None
     quality = 0.0
@@ -239,7 +242,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     start = time.monotonic()
     vertices = sum(len(p) for p in parts)
     first = _Lane(parts, holes, tol, options, clock, lane=0)
-    first.run(progress=progress, until_scored=True)
+    first.run(progress=progress, until_scored=True, jobs=jobs)
     shared = first.result()
     lanes = [first]
     if not first.stopped() and _LANE_ROOM * shared.spent <= options.budget:
@@ -248,7 +251,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     totals = _Totals(progress, options.budget * len(lanes), shared)
     if len(lanes) == 1:
         # lane 0 alone: shown as it goes
-        results = [first.run(progress=totals.live)]
+        results = [first.run(progress=totals.live, jobs=jobs)]
         totals.add(results[0])
     else:
         results = run_lanes(_run_lane, lanes, done=totals.add,
@@ -257,7 +260,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     evaluated = totals.evaluated
     for size in _fallback_sizes(best, len(parts), options):
         try:
-            spread = _grouped(parts, holes, tol, options, clock, size)
+            spread = _grouped(parts, holes, tol, options, clock, size, jobs=jobs)
         except InfeasibleError:
             continue
         evaluated += 1
@@ -314,11 +317,12 @@ class _Lane:
                                           or self.clock.expired())
 
     def run(self, *, progress: Callable[[int, float, int, int], None] | None = None,
-            until_scored: bool = False) -> _LaneResult:
+            until_scored: bool = False, jobs: int = 1) -> _LaneResult:
         """Go on to the end of the budget (or of the stream, :data:`_MAX_CANDIDATES`), or
         until one candidate is scored; a later candidate replaces the best only with a
         better key, so equal counts keep the earlier one. A candidate whose parts cannot
-        all be laid (round-off left no place) costs its work and is passed over."""
+        all be laid (round-off left no place) costs its work and is passed over.
+        ``jobs``: processes each evaluation's tightening may use (1 in a lane's worker)."""
         parts, options = self.parts, self.options
         work = VERTEX_WORK * sum(len(p) for p in parts)
         while self.generated < _MAX_CANDIDATES:
@@ -342,7 +346,7 @@ class _Lane:
                 else int(best.fingers) - 1
             before = iterations()
             ev = evaluate(parts, poses, self.tol, options, label=recipe.label, at_most=cap,
-                          clock=self.clock, holes=self.holes)
+                          clock=self.clock, holes=self.holes, jobs=jobs)
             self.evaluated, self.spent = self.evaluated + 1, self.spent + iterations() - before
             if best is None or ev.key() < best.key():
                 if best is not None:
@@ -397,7 +401,8 @@ class _Totals:
 
 
 def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
-             options: PlanOptions, clock: SafetyClock, size: int) -> Evaluation:
+             options: PlanOptions, clock: SafetyClock, size: int, *, jobs: int = 1
+             ) -> Evaluation:
     """The parts in groups of ``size`` consecutive ones, each group laid by the paper's
     greedy (Algorithms 1-2) and held by its own fewest pins, the groups in rows, none
     touching another (:func:`sgmo.arrangement.apart`); ``size`` 1 holds every part on its
@@ -442,7 +447,8 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
             sol = minimum_fingers(alone, nodes=options.nodes, seed=options.seed,
                                   clearance=options.clearance,
                                   corner=options.corner_allowance,
-                                  max_play=options.max_play, clock=clock, quick=True)
+                                  max_play=options.max_play, clock=clock, quick=True,
+                                  jobs=jobs)
         except (InfeasibleError, SearchLimitError, SolverError):
             return Evaluation(label, poses, polygons, contacts, problem, None,
                               footprint(polygons), 0.0)
@@ -559,7 +565,8 @@ def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None
         when it is called changes the plan. Lane 0 is shown as it goes, the other lanes
         (:mod:`sgmo.lanes`) as they finish.
     jobs : int
-        Processes the search's lanes may run in (Linux: forked; elsewhere one). Not an
+        Processes the search's lanes, and the tightening's runs from their starts
+        (:func:`sgmo.tighten.tighten`), may run in (Linux: forked; elsewhere one). Not an
         option of the plan: any number gives the same plan (:mod:`sgmo.lanes`).
 
     Returns
@@ -590,7 +597,7 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
     holes = [p.holes for p in object_set.parts]
     tol = Tolerances.for_polygons([p.vertices for p in parts], fit=options.fit)
     best, stats = _search(parts, holes, tol, options, clock, progress, jobs)
-    solution = _as_tight(best.problem, _proved(best, options, clock), options)
+    solution = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
     unheld = {} if solution is not None else _unheld(object_set, parts, holes, tol, options,
                                                      clock)
     return assemble(object_set, parts, best, solution, options, tol, stats, unheld,
@@ -607,7 +614,7 @@ def _fitted(part, fit: float) -> Polygon:
                                   object_id=part.id) from None
 
 
-def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock
+def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock, jobs: int
             ) -> FingerSolution | None:
     """The best arrangement's fingers, proven minimal if :attr:`PlanOptions.proof_nodes`
     allows; a longer solve never replaces them with more fingers."""
@@ -618,7 +625,7 @@ def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock
         again = minimum_fingers(best.problem, nodes=options.proof_nodes, seed=options.seed,
                                 clearance=options.clearance,
                                 corner=options.corner_allowance, max_play=options.max_play,
-                                clock=clock, quick=True)
+                                clock=clock, quick=True, jobs=jobs)
     except (InfeasibleError, SearchLimitError, SolverError):
         return found
     if again.rank() <= found.rank():
@@ -627,8 +634,8 @@ def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock
                           found.excess, reinforced=found.reinforced, within=found.within)
 
 
-def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: PlanOptions
-              ) -> FingerSolution | None:
+def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: PlanOptions,
+              jobs: int) -> FingerSolution | None:
     """``found`` tightened as far as it goes where it is looser than the play limit: the
     search scores such arrangements untightened where no choice meets the limit
     (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it.
@@ -640,7 +647,7 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
     try:
         if not out_of_reach(problem, found.picks, **limits):
             return found
-        tight = tightest(problem, found, **limits)
+        tight = tightest(problem, found, **limits, jobs=jobs)
     except SolverError:
         return found
     return tight if tight.rank() <= found.rank() else found

@@ -18,11 +18,13 @@ bound). Every answer is checked by the exact LPs on its final rows; the limits a
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 from scipy.sparse import coo_matrix, vstack
 
 from .immobility import holds
+from .lanes import run_lanes
 from .lp import LinearProgram
 from .problem import FingerProblem
 from .quality import farthest, margins_until
@@ -108,7 +110,7 @@ def out_of_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corn
 
 
 def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
-            max_play: float, most: int) -> tuple[Picks, float, int]:
+            max_play: float, most: int, jobs: int = 1) -> tuple[Picks, float, int]:
     """Add pins to the immobilising ``picks`` until every margin of
     :meth:`FingerProblem.excess` is above 0 (every contact keeps more than ``corner`` mm
     from its edge's end and no point moves more than ``max_play`` mm within the play of
@@ -133,6 +135,9 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     (:func:`_deletion`); on up to :data:`_RELOCATE_PARTS` parts pins are moved along their
     stretches and deleted again. The set stays immobilised throughout, with a margin of
     :data:`sgmo.tolerance.HOLD_MARGIN` (:func:`sgmo.immobility.holds`).
+
+    The runs from the starts are independent (:func:`_runs`): with ``jobs`` > 1 they go
+    to that many forked processes, and any ``jobs`` gives the same answer.
 
     Raises
     ------
@@ -160,14 +165,23 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
         moved, _ = _relocation(gauge, picks, margin, options)
         if moved not in starts:
             starts.append(moved)
-    tried = [_tightened(gauge, start, options, budget=budget, later=True) for start in starts]
+    tried = _runs(gauge, starts, options, budget=budget, later=True, jobs=jobs)
     if all(margin <= 0 for _, margin in tried):
         # ties the other way: where the later, shallower cuts lead nowhere (3 squares'
         # greedy), the deepest may
-        tried += [_tightened(gauge, start, options, budget=budget, later=False)
-                  for start in starts]
+        tried += _runs(gauge, starts, options, budget=budget, later=False, jobs=jobs)
     best, margin = min(tried, key=lambda t: (t[1] <= 0, len(t[0]), -t[1]))
     return best, margin, max(0, len(best) - len(picks))
+
+
+def _runs(gauge: _Gauge, starts: list[Picks], options: list[tuple[int, float]], *,
+          budget: int, later: bool, jobs: int) -> list[tuple[Picks, float]]:
+    """:func:`_tightened` from each start, in start order; in ``jobs`` forked processes
+    where ``jobs`` > 1 (:func:`sgmo.lanes.run_lanes`). Each run first evaluates its start
+    in full, which sets every bit of the gauge's state (what it watches, the last margins):
+    no run depends on another, so the answers are the same for any ``jobs``."""
+    job = partial(_tightened, gauge, options=options, budget=budget, later=later)
+    return run_lanes(job, starts, jobs=jobs if len(starts) > 1 else 1)
 
 
 def _tightened(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]], *,

@@ -134,3 +134,27 @@ def test_the_search_stats_add_up_over_lanes():
     s = plan.search
     assert s.lanes == LANES and s.spent > s.budget and not s.time_capped
     assert s.candidates >= s.evaluated and math.isfinite(s.used_s)
+
+
+def test_tightening_runs_in_a_pool_with_the_same_plan_and_work(monkeypatch):
+    """At the default play limit the tightening's runs from its starts go to the pool
+    (sgmo.tighten._runs): the same plan, and the same counted work (the workers'
+    simplex iterations are added to the planner's), as with one job."""
+    import sgmo.tighten as tighten
+
+    pooled = []
+
+    def spy(job, tasks, *, jobs, done=None):
+        pooled.append((len(tasks), jobs))
+        return run_lanes(job, tasks, jobs=jobs, done=done)
+
+    monkeypatch.setattr(tighten, "run_lanes", spy)
+    s = builtin_set("2-squares")  # two starts: the held pins, and moved to play positions
+    one = plan_object_set(s, jobs=1)
+    assert pooled and all(j == 1 for _, j in pooled)
+    pooled.clear()
+    two = plan_object_set(s, jobs=2)
+    assert any(n > 1 and j == 2 for n, j in pooled)  # some runs really went to the pool
+    assert one.held and one.tight
+    assert without_timings(one.to_dict()) == without_timings(two.to_dict())
+    assert one.search.spent == two.search.spent
