@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -204,14 +205,20 @@ class FingerProblem:
 
     def point_queries(self) -> np.ndarray:
         """``(N * D * 2, 3N)`` rows whose product with a twist is the motion of each
-        body's extreme hull points along each play direction (:attr:`extremes`)."""
+        body's extreme hull points along each play direction (:attr:`extremes`);
+        read-only, made once (every trial of the tightening asks for them)."""
+        return self._point_queries
+
+    @cached_property
+    def _point_queries(self) -> np.ndarray:
         n, d = self.extremes.shape[:2]
         if not d:
-            return np.zeros((0, self.internal.shape[1]))
+            return _frozen(np.zeros((0, self.internal.shape[1])))
         units = np.column_stack([np.cos(PLAY_DIRECTIONS), np.sin(PLAY_DIRECTIONS)])
-        return finger_rows(np.repeat(np.arange(n), 2 * d), self.extremes.reshape(-1, 2),
-                           np.tile(np.repeat(units, 2, axis=0), (n, 1)), self.centroids,
-                           self.length)
+        return _frozen(finger_rows(np.repeat(np.arange(n), 2 * d),
+                                   self.extremes.reshape(-1, 2),
+                                   np.tile(np.repeat(units, 2, axis=0), (n, 1)),
+                                   self.centroids, self.length))
 
     def point_play(self, picks: tuple[tuple[int, float], ...], *, clearance: float
                    ) -> np.ndarray:
@@ -244,19 +251,27 @@ class FingerProblem:
             directions.append(-toward)
             rooms.append(gap)
             owners.append(i)
-        # parts: a's point relative to b's, along b's edge, forward and back
+        part_rooms, part_queries = self._part_slips
+        return (np.concatenate([np.array(rooms, dtype=float), part_rooms]),
+                np.concatenate([np.array(owners, dtype=int),
+                                np.full(len(part_rooms), -1)]),
+                np.vstack([self._velocities(bodies, points, directions), part_queries]))
+
+    @cached_property
+    def _part_slips(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rooms and queries of the parts' own contacts in :meth:`slip_queries`, the
+        same for every choice of pins: a's point relative to b's, along b's edge,
+        forward and back."""
         sliding = [c for c in self.contacts if np.isfinite(c.room).all()]
-        for c in sliding:
-            rooms += list(c.room)
-            owners += [-1, -1]
-        queries = [self._velocities(bodies, points, directions)]
-        if sliding:
-            mid = [c.points.mean(axis=0) for c in sliding]
-            along = [c.tangent for c in sliding]
-            forward = (self._velocities([c.a for c in sliding], mid, along)
-                       - self._velocities([c.b for c in sliding], mid, along))
-            queries.append(np.stack([forward, -forward], axis=1).reshape(-1, forward.shape[1]))
-        return np.array(rooms, dtype=float), np.array(owners, dtype=int), np.vstack(queries)
+        if not sliding:
+            return _frozen(np.zeros(0)), _frozen(np.zeros((0, self.internal.shape[1])))
+        rooms = np.array([r for c in sliding for r in c.room], dtype=float)
+        mid = [c.points.mean(axis=0) for c in sliding]
+        along = [c.tangent for c in sliding]
+        forward = (self._velocities([c.a for c in sliding], mid, along)
+                   - self._velocities([c.b for c in sliding], mid, along))
+        return _frozen(rooms), _frozen(np.stack([forward, -forward], axis=1)
+                                       .reshape(-1, forward.shape[1]))
 
     def _velocities(self, bodies: list[int], points: list, directions: list) -> np.ndarray:
         """Rows whose product with a twist is the velocity of each body's material point
@@ -279,6 +294,12 @@ class FingerProblem:
     def finger_floor(self, rows: int) -> int:
         """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
         return max(-(-rows // 2), rows - len(self.notches))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` made read-only: a cached array that no caller may change."""
+    a.setflags(write=False)
+    return a
 
 
 def kept(rooms: np.ndarray, slide: np.ndarray) -> np.ndarray:
