@@ -134,7 +134,6 @@ class LinearProgram:
         self._h.setOptionValue("threads", 1)
         self._simplex = _PRIMAL if primal else _DUAL
         self._h.setOptionValue("simplex_strategy", self._simplex)
-        a = csr_matrix(a)
         self.n = a.shape[1]
         self._h.addVars(self.n, _clip(col_lo), _clip(col_hi))
         self._cols = np.arange(self.n, dtype=np.int32)
@@ -145,12 +144,11 @@ class LinearProgram:
         self.add_rows(a, row_lo, row_hi)
 
     def add_rows(self, a, row_lo, row_hi) -> None:
-        """Append constraints ``row_lo <= a x <= row_hi``."""
-        a = csr_matrix(a)
-        if a.shape[0]:
-            self._h.addRows(a.shape[0], _clip(row_lo), _clip(row_hi), a.nnz,
-                            a.indptr[:-1].astype(np.int32), a.indices.astype(np.int32),
-                            a.data.astype(float))
+        """Append constraints ``row_lo <= a x <= row_hi`` (``a`` dense or sparse)."""
+        starts, index, value = _rows(a)
+        if len(starts):
+            self._h.addRows(len(starts), _clip(row_lo), _clip(row_hi), len(value), starts,
+                            index, value)
 
     def set_rows(self, first: int, row_lo, row_hi) -> None:
         """New bounds for rows ``first .. first + len(row_lo) - 1``."""
@@ -228,6 +226,18 @@ class LinearProgram:
         info = self._h.getInfo()
         _iterations += max(int(info.simplex_iteration_count), 0) + max(
             int(info.ipm_iteration_count), 0)
+
+
+def _rows(a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row starts, column indices and values of ``a``'s nonzeros, row by row (what
+    ``csr_matrix`` gives, without building one for a dense array: the play LPs are built
+    anew for every trial of the tightening)."""
+    if isinstance(a, np.ndarray):
+        rows, cols = np.nonzero(a)
+        starts = np.searchsorted(rows, np.arange(a.shape[0])).astype(np.int32)
+        return starts, cols.astype(np.int32), a[rows, cols].astype(float)
+    a = csr_matrix(a)
+    return a.indptr[:-1].astype(np.int32), a.indices.astype(np.int32), a.data.astype(float)
 
 
 def _option(h: highspy.Highs, name: str) -> object:
