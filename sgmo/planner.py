@@ -653,6 +653,16 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
     return tight if tight.rank() <= found.rank() else found
 
 
+def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
+    """Whether some choice of pins immobilises the problem's set when slipping off a
+    corner within the play is not asked about (the reason :func:`_unheld` gives)."""
+    try:
+        minimum_fingers(problem, nodes=options.nodes, seed=options.seed)
+    except (InfeasibleError, SearchLimitError, SolverError):
+        return False
+    return True
+
+
 def _unheld(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,
             options: PlanOptions, clock: SafetyClock) -> dict[str, str]:
     """Why each part that no choice of pins holds on its own cannot be held."""
@@ -665,7 +675,11 @@ def _unheld(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tole
         if stretches == 0:
             out[part.id] = (f"no edge is long enough for a {2 * options.finger_radius:g} mm "
                             f"pin ({options.end_margin:g} mm from each corner)")
+        elif _holds_to_first_order(alone.problem, options):
+            out[part.id] = (f"pins on its {stretches} free stretches hold it only with some "
+                            f"contact closer than {options.corner_allowance:g} mm to its "
+                            "corner within the play: its edges are too short for the pins")
         else:
-            out[part.id] = (f"no choice of pins on its {stretches} free stretches holds it "
-                            "(a round part turns freely)")
+            out[part.id] = (f"no choice of pins on its {stretches} free stretches stops "
+                            "every motion: too few edges long enough for a pin")
     return out

@@ -431,8 +431,8 @@ def fewest_within(problem: FingerProblem, picks: Picks, *, clearance: float, cor
     """
     gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play)
     options = play_positions(problem, keep=max_play + corner)
-    if len(options) > _MILP_OPTIONS:
-        return None
+    if not options or len(options) > _MILP_OPTIONS:
+        return None  # no pin fits where it cannot slip, or too many for the MILP
     rows = [problem.rows((option,)) for option in options]
     gauge(picks, full=True)
     # with no pins, the limits shared by every choice, in the order the gauge keeps them

@@ -86,3 +86,35 @@ def test_cli_within_the_limit_exits_0(tmp_path):
     plan = json.loads((out / "plan.json").read_text())
     assert plan["play"]["within_limit"] and plan["play"]["max_point_mm"] <= 1.0
     assert all(o["point_mm"] <= 1.0 for o in plan["play"]["per_object"].values())
+
+
+def test_a_disc_read_from_rounded_coordinates_is_held_by_three_pins():
+    """A 48-gon disc rounded to 0.01 mm (met in a random set) is held up to its turn by
+    three pins on points of its curve; no pin on it has a place on a straight stretch, and
+    the play MILP, which chooses among those, once crashed on none."""
+    from sgmo.objectset import ObjectSet
+
+    a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+    disc = np.round(np.column_stack([-130.6 + 20.3 * np.cos(a), 52.6 + 20.3 * np.sin(a)]), 2)
+    plan = plan_object_set(ObjectSet.from_vertices("washer", {"disc": disc}))
+    assert plan.held and plan.tight and len(plan.fingers) == 3
+
+
+def test_a_sliver_no_pin_keeps_in_place_is_named_and_exits_3(tmp_path, capsys):
+    """A 1.6 mm thin triangle alone (met in a random set, where other parts then held it
+    from the side): pins on its edges hold it to first order, but within the play some
+    contact slides onto a corner. The plan says which part and why, and the CLI exits 3
+    with every file written."""
+    from cli import EXIT_NOT_IMMOBILIZED
+    from sgmo.objectset import ObjectSet
+
+    sliver = {"sliver": [[-202.934, -79.524], [-204.624, -77.949], [-219.459, -78.732]]}
+    plan = plan_object_set(ObjectSet.from_vertices("sliver", sliver))
+    assert not plan.held and list(plan.unheld) == ["sliver"]
+    assert "too short for the pins" in plan.unheld["sliver"]
+    path = tmp_path / "sliver.json"
+    path.write_text(json.dumps({"units": "mm", "objects": [
+        {"id": k, "vertices": np.asarray(v).tolist()} for k, v in sliver.items()]}))
+    assert main([str(path), "--out", str(tmp_path / "out")]) == EXIT_NOT_IMMOBILIZED
+    assert "sliver: pins on its" in capsys.readouterr().out
+    assert (tmp_path / "out" / "plate.stl").exists()
