@@ -3,6 +3,7 @@ at the planner and the CLI, exit codes 2 and 4."""
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -97,6 +98,22 @@ def test_a_disc_read_from_rounded_coordinates_is_held_by_three_pins():
     a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
     disc = np.round(np.column_stack([-130.6 + 20.3 * np.cos(a), 52.6 + 20.3 * np.sin(a)]), 2)
     plan = plan_object_set(ObjectSet.from_vertices("washer", {"disc": disc}))
+    assert plan.held and plan.tight and len(plan.fingers) == 3
+
+
+def test_a_disc_rounded_coarser_than_the_fit_is_named_with_the_fit_that_holds_it():
+    """A disc rounded to 0.1 mm (23 mm radius): its radius varies by about 0.1 mm, so at
+    the 0.01 mm fit it is a 48-gon whose 3 mm edges cannot stop it turning. The plan says
+    so and names the fit tolerance at which it is a circle, and at that fit it is held."""
+    from sgmo.objectset import ObjectSet
+
+    a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+    disc = np.round(np.column_stack([421.5 + 23.4 * np.cos(a), -278.6 + 23.4 * np.sin(a)]), 1)
+    parts = ObjectSet.from_vertices("disc", {"disc": disc})
+    plan = plan_object_set(parts)
+    found = re.search(r"at a fit tolerance of ([0-9.]+) mm it is held", plan.unheld["disc"])
+    assert not plan.held and found and 0.01 < float(found.group(1)) <= 0.1
+    plan = plan_object_set(parts, options=PlanOptions(fit=float(found.group(1))))
     assert plan.held and plan.tight and len(plan.fingers) == 3
 
 
