@@ -417,16 +417,7 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     """
     groups = [list(range(i, min(i + size, len(parts)))) for i in range(0, len(parts), size)]
     local = [[Pose()] if len(g) == 1 else arrange([parts[i] for i in g], tol) for g in groups]
-    placed = [[parts[i].moved(q) for i, q in zip(g, qs, strict=True)]
-              for g, qs in zip(groups, local, strict=True)]
-    hulls = [Polygon(np.asarray(shapely.MultiPoint(np.vstack([p.vertices for p in ps]))
-                                .convex_hull.exterior.coords)[:-1]) for ps in placed]
-    gap = 4.0 * options.reach + 2.0 * options.end_margin
-    shifts = apart(hulls, gap, width=None if options.extent is None else options.extent[0])
-    poses = [Pose(0.0, 0.0)] * len(parts)
-    for g, qs, shift in zip(groups, local, shifts, strict=True):
-        for i, q in zip(g, qs, strict=True):
-            poses[i] = Pose(q.x + shift.x, q.y + shift.y, q.theta)
+    poses = _laid_apart(parts, groups, local, options)
     polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
     placed_holes = _moved(holes, poses)
     contacts, problem = finger_problem(polygons, tol, options, holes=placed_holes)
@@ -471,6 +462,56 @@ def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     quality = float(body_qualities(problem.matrix(picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, joined,
                       footprint(polygons), quality)
+
+
+def _laid_apart(parts: list[Polygon], groups: list[list[int]], local: list[list[Pose]],
+                options: PlanOptions) -> list[Pose]:
+    """Poses of every part with each group (part indices, laid at its ``local`` poses)
+    moved into rows, none touching another (:func:`sgmo.arrangement.apart`, the hulls
+    two pins and two end margins apart: no pin of one group reaches another)."""
+    placed = [[parts[i].moved(q) for i, q in zip(g, qs, strict=True)]
+              for g, qs in zip(groups, local, strict=True)]
+    hulls = [Polygon(np.asarray(shapely.MultiPoint(np.vstack([p.vertices for p in ps]))
+                                .convex_hull.exterior.coords)[:-1]) for ps in placed]
+    gap = 4.0 * options.reach + 2.0 * options.end_margin
+    shifts = apart(hulls, gap, width=None if options.extent is None else options.extent[0])
+    poses = [Pose(0.0, 0.0)] * len(parts)
+    for g, qs, shift in zip(groups, local, shifts, strict=True):
+        for i, q in zip(g, qs, strict=True):
+            poses[i] = Pose(q.x + shift.x, q.y + shift.y, q.theta)
+    return poses
+
+
+def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOptions,
+                clock: SafetyClock, unheld: list[int], jobs: int
+                ) -> tuple[Evaluation, SearchStats] | None:
+    """Where some parts no pin can hold (``unheld``, indices), the others planned on their
+    own (the search, the proof and the tightening, as for a set) and those laid apart
+    beside them, with no pins: a gripper that holds all it can, instead of none. Returns
+    that arrangement and the others' search statistics; ``None`` where the others are not
+    held either (or none are left, or a pick of theirs does not carry over,
+    :func:`_lift`)."""
+    keep = [k for k in range(len(parts)) if k not in set(unheld)]
+    if not keep or not unheld:
+        return None
+    some = [parts[k] for k in keep]
+    best, stats = _search(some, [holes[k] for k in keep], tol, options, clock, None, jobs)
+    found = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
+    if found is None:
+        return None
+    groups = [keep, *([k] for k in unheld)]
+    poses = _laid_apart(parts, groups, [best.poses, *([Pose()] for _ in unheld)], options)
+    polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
+    contacts, problem = finger_problem(polygons, tol, options, holes=_moved(holes, poses))
+    picks = _lift(best.problem, found.picks, problem, keep)
+    if picks is None:
+        return None
+    label = f"{best.label}; {len(unheld)} part{'s' if len(unheld) > 1 else ''} no pin holds " \
+            "laid apart"
+    quality = float(body_qualities(problem.matrix(tuple(picks)))[keep].min())
+    laid = Evaluation(label, poses, polygons, contacts, problem,
+                      replace(found, picks=tuple(picks)), footprint(polygons), quality)
+    return laid, stats
 
 
 def _lift(alone: FingerProblem, picks: tuple[tuple[int, float], ...], whole: FingerProblem,
@@ -600,6 +641,18 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
     solution = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
     unheld = {} if solution is not None else _unheld(object_set, parts, holes, tol, options,
                                                      clock)
+    ids = [p.id for p in object_set.parts]
+    rest = None if solution is not None else _held_apart(
+        parts, holes, tol, options, clock, [ids.index(pid) for pid in unheld], jobs)
+    if rest is not None:
+        best, again = rest
+        solution = best.solution
+        stats = replace(stats, candidates=stats.candidates + again.candidates,
+                        evaluated=stats.evaluated + again.evaluated,
+                        spent=stats.spent + again.spent, used_s=stats.used_s + again.used_s,
+                        exhausted=stats.exhausted and again.exhausted, best=best.label,
+                        time_capped=stats.time_capped or again.time_capped,
+                        lane=again.lane)
     return assemble(object_set, parts, best, solution, options, tol, stats, unheld,
                     time.monotonic() - clock.start)
 

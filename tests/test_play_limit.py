@@ -117,6 +117,26 @@ def test_a_disc_rounded_coarser_than_the_fit_is_named_with_the_fit_that_holds_it
     assert plan.held and plan.tight and len(plan.fingers) == 3
 
 
+def test_the_parts_pins_can_hold_are_held_beside_one_no_pin_holds():
+    """The coarse disc with two squares: the squares are planned on their own and held
+    within the limit, the disc is laid apart with no pin, and the whole-set LP's free
+    motion moves the disc alone."""
+    from sgmo.objectset import ObjectSet
+
+    a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+    disc = np.round(np.column_stack([421.5 + 23.4 * np.cos(a), -278.6 + 23.4 * np.sin(a)]), 1)
+    parts = {"a": square(30.0).vertices, "disc": disc, "b": square(30.0, 40.0).vertices}
+    plan = plan_object_set(ObjectSet.from_vertices("disc and squares", parts))
+    assert not plan.held and list(plan.unheld) == ["disc"]
+    assert "laid apart" in plan.search.best
+    moving = {pid for pid, t in plan.free_motion.items() if np.abs(t).max() > 1e-9}
+    assert moving == {"disc"}
+    assert {c.object for f in plan.fingers for c in f.contacts} == {"a", "b"}
+    # the squares alone: the same count of pins, held and within the limit
+    alone = plan_object_set(ObjectSet.from_vertices("squares", {k: parts[k] for k in "ab"}))
+    assert alone.held and alone.tight and len(plan.fingers) == len(alone.fingers)
+
+
 def test_a_sliver_no_pin_keeps_in_place_is_named_and_exits_3(tmp_path, capsys):
     """A 1.6 mm thin triangle alone (met in a random set, where other parts then held it
     from the side): pins on its edges hold it to first order, but within the play some
