@@ -10,11 +10,12 @@ import time
 from pathlib import Path
 
 from sgmo.arrangement import arrange
+from sgmo.evaluation import finger_problem
 from sgmo.fingers import minimum_fingers
 from sgmo.immobility import check_immobility
 from sgmo.objectset import parse_object_set
 from sgmo.placing import allowed_interval
-from sgmo.planner import PlanOptions, finger_problem, plan_object_set
+from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.quality import play
 from sgmo.sets import builtin_set
 

@@ -92,7 +92,7 @@ def _one_thread(job: Callable[[T], R], task: T) -> tuple[R, int]:
 
 def merge(results: Sequence[tuple[int, tuple, R]]) -> tuple[int, R]:
     """The winner of ``(lane, key, value)`` triples, in any order: the least ``key`` (the
-    planner's :meth:`sgmo.planner.Evaluation.key`: within the play limit, pins, quality,
+    planner's :meth:`sgmo.evaluation.Evaluation.key`: within the play limit, pins, quality,
     footprint), then the lowest lane, a total order. Returns ``(lane, value)``.
 
     Raises

@@ -3,6 +3,12 @@
 ``plan_object_set`` is the package's entry point: input set in, :class:`Plan` out. Every
 limit that decides the plan is counted work (:mod:`sgmo.effort`), so the same input and
 options give the same plan on any machine and under any load.
+
+Here: the search's lanes (:mod:`sgmo.search`, :mod:`sgmo.lanes`), its fallbacks of groups
+laid apart (:mod:`sgmo.groups`), the proof and the tightening of the best arrangement, and
+where some part no pin holds, the others held without it (:mod:`sgmo.unheld` says why).
+Each arrangement is scored by :func:`sgmo.evaluation.evaluate`; the options are
+:class:`sgmo.options.PlanOptions`.
 """
 
 from __future__ import annotations
@@ -12,220 +18,30 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-import networkx as nx
-import numpy as np
-import shapely
 from threadpoolctl import threadpool_limits
 
-from .arrangement import apart, arrange, footprint
-from .candidates import Holes, curve_pins, notch_pins, pin_segments, round_centre
-from .contacts import Contact, contact_graph, find_contacts
+from .arrangement import footprint
+from .candidates import Holes
 from .effort import SafetyClock
-from .errors import (
-    InfeasibleError,
-    InputError,
-    InvalidPolygonError,
-    SearchLimitError,
-    SolverError,
-)
+from .errors import InfeasibleError, InvalidPolygonError, SearchLimitError, SolverError
+from .evaluation import Evaluation, evaluate, finger_problem, moved_holes
 from .fingers import FingerSolution, minimum_fingers, tightest
-from .geometry import ROUND_VERTICES, Polygon, Pose, clean_vertices
-from .immobility import check_immobility
+from .geometry import Polygon, Pose, clean_vertices
+from .groups import grouped, laid_apart, lift
 from .lanes import LANES, POOL_VERTICES, merge, run_lanes
 from .lp import iterations
 from .objectset import ObjectSet
+from .options import PlanOptions
 from .plan import Plan, SearchStats
 from .problem import FingerProblem
 from .quality import body_qualities
 from .record import assemble
 from .search import ArrangementSearch, signature
 from .tighten import out_of_reach
-from .tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM, Tolerances
+from .tolerance import Tolerances
+from .unheld import unheld_reasons
 
-__all__ = ["VERTEX_WORK", "Evaluation", "PlanOptions", "evaluate", "finger_problem",
-           "plan_object_set"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class PlanOptions:
-    """Options of the planner; mm, counts and seconds.
-
-    finger_radius : pin radius (2.5 mm: a 5 mm pin prints solidly on FDM).
-    clearance : gap between a printed pin and its edge (0.2 mm: typical FDM fit).
-    end_margin : least distance of a contact from its edge's ends (1 mm: printed corners
-        round off by about a nozzle width).
-    corner_allowance : least distance a contact must keep from its edge's ends when the
-        parts shift within the clearance's play (0.4 mm, one nozzle width: closer, the pin
-        meets the printed corner's rounding and can roll off it).
-    fit : the fit tolerance (:data:`sgmo.tolerance.DEFAULT_FIT_MM`): outlines this close
-        touch; the gap they leave stays in the play.
-    budget : work of each lane of the arrangement search (:mod:`sgmo.lanes`), in work
-        units: one for each simplex iteration of its LPs and MILPs
-        (:func:`sgmo.lp.iterations`), and :data:`VERTEX_WORK` for each vertex of each part
-        laid, new arrangement or repeat. A lane stops once it has spent the budget (the
-        greedy arrangement, which every lane starts from, is always scored).
-        Counted, not timed, so the plan is the same on any machine and under any load.
-    nodes : branch-and-bound nodes of each finger MILP solve in the search.
-    proof_nodes : nodes of the final solve that tries to prove the count minimal.
-    time_cap : a safety stop, s: work still running this long after the start ends, and
-        the plan says so (``search.time_capped``). The one clock in the planner.
-    extent : (width, height) mm or None: arrangements keep their bounding box within it
-        where they can (the printer's bed less the plate's border and the pins), and
-        parts held apart are laid in rows no wider.
-    max_play : mm (:data:`sgmo.tolerance.DEFAULT_MAX_PLAY_MM`), ``inf`` for none: no point
-        of any part may move more than this within the clearance's play (the paper's
-        objective, the fewest pins however loose, is ``inf``). Where no choice of pins the
-        planner reaches meets it, the plan is the tightest held one, marked as not within
-        the limit.
-    seed : seeds the search and the finger placement.
-    """
-
-    finger_radius: float = 2.5
-    clearance: float = 0.2
-    end_margin: float = 1.0
-    corner_allowance: float = 0.4
-    fit: float = DEFAULT_FIT_MM
-    budget: int = 8000
-    nodes: int = 400
-    proof_nodes: int = 4000
-    time_cap: float = 120.0
-    extent: tuple[float, float] | None = None
-    max_play: float = DEFAULT_MAX_PLAY_MM
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        for name in ("finger_radius", "clearance", "end_margin", "corner_allowance", "fit",
-                     "budget", "nodes", "proof_nodes", "time_cap"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
-        if not (isinstance(self.max_play, int | float) and self.max_play > 0):
-            raise InputError(f"max_play must be a positive number of mm or inf, got "
-                             f"{self.max_play!r}")
-        if self.max_play < self.clearance:
-            # the whole set can translate by the clearance in any direction
-            raise InputError(f"--max-play {self.max_play:g} mm is below the clearance: with "
-                             f"pins {self.clearance:g} mm off their edges every part can move "
-                             f"{self.clearance:g} mm; ask for {self.clearance:g} mm or more")
-
-    @property
-    def reach(self) -> float:
-        return self.finger_radius + self.clearance
-
-
-@dataclass(frozen=True, eq=False)
-class Evaluation:
-    """One arrangement, scored: its contacts, finger problem and best finger choice
-    (``solution`` is ``None`` when no finger choice immobilises it)."""
-
-    label: str
-    poses: list[Pose]
-    polygons: list[Polygon]
-    contacts: list[Contact]
-    problem: FingerProblem
-    solution: FingerSolution | None
-    footprint: float
-    quality: float
-
-    @property
-    def fingers(self) -> float:
-        return math.inf if self.solution is None else len(self.solution.picks)
-
-    def key(self) -> tuple:
-        """Search order: the solution's :meth:`~sgmo.fingers.FingerSolution.rank` (no
-        solution last), then best quality, then smallest footprint."""
-        rank = (True, math.inf, 0) if self.solution is None else self.solution.rank()
-        return (*rank, -round(self.quality, 6), round(self.footprint, 3))
-
-
-def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOptions, *,
-                   holes: Holes | None = None) -> tuple[list[Contact], FingerProblem]:
-    """Contacts of placed polygons and the finger problem they pose (rows, candidates:
-    straight stretches, points on curves, notches, on the outlines and inside the
-    ``holes`` a pin fits in (placed, clockwise, one tuple per polygon); round parts held
-    up to rotation).
-
-    A contact between parts that a slide of less than ``end_margin + corner_allowance``
-    would lose (a vertex that near its edge's end, an overlap that short) is left out:
-    pins keep that far from corners, and no grip keeps so short a contact in place
-    within the play; the proof then does not lean on it (it can only help the parts).
-    """
-    short = options.end_margin + options.corner_allowance
-    contacts = [c for c in find_contacts(polygons, tol) if min(c.room) >= short]
-    centroids = np.array([p.centroid for p in polygons])
-    graph = contact_graph([str(k) for k in range(len(polygons))], contacts)
-    components = [sorted(c) for c in nx.connected_components(graph)]
-    segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
-                            tol=tol, holes=holes)
-    curves = curve_pins(polygons, reach=options.reach, end_margin=options.end_margin, tol=tol,
-                        holes=holes)
-    segments = sorted(segments + curves, key=lambda s: (s.body, s.ring, s.edge, s.s0))
-    notches = notch_pins(segments, reach=options.reach, tol=tol)
-    hulls = [np.asarray(p.shape.convex_hull.exterior.coords)[:-1] for p in polygons]
-    rings = holes if holes is not None else [()] * len(polygons)
-    round_bodies = tuple(b for b, (p, h) in enumerate(zip(polygons, rings, strict=True))
-                         if _turns_freely(p, h, tol.fit))
-    return contacts, FingerProblem.build(contacts, segments, notches, centroids, tol.length,
-                                         components, hulls, round_bodies)
-
-
-def _turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -> bool:
-    """The part's turn about its centre moves none of its material: its outline is a
-    circle and so is every hole, about the same centre (a washer; an off-centre hole
-    moves as it turns, and a pin in it can stop the turn)."""
-    if not outline.is_round(fit):
-        return False
-    centres = [round_centre(ring, fit) for ring in holes]
-    return all(c is not None and np.linalg.norm(c - outline.centroid) <= 2 * fit
-               for c in centres)
-
-
-def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
-             *, label: str = "", at_most: int | None = None,
-             clock: SafetyClock | None = None, holes: Holes | None = None,
-             jobs: int = 1) -> Evaluation:
-    """Contacts, candidates and the fewest fingers for one arrangement (``holes``: the
-    parts' holes in their own frames, clockwise, moved with them; ``jobs``: processes
-    the tightening may use, :func:`sgmo.tighten.tighten`, the same answer for any).
-
-    ``at_most``: look only for plans of at most this many fingers (the search asks for
-    fewer than its best so far); with none, the evaluation has no solution. The counting
-    bound decides that without a MILP where it can. A solver that fails every way it is
-    asked costs this arrangement its solution, not the search its run.
-    """
-    polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
-    contacts, problem = finger_problem(polygons, tol, options, holes=_moved(holes, poses))
-    solution = None
-    if _may_hold(problem, at_most):
-        try:
-            solution = minimum_fingers(problem, nodes=options.nodes, seed=options.seed,
-                                       at_most=at_most, clearance=options.clearance,
-                                       corner=options.corner_allowance,
-                                       max_play=options.max_play, clock=clock, quick=True,
-                                       jobs=jobs)
-        except (InfeasibleError, SearchLimitError, SolverError):
-            solution = None
-    quality = 0.0
-    if solution is not None:
-        quality = float(body_qualities(problem.matrix(solution.picks)).min())
-    return Evaluation(label, poses, polygons, contacts, problem, solution,
-                      footprint(polygons), quality)
-
-
-def _moved(holes: Holes | None, poses: list[Pose]) -> Holes | None:
-    """Each part's holes moved by its pose."""
-    if holes is None:
-        return None
-    return [tuple(q.apply(h) for h in rings) for rings, q in zip(holes, poses, strict=True)]
-
-
-def _may_hold(problem: FingerProblem, at_most: int | None) -> bool:
-    """Whether some choice of at most ``at_most`` fingers may hold the arrangement: the
-    rejection before any MILP. The counting bound (:meth:`FingerProblem.least_fingers`) is
-    the one used: the LP relaxation of the finger MILP was measured and rejects too little
-    (on 6 triangles, three hexagons, 5 squares and fig5e at 16000 units: 38 of the 231
-    capped MILPs that end infeasible, those HiGHS settles in 4 ms each anyway)."""
-    return at_most is None or problem.least_fingers() <= at_most
+__all__ = ["VERTEX_WORK", "PlanOptions", "plan_object_set"]
 
 
 def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOptions,
@@ -260,7 +76,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     evaluated = totals.evaluated
     for size in _fallback_sizes(best, len(parts), options):
         try:
-            spread = _grouped(parts, holes, tol, options, clock, size, jobs=jobs)
+            spread = grouped(parts, holes, tol, options, clock, size, jobs=jobs)
         except InfeasibleError:
             continue
         evaluated += 1
@@ -400,88 +216,6 @@ class _Totals:
             self.progress(self.evaluated, self.fingers, self.spent, self.budget)
 
 
-def _grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
-             options: PlanOptions, clock: SafetyClock, size: int, *, jobs: int = 1
-             ) -> Evaluation:
-    """The parts in groups of ``size`` consecutive ones, each group laid by the paper's
-    greedy (Algorithms 1-2) and held by its own fewest pins, the groups in rows, none
-    touching another (:func:`sgmo.arrangement.apart`); ``size`` 1 holds every part on its
-    own. Each group is solved alone (a small problem each, whose slip cuts never cut
-    another's choice), then the picks are joined: with a play limit, a dense cluster can
-    leave an inner part out of every pin's reach, where small groups are held tightly.
-
-    Raises
-    ------
-    InfeasibleError
-        Round-off left some part of a group no place.
-    """
-    groups = [list(range(i, min(i + size, len(parts)))) for i in range(0, len(parts), size)]
-    local = [[Pose()] if len(g) == 1 else arrange([parts[i] for i in g], tol) for g in groups]
-    poses = _laid_apart(parts, groups, local, options)
-    polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
-    placed_holes = _moved(holes, poses)
-    contacts, problem = finger_problem(polygons, tol, options, holes=placed_holes)
-    label = ("apart (each part held on its own)" if size == 1 else
-             f"groups of {size} apart (each group held on its own)")
-    solutions, solved = [], {}
-    for g in groups:
-        shape = _shape_key([polygons[i] for i in g], [placed_holes[i] for i in g])
-        if shape in solved:
-            # the same parts laid the same way (copies of a part): the same pins, moved
-            alone, sol = solved[shape]
-            if (picks := _lift(alone, sol.picks, problem, g)) is not None:
-                solutions.append((picks, sol))
-                continue
-        _, alone = finger_problem([polygons[i] for i in g], tol, options,
-                                  holes=[placed_holes[i] for i in g])
-        try:
-            sol = minimum_fingers(alone, nodes=options.nodes, seed=options.seed,
-                                  clearance=options.clearance,
-                                  corner=options.corner_allowance,
-                                  max_play=options.max_play, clock=clock, quick=True,
-                                  jobs=jobs)
-        except (InfeasibleError, SearchLimitError, SolverError):
-            return Evaluation(label, poses, polygons, contacts, problem, None,
-                              footprint(polygons), 0.0)
-        solved.setdefault(shape, (alone, sol))
-        solutions.append((_lift(alone, sol.picks, problem, g), sol))
-    if any(lifted is None for lifted, _ in solutions):
-        # a group's stretches are not the whole set's (round-off at a group's edge): no plan
-        return Evaluation(label, poses, polygons, contacts, problem, None,
-                          footprint(polygons), 0.0)
-    picks = tuple(pick for lifted, _ in solutions for pick in lifted)
-    if not check_immobility(problem.matrix(picks)).immobilized:
-        # a group's grip that rests on round-off: no plan
-        return Evaluation(label, poses, polygons, contacts, problem, None,
-                          footprint(polygons), 0.0)
-    sols = [sol for _, sol in solutions]
-    joined = FingerSolution(
-        picks, all(sol.proven for sol in sols), sum(sol.lower_bound for sol in sols),
-        min(sol.excess for sol in sols), all(sol.bound_is_optimum for sol in sols),
-        sum(sol.reinforced for sol in sols), all(sol.within for sol in sols))
-    quality = float(body_qualities(problem.matrix(picks)).min())
-    return Evaluation(label, poses, polygons, contacts, problem, joined,
-                      footprint(polygons), quality)
-
-
-def _laid_apart(parts: list[Polygon], groups: list[list[int]], local: list[list[Pose]],
-                options: PlanOptions) -> list[Pose]:
-    """Poses of every part with each group (part indices, laid at its ``local`` poses)
-    moved into rows, none touching another (:func:`sgmo.arrangement.apart`, the hulls
-    two pins and two end margins apart: no pin of one group reaches another)."""
-    placed = [[parts[i].moved(q) for i, q in zip(g, qs, strict=True)]
-              for g, qs in zip(groups, local, strict=True)]
-    hulls = [Polygon(np.asarray(shapely.MultiPoint(np.vstack([p.vertices for p in ps]))
-                                .convex_hull.exterior.coords)[:-1]) for ps in placed]
-    gap = 4.0 * options.reach + 2.0 * options.end_margin
-    shifts = apart(hulls, gap, width=None if options.extent is None else options.extent[0])
-    poses = [Pose(0.0, 0.0)] * len(parts)
-    for g, qs, shift in zip(groups, local, shifts, strict=True):
-        for i, q in zip(g, qs, strict=True):
-            poses[i] = Pose(q.x + shift.x, q.y + shift.y, q.theta)
-    return poses
-
-
 def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOptions,
                 clock: SafetyClock, unheld: list[int], jobs: int
                 ) -> tuple[Evaluation, SearchStats] | None:
@@ -490,7 +224,7 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
     beside them, with no pins: a gripper that holds all it can, instead of none. Returns
     that arrangement and the others' search statistics; ``None`` where the others are not
     held either (or none are left, or a pick of theirs does not carry over,
-    :func:`_lift`)."""
+    :func:`sgmo.groups.lift`)."""
     keep = [k for k in range(len(parts)) if k not in set(unheld)]
     if not keep or not unheld:
         return None
@@ -500,10 +234,10 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
     if found is None:
         return None
     groups = [keep, *([k] for k in unheld)]
-    poses = _laid_apart(parts, groups, [best.poses, *([Pose()] for _ in unheld)], options)
+    poses = laid_apart(parts, groups, [best.poses, *([Pose()] for _ in unheld)], options)
     polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
-    contacts, problem = finger_problem(polygons, tol, options, holes=_moved(holes, poses))
-    picks = _lift(best.problem, found.picks, problem, keep)
+    contacts, problem = finger_problem(polygons, tol, options, holes=moved_holes(holes, poses))
+    picks = lift(best.problem, found.picks, problem, keep)
     if picks is None:
         return None
     label = f"{best.label}; {len(unheld)} part{'s' if len(unheld) > 1 else ''} no pin holds " \
@@ -514,54 +248,11 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
     return laid, stats
 
 
-def _lift(alone: FingerProblem, picks: tuple[tuple[int, float], ...], whole: FingerProblem,
-          bodies: list[int]) -> list[tuple[int, float]] | None:
-    """Picks of a group's own problem (its body ``k`` is ``bodies[k]`` of the whole set)
-    as candidates of the whole set's, or ``None`` where some pick has no match: a group
-    far from the others has the same stretches and notches in both, matched by body, ring
-    and edge and by their ends along the edge within :data:`_SAME_SPAN` (a copy of the
-    group laid elsewhere differs from it by round-off only)."""
-    spans: dict[tuple[int, int, int], list[tuple[int, float, float]]] = {}
-    for k, s in enumerate(whole.segments):
-        spans.setdefault((s.body, s.ring, s.edge), []).append((k, s.s0, s.s1))
-
-    def match(seg) -> int | None:
-        for k, s0, s1 in spans.get((bodies[seg.body], seg.ring, seg.edge), ()):
-            if abs(s0 - seg.s0) <= _SAME_SPAN and abs(s1 - seg.s1) <= _SAME_SPAN:
-                return k
-        return None
-
-    stretch = [match(s) for s in alone.segments]
-    notches = {tuple((stretch[j], end) for j, end in n.ends): k
-               for k, n in enumerate(alone.notches)}
-    lifted = {k: len(whole.segments) + j for j, n in enumerate(whole.notches)
-              if (k := notches.get(tuple(n.ends))) is not None}
-    out = [lifted.get(k - len(alone.segments)) if alone.is_notch(k) else stretch[k]
-           for k, _ in picks]
-    if any(k is None for k in out):
-        return None
-    return [(k, u) for k, (_, u) in zip(out, picks, strict=True)]
-
-
-#: Ends of a stretch along its edge (fractions of the edge) that :func:`_lift` takes as the
-#: same: round-off of a copy laid elsewhere, far below any stretch a pin can tell apart.
-_SAME_SPAN = 1e-9
-
-
-def _shape_key(polygons: list[Polygon], holes: Holes) -> tuple[bytes, ...]:
-    """The shape of a laid group up to a translation, rounded to 1e-9 mm: two groups with
-    the same key are copies (:func:`_grouped` solves one and lifts its pins to the other,
-    where :func:`_lift` finds them all)."""
-    origin = np.vstack([p.vertices for p in polygons]).min(axis=0)
-    rings = [p.vertices for p in polygons] + [h for hs in holes for h in hs]
-    return tuple(np.round(r - origin, 9).tobytes() for r in rings)
-
-
 def _fallback_sizes(best: Evaluation, n: int, options: PlanOptions) -> list[int]:
-    """Group sizes for :func:`_grouped` worth trying after the search. Held apart, each part
-    needs 4 pins or more: only where the search needs more, or found nothing, can apart
-    be better. Where the best is looser than the play limit, smaller groups are tried,
-    :data:`_GROUPS` and then each part on its own."""
+    """Group sizes for :func:`sgmo.groups.grouped` worth trying after the search. Held
+    apart, each part needs 4 pins or more: only where the search needs more, or found
+    nothing, can apart be better. Where the best is looser than the play limit, smaller
+    groups are tried, :data:`_GROUPS` and then each part on its own."""
     if best.solution is None or best.fingers > 4 * n:
         return [1]
     if best.solution.within or not math.isfinite(options.max_play):
@@ -639,7 +330,7 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
     tol = Tolerances.for_polygons([p.vertices for p in parts], fit=options.fit)
     best, stats = _search(parts, holes, tol, options, clock, progress, jobs)
     solution = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
-    unheld = {} if solution is not None else _unheld(object_set, parts, holes, tol, options,
+    unheld = {} if solution is not None else unheld_reasons(object_set, parts, holes, tol, options,
                                                      clock)
     ids = [p.id for p in object_set.parts]
     rest = None if solution is not None else _held_apart(
@@ -704,63 +395,3 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
     except SolverError:
         return found
     return tight if tight.rank() <= found.rank() else found
-
-
-def _off_round(outline: Polygon) -> float | None:
-    """How far (mm) a many-vertex outline strays from the circle about its centroid, where
-    it is nearly round (within :data:`_NEARLY_ROUND` of its radius) but not within the
-    fit tolerance (:meth:`Polygon.is_round`): a disc written with coarsely rounded
-    coordinates. ``None`` for any other outline."""
-    if len(outline) < ROUND_VERTICES:
-        return None
-    r = np.linalg.norm(outline.vertices - outline.centroid, axis=1)
-    off = 0.5 * float(r.max() - r.min())
-    return off if off <= _NEARLY_ROUND * float(r.mean()) else None
-
-
-#: An outline whose radius varies by at most this share is a circle drawn coarsely (a
-#: 48-gon of 23 mm radius rounded to 0.1 mm: 0.06 mm, 0.25 %), not a polygon.
-_NEARLY_ROUND = 0.02
-
-
-def _nice_up(x: float) -> float:
-    """``x`` rounded up to 1, 2 or 5 times a power of ten."""
-    step = 10.0 ** math.floor(math.log10(x))
-    return next(m * step for m in (1, 2, 5, 10) if m * step >= x)
-
-
-def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
-    """Whether some choice of pins immobilises the problem's set when slipping off a
-    corner within the play is not asked about (the reason :func:`_unheld` gives)."""
-    try:
-        minimum_fingers(problem, nodes=options.nodes, seed=options.seed)
-    except (InfeasibleError, SearchLimitError, SolverError):
-        return False
-    return True
-
-
-def _unheld(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,
-            options: PlanOptions, clock: SafetyClock) -> dict[str, str]:
-    """Why each part that no choice of pins holds on its own cannot be held."""
-    out = {}
-    for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
-        alone = evaluate([poly], [Pose()], tol, options, clock=clock, holes=[rings])
-        if alone.solution is not None:
-            continue
-        stretches = len(alone.problem.segments)
-        if stretches == 0:
-            out[part.id] = (f"no edge is long enough for a {2 * options.finger_radius:g} mm "
-                            f"pin ({options.end_margin:g} mm from each corner)")
-        elif (off := _off_round(poly)) is not None:
-            out[part.id] = (f"its outline is a circle only within {off:.2g} mm, more than "
-                            f"the fit tolerance ({options.fit:g} mm), and its short edges "
-                            "cannot stop it turning: at a fit tolerance of "
-                            f"{_nice_up(off):g} mm it is held as a circle, up to its turn")
-        elif _holds_to_first_order(alone.problem, options):
-            out[part.id] = (f"pins on its {stretches} free stretches hold it only with some "
-                            f"contact closer than {options.corner_allowance:g} mm to its "
-                            "corner within the play: its edges are too short for the pins")
-        else:
-            out[part.id] = (f"no choice of pins on its {stretches} free stretches stops "
-                            "every motion: too few edges long enough for a pin")
-    return out

@@ -28,8 +28,9 @@ from .reach import reaches
 from .tolerance import Tolerances
 
 if TYPE_CHECKING:
+    from .evaluation import Evaluation
     from .fingers import FingerSolution
-    from .planner import Evaluation, PlanOptions
+    from .options import PlanOptions
 
 __all__ = ["assemble"]
 

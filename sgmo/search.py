@@ -18,7 +18,7 @@ the greedy offered every move's placements, each with its neighbours; lane 3 fro
 alone. Each lane takes the shared greedy as scored (:meth:`ArrangementSearch.next` never
 lays it outside lane 0).
 
-Each candidate is scored by the exact planner (:func:`sgmo.planner.evaluate`). The same
+Each candidate is scored by the exact planner (:func:`sgmo.evaluation.evaluate`). The same
 seed gives the same sequence on every machine; a larger budget only scores more of it.
 """
 

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
+from sgmo.evaluation import finger_problem
 from sgmo.geometry import Polygon, Pose, clean_vertices
-from sgmo.planner import PlanOptions, finger_problem
+from sgmo.planner import PlanOptions
 from sgmo.tolerance import Tolerances
 
 # Property tests draw the same examples on every machine and every run: a suite that

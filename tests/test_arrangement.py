@@ -10,9 +10,10 @@ from hypothesis import strategies as st
 
 from sgmo.arrangement import TIP_OVERLAP, TIP_TO_TIP, arrange, placements
 from sgmo.contacts import contact_graph, find_contacts, shared_length
+from sgmo.evaluation import evaluate
 from sgmo.geometry import rotation
 from sgmo.objectset import ObjectSet
-from sgmo.planner import PlanOptions, evaluate, plan_object_set
+from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.sets import builtin_set, builtin_set_names
 
 

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-import sgmo.planner as planner
+import sgmo.evaluation as evaluation
 from sgmo.lanes import LANES, merge, run_lanes
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.search import ArrangementSearch
@@ -99,15 +99,15 @@ def test_the_counting_bound_rejects_no_arrangement_that_could_win(name, monkeypa
     the same plan (these sets reject some arrangements by the bound at this budget)."""
     s, opts = builtin_set(name), PlanOptions(budget=3000, max_play=math.inf)
     rejected = []
-    keep = planner._may_hold
+    keep = evaluation._may_hold
 
     def counted(problem, at_most):
         rejected.append(not keep(problem, at_most))
         return not rejected[-1]
 
-    monkeypatch.setattr(planner, "_may_hold", counted)
+    monkeypatch.setattr(evaluation, "_may_hold", counted)
     with_bound = plan_object_set(s, options=opts)
-    monkeypatch.setattr(planner, "_may_hold", lambda problem, at_most: True)
+    monkeypatch.setattr(evaluation, "_may_hold", lambda problem, at_most: True)
     without = plan_object_set(s, options=opts)
     assert any(rejected)
     assert without_timings(with_bound.to_dict()) == without_timings(without.to_dict())

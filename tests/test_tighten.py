@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from sgmo.evaluation import evaluate
 from sgmo.immobility import check_immobility
-from sgmo.planner import PlanOptions, evaluate, plan_object_set
+from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.quality import PLAY_COS
 from sgmo.search import ArrangementSearch
 from sgmo.sets import builtin_set

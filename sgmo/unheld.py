@@ -1,0 +1,81 @@
+"""Why a part no pin can hold cannot be held: the reason a plan names for each such part
+(:func:`unheld_reasons`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .candidates import Holes
+from .effort import SafetyClock
+from .errors import InfeasibleError, SearchLimitError, SolverError
+from .evaluation import evaluate
+from .fingers import minimum_fingers
+from .geometry import ROUND_VERTICES, Polygon, Pose
+from .objectset import ObjectSet
+from .options import PlanOptions
+from .problem import FingerProblem
+from .tolerance import Tolerances
+
+__all__ = ["unheld_reasons"]
+
+
+def _off_round(outline: Polygon) -> float | None:
+    """How far (mm) a many-vertex outline strays from the circle about its centroid, where
+    it is nearly round (within :data:`_NEARLY_ROUND` of its radius) but not within the
+    fit tolerance (:meth:`Polygon.is_round`): a disc written with coarsely rounded
+    coordinates. ``None`` for any other outline."""
+    if len(outline) < ROUND_VERTICES:
+        return None
+    r = np.linalg.norm(outline.vertices - outline.centroid, axis=1)
+    off = 0.5 * float(r.max() - r.min())
+    return off if off <= _NEARLY_ROUND * float(r.mean()) else None
+
+
+#: An outline whose radius varies by at most this share is a circle drawn coarsely (a
+#: 48-gon of 23 mm radius rounded to 0.1 mm: 0.06 mm, 0.25 %), not a polygon.
+_NEARLY_ROUND = 0.02
+
+
+def _nice_up(x: float) -> float:
+    """``x`` rounded up to 1, 2 or 5 times a power of ten."""
+    step = 10.0 ** math.floor(math.log10(x))
+    return next(m * step for m in (1, 2, 5, 10) if m * step >= x)
+
+
+def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
+    """Whether some choice of pins immobilises the problem's set when slipping off a
+    corner within the play is not asked about (the reason :func:`_unheld` gives)."""
+    try:
+        minimum_fingers(problem, nodes=options.nodes, seed=options.seed)
+    except (InfeasibleError, SearchLimitError, SolverError):
+        return False
+    return True
+
+
+def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,
+                   options: PlanOptions, clock: SafetyClock) -> dict[str, str]:
+    """Why each part that no choice of pins holds on its own cannot be held."""
+    out = {}
+    for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
+        alone = evaluate([poly], [Pose()], tol, options, clock=clock, holes=[rings])
+        if alone.solution is not None:
+            continue
+        stretches = len(alone.problem.segments)
+        if stretches == 0:
+            out[part.id] = (f"no edge is long enough for a {2 * options.finger_radius:g} mm "
+                            f"pin ({options.end_margin:g} mm from each corner)")
+        elif (off := _off_round(poly)) is not None:
+            out[part.id] = (f"its outline is a circle only within {off:.2g} mm, more than "
+                            f"the fit tolerance ({options.fit:g} mm), and its short edges "
+                            "cannot stop it turning: at a fit tolerance of "
+                            f"{_nice_up(off):g} mm it is held as a circle, up to its turn")
+        elif _holds_to_first_order(alone.problem, options):
+            out[part.id] = (f"pins on its {stretches} free stretches hold it only with some "
+                            f"contact closer than {options.corner_allowance:g} mm to its "
+                            "corner within the play: its edges are too short for the pins")
+        else:
+            out[part.id] = (f"no choice of pins on its {stretches} free stretches stops "
+                            "every motion: too few edges long enough for a pin")
+    return out
