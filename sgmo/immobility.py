@@ -67,10 +67,10 @@ def distinct_rows(a: np.ndarray) -> int:
 def check_immobility(a: np.ndarray) -> ImmobilityResult:
     """The whole-set test on the ``(m, 3N)`` row matrix ``a`` (rows say ``r @ t >= 0``).
 
-    Raises
-    ------
-    SolverError
-        When HiGHS fails to solve the LP.
+    Never raises for a solve that ends unsure every way HiGHS is asked (rows within
+    round-off of holding): a Stiemke LP that does not end proves nothing, so the set is
+    not immobilised (margin 0), and the free motion is then the twist the rows resist
+    least (:func:`_free_motion`).
     """
     dof = a.shape[1]
     rank = matrix_rank(a)
@@ -104,10 +104,24 @@ def _stiemke_margin(a: np.ndarray) -> float:
                        np.concatenate([np.full(m, np.inf), [1.0]]))
     cost = np.zeros(m + 1)
     cost[-1] = -1.0
-    res = lp.minimize(cost)
+    try:
+        res = lp.minimize(cost)
+    except SolverError:
+        # every way HiGHS was asked ended unsure (rows within round-off of holding): no
+        # proof, so no margin; the set is not called held on a solve that did not end
+        return 0.0
     if res.status != OPTIMAL:
         return 0.0
     return float(max(-res.value, 0.0) * m)
+
+
+def _solved(lp: LinearProgram, cost: np.ndarray) -> np.ndarray | None:
+    """The optimal point for ``cost``, or ``None`` where HiGHS ends otherwise."""
+    try:
+        res = lp.minimize(cost)
+    except SolverError:
+        return None
+    return res.x if res.status == OPTIMAL else None
 
 
 def _free_motion(a: np.ndarray, rank: int) -> np.ndarray:
@@ -119,10 +133,20 @@ def _free_motion(a: np.ndarray, rank: int) -> np.ndarray:
     else:
         lp = LinearProgram(a, np.zeros(len(a)), np.ones(len(a)), np.full(dof, -np.inf),
                            np.full(dof, np.inf))
-        res = lp.minimize(-a.sum(axis=0))
-        if res.status != OPTIMAL:
-            raise SolverError(f"free-motion LP ended {res.status}")
-        t = res.x
+        t = _solved(lp, -a.sum(axis=0))
+        if t is None:
+            # HiGHS ended unsure every way (rows within round-off of holding, a Stiemke
+            # margin of 1e-10, where it finds the optimum but cannot certify it): the
+            # same motion as a point of {A t >= 0, sum(A t) = 1}, with nothing to optimise
+            total = a.sum(axis=0)[None]
+            lp = LinearProgram(np.vstack([a, total]), np.r_[np.zeros(len(a)), 1.0],
+                               np.r_[np.full(len(a), np.inf), 1.0], np.full(dof, -np.inf),
+                               np.full(dof, np.inf))
+            t = _solved(lp, np.zeros(dof))
+        if t is None:
+            # the twist the rows resist least, turned the way they allow more
+            t = np.linalg.svd(a)[2][-1]
+            t = t if (a @ t).sum() >= 0 else -t
     # a margin within round-off of zero can leave no motion to show: then the zero twist
     scale = float(np.abs(t).max())
     return (t / scale if scale > 0 else t).reshape(-1, 3)

@@ -136,3 +136,18 @@ def test_scaling_the_set_scales_the_fingers():
     pts1 = sorted(tuple(np.round(p1.segments[k].at(u)[1], 6)) for k, u in s1.picks)
     pts2 = sorted(tuple(np.round(p2.segments[k].at(u)[1] / 1000.0, 6)) for k, u in s2.picks)
     assert pts1 == pts2
+
+
+def test_rows_within_round_off_of_holding_are_not_held_and_show_a_motion():
+    """The whole-set rows of a random set (10 parts, the paper's Algorithm 3 picks) whose
+    Stiemke margin is 5e-10: HiGHS ends the free-motion LP unsure every way it is asked,
+    which once ended the run with exit 1. Not held, and the motion shown is one the
+    rows allow to within round-off."""
+    from pathlib import Path
+
+    a = np.load(Path(__file__).parent / "data" / "nearly-held-rows.npy")
+    verdict = check_immobility(a)
+    assert not verdict.immobilized and verdict.rank == verdict.dof
+    t = verdict.free_motion.reshape(-1)
+    assert np.abs(t).max() == pytest.approx(1.0)
+    assert (a @ t).min() > -1e-3 * np.abs(a @ t).max()
