@@ -32,7 +32,9 @@ __all__ = ["Evaluation", "evaluate", "finger_problem", "moved_holes"]
 @dataclass(frozen=True, eq=False)
 class Evaluation:
     """One arrangement, scored: its contacts, finger problem and best finger choice
-    (``solution`` is ``None`` when no finger choice immobilises it)."""
+    (``solution`` is ``None`` when no finger choice immobilises it); ``extent``, the
+    (width, height) mm its bounding box should keep within, either way round
+    (:attr:`PlanOptions.extent`: what the printer's bed leaves for the parts)."""
 
     label: str
     poses: list[Pose]
@@ -42,16 +44,31 @@ class Evaluation:
     solution: FingerSolution | None
     footprint: float
     quality: float
+    extent: tuple[float, float] | None = None
 
     @property
     def fingers(self) -> float:
         return math.inf if self.solution is None else len(self.solution.picks)
 
+    @property
+    def fits(self) -> bool:
+        """The bounding box keeps within :attr:`extent` either way round (the plate can be
+        printed), or there is no extent."""
+        if self.extent is None:
+            return True
+        pts = np.vstack([p.vertices for p in self.polygons])
+        w, h = np.ptp(pts, axis=0)
+        ex, ey = self.extent
+        return bool((w <= ex and h <= ey) or (w <= ey and h <= ex))
+
     def key(self) -> tuple:
-        """Search order: the solution's :meth:`~sgmo.fingers.FingerSolution.rank` (no
-        solution last), then best quality, then smallest footprint."""
+        """Search order: held first (a solution), then one that fits the extent (a plate
+        that fits no bed prints nothing), then the solution's
+        :meth:`~sgmo.fingers.FingerSolution.rank`, then best quality, then smallest
+        footprint."""
         rank = (True, math.inf, 0) if self.solution is None else self.solution.rank()
-        return (*rank, -round(self.quality, 6), round(self.footprint, 3))
+        return (self.solution is None, not self.fits, *rank, -round(self.quality, 6),
+                round(self.footprint, 3))
 
 
 def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOptions, *,
@@ -125,7 +142,7 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
     if solution is not None:
         quality = float(body_qualities(problem.matrix(solution.picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, solution,
-                      footprint(polygons), quality)
+                      footprint(polygons), quality, options.extent)
 
 
 def moved_holes(holes: Holes | None, poses: list[Pose]) -> Holes | None:

@@ -67,18 +67,18 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
                                   jobs=jobs)
         except (InfeasibleError, SearchLimitError, SolverError):
             return Evaluation(label, poses, polygons, contacts, problem, None,
-                              footprint(polygons), 0.0)
+                              footprint(polygons), 0.0, options.extent)
         solved.setdefault(shape, (alone, sol))
         solutions.append((lift(alone, sol.picks, problem, g), sol))
     if any(lifted is None for lifted, _ in solutions):
         # a group's stretches are not the whole set's (round-off at a group's edge): no plan
         return Evaluation(label, poses, polygons, contacts, problem, None,
-                          footprint(polygons), 0.0)
+                          footprint(polygons), 0.0, options.extent)
     picks = tuple(pick for lifted, _ in solutions for pick in lifted)
     if not check_immobility(problem.matrix(picks)).immobilized:
         # a group's grip that rests on round-off: no plan
         return Evaluation(label, poses, polygons, contacts, problem, None,
-                          footprint(polygons), 0.0)
+                          footprint(polygons), 0.0, options.extent)
     sols = [sol for _, sol in solutions]
     joined = FingerSolution(
         picks, all(sol.proven for sol in sols), sum(sol.lower_bound for sol in sols),
@@ -86,7 +86,7 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
         sum(sol.reinforced for sol in sols), all(sol.within for sol in sols))
     quality = float(body_qualities(problem.matrix(picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, joined,
-                      footprint(polygons), quality)
+                      footprint(polygons), quality, options.extent)
 
 
 def laid_apart(parts: list[Polygon], groups: list[list[int]], local: list[list[Pose]],

@@ -82,7 +82,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
         evaluated += 1
         if spread.key() < best.key():
             best = spread
-        if best.solution is not None and best.solution.within:
+        if best.fits and best.solution is not None and best.solution.within:
             break  # smaller groups need more pins
     stats = SearchStats(totals.generated, evaluated, options.budget, totals.spent,
                         time.monotonic() - start, all(r.exhausted for r in results),
@@ -157,9 +157,10 @@ class _Lane:
             self.seen.add(key)
             best = self.best
             # after the first, only a strictly better count can win: ask HiGHS for just
-            # that (a plan looser than the play limit is beaten by a tight one of any count)
+            # that (a plan looser than the play limit, or too big for the bed, is beaten by
+            # a tight one that fits, of any count)
             cap = None if best is None or best.solution is None or not best.solution.within \
-                else int(best.fingers) - 1
+                or not best.fits else int(best.fingers) - 1
             before = iterations()
             ev = evaluate(parts, poses, self.tol, options, label=recipe.label, at_most=cap,
                           clock=self.clock, holes=self.holes, jobs=jobs)
@@ -244,18 +245,20 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
             "laid apart"
     quality = float(body_qualities(problem.matrix(tuple(picks)))[keep].min())
     laid = Evaluation(label, poses, polygons, contacts, problem,
-                      replace(found, picks=tuple(picks)), footprint(polygons), quality)
+                      replace(found, picks=tuple(picks)), footprint(polygons), quality,
+                      options.extent)
     return laid, stats
 
 
 def _fallback_sizes(best: Evaluation, n: int, options: PlanOptions) -> list[int]:
     """Group sizes for :func:`sgmo.groups.grouped` worth trying after the search. Held
     apart, each part needs 4 pins or more: only where the search needs more, or found
-    nothing, can apart be better. Where the best is looser than the play limit, smaller
-    groups are tried, :data:`_GROUPS` and then each part on its own."""
+    nothing, can apart be better. Where the best is looser than the play limit, or its
+    box does not fit the extent (the groups' rows keep within its width), smaller groups
+    are tried, :data:`_GROUPS` and then each part on its own."""
     if best.solution is None or best.fingers > 4 * n:
         return [1]
-    if best.solution.within or not math.isfinite(options.max_play):
+    if best.fits and (best.solution.within or not math.isfinite(options.max_play)):
         return []
     return [g for g in _GROUPS if g < n] + [1]
 

@@ -4,6 +4,7 @@ import json
 import math
 import os
 
+import numpy as np
 import pytest
 
 import sgmo.evaluation as evaluation
@@ -158,3 +159,24 @@ def test_tightening_runs_in_a_pool_with_the_same_plan_and_work(monkeypatch):
     assert one.held and one.tight
     assert without_timings(one.to_dict()) == without_timings(two.to_dict())
     assert one.search.spent == two.search.spent
+
+
+def test_a_held_arrangement_that_fits_the_bed_ranks_before_any_that_does_not():
+    """Evaluation.key: held first, then within the extent (either way round), then pins.
+    A random 9-part set's fewest-pin arrangement was 1.4 mm too tall for the bed, and the
+    run ended with exit 2; the parts held apart in rows fit."""
+    from sgmo.evaluation import Evaluation
+    from sgmo.fingers import FingerSolution
+    from sgmo.geometry import Polygon
+
+    def laid(width: float, pins: int | None, extent=(100.0, 50.0)) -> Evaluation:
+        box = Polygon(np.array([[0.0, 0.0], [width, 0.0], [width, 20.0], [0.0, 20.0]]))
+        solution = None if pins is None else FingerSolution(((0, 0.5),) * pins, False, 4)
+        return Evaluation(f"{width} mm, {pins} pins", [], [box], [], None, solution,
+                          20.0 * width, 0.1, extent)
+
+    assert laid(90.0, 8).fits and laid(45.0, 8).fits and not laid(120.0, 8).fits
+    assert laid(45.0, 8, extent=(40.0, 60.0)).fits  # turned a quarter it fits
+    assert laid(90.0, 9).key() < laid(120.0, 6).key()  # fits, with more pins
+    assert laid(120.0, 6).key() < laid(90.0, None).key()  # held beats fitting, unheld
+    assert laid(120.0, 6, extent=None).fits  # no extent: every box fits
