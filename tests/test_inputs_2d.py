@@ -95,6 +95,34 @@ def test_line_arc_chain_with_round_off_gaps_is_joined(tmp_path):
     assert note.startswith("joined 4 chain ends") and "1e-06" in note
 
 
+def test_an_inch_drawing_written_to_four_decimals_closes(tmp_path):
+    """A part drawn in inches and written to 4 decimals: the line that starts where the
+    arc ends has its end rounded to 0.0001 in, while the reader recomputes the arc's end
+    from its centre and angles, 1.6 um away. They join (the gap is reported), and the part
+    is its true size in mm."""
+    length, radius, turn = 2.0, 0.75, 42.0  # in, in, degrees
+    end = (length + radius * math.sin(math.radians(turn)),
+           radius - radius * math.cos(math.radians(turn)))
+    written = (round(end[0], 4), round(end[1], 4))
+    assert math.dist(end, written) * 25.4 > 1.5e-3  # the premise: more than 1 um apart
+
+    def draw(msp):
+        msp.add_line((0.0, 0.0), (length, 0.0))
+        msp.add_arc((length, radius), radius, 270, 270 + turn)
+        msp.add_line(written, (0.0, 1.25))
+        msp.add_line((0.0, 1.25), (0.0, 0.0))
+
+    result = read_dxf(dxf_file(tmp_path, draw, units=1), chord_error=FINE)
+    (part,) = result.outlines
+    sector = math.radians(turn) / 2 * radius**2 - 0.5 * radius * radius * math.sin(
+        math.radians(turn))  # the arc's cap beyond its chord
+    chord = shapely.Polygon([(0, 0), (length, 0), end, (0, 1.25)]).area
+    assert shapely.Polygon(part.exterior).area == pytest.approx(
+        (chord + sector) * 25.4**2, rel=1e-4)
+    (note,) = result.healed
+    assert note == "joined 1 chain end with gaps up to 0.0016 mm"
+
+
 def test_circle_is_reported_as_circle(tmp_path):
     result = read_dxf(dxf_file(tmp_path, lambda msp: msp.add_circle((5, -3), 10.0)),
                       chord_error=FINE)

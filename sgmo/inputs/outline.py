@@ -55,7 +55,7 @@ class Outline:
 @dataclass(frozen=True)
 class ReadResult:
     """Every part found in one file, and what was healed on the way (one short phrase each,
-    e.g. ``"joined 3 chain ends within 0.001 mm"``, for the CLI summary)."""
+    e.g. ``"joined 3 chain ends with gaps up to 0.0016 mm"``, for the CLI summary)."""
 
     outlines: tuple[Outline, ...]
     healed: tuple[str, ...] = field(default=())

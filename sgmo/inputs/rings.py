@@ -46,10 +46,12 @@ __all__ = [
     "sample_curve",
 ]
 
-#: Chain ends closer than this (mm) are one point. CAD exports round coordinates to ~1e-6
-#: and recompute arc ends from angles; a real gap a designer leaves is far above 1e-3 mm,
-#: which is also far below what a 0.4 mm nozzle can print.
-JOIN_TOL_MM = 1e-3
+#: Chain ends closer than this (mm) are one point. CAD exports round coordinates and
+#: recompute arc ends from angles: to 1e-6 mm in most, but a drawing in inches written to
+#: 4 decimals (0.0001 in) leaves ends up to 2.5e-3 mm apart. This is the planner's default
+#: fit tolerance (:data:`sgmo.tolerance.DEFAULT_FIT_MM`: outlines this close touch), far
+#: below a gap a designer leaves or a 0.4 mm nozzle can print.
+JOIN_TOL_MM = 1e-2
 
 #: ...but never more than this fraction of the drawing's size, so that a tiny drawing
 #: (a 0.5 mm part, or a drawing in the wrong units) does not have its features welded.
@@ -308,7 +310,8 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
         healed.append(f"ignored open strokes with {chains.open_ends} loose ends")
     healed_gaps = chains.gaps[chains.gaps > REL_ROUNDOFF * extent]
     if healed_gaps.size:
-        healed.append(f"joined {healed_gaps.size} chain ends with gaps up to "
+        ends = "chain end" if healed_gaps.size == 1 else "chain ends"
+        healed.append(f"joined {healed_gaps.size} {ends} with gaps up to "
                       f"{healed_gaps.max():.2g} mm")
     if not chains.rings:
         raise InputError("no closed outline found", source=source)
