@@ -36,8 +36,9 @@ class PlanOptions:
     time_cap : a safety stop, s: work still running this long after the start ends, and
         the plan says so (``search.time_capped``). The one clock in the planner.
     extent : (width, height) mm or None: arrangements keep their bounding box within it
-        where they can (the printer's bed less the plate's border and the pins), and
-        parts held apart are laid in rows no wider.
+        where they can (the printer's bed less the plate's border and the pins), the
+        search ranks held ones that fit it (either way round) before any that do not,
+        and parts held apart are laid in rows no wider.
     max_play : mm (:data:`sgmo.tolerance.DEFAULT_MAX_PLAY_MM`), ``inf`` for none: no point
         of any part may move more than this within the clearance's play (the paper's
         objective, the fewest pins however loose, is ``inf``). Where no choice of pins the

@@ -226,7 +226,7 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
     that arrangement and the others' search statistics; ``None`` where the others are not
     held either (or none are left, or a pick of theirs does not carry over,
     :func:`sgmo.groups.lift`)."""
-    keep = [k for k in range(len(parts)) if k not in set(unheld)]
+    keep = sorted(set(range(len(parts))) - set(unheld))
     if not keep or not unheld:
         return None
     some = [parts[k] for k in keep]
@@ -333,22 +333,27 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
     tol = Tolerances.for_polygons([p.vertices for p in parts], fit=options.fit)
     best, stats = _search(parts, holes, tol, options, clock, progress, jobs)
     solution = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
-    unheld = {} if solution is not None else unheld_reasons(object_set, parts, holes, tol, options,
-                                                     clock)
+    unheld = {} if solution is not None else unheld_reasons(object_set, parts, holes, tol,
+                                                            options, clock)
     ids = [p.id for p in object_set.parts]
     rest = None if solution is not None else _held_apart(
         parts, holes, tol, options, clock, [ids.index(pid) for pid in unheld], jobs)
     if rest is not None:
         best, again = rest
         solution = best.solution
-        stats = replace(stats, candidates=stats.candidates + again.candidates,
-                        evaluated=stats.evaluated + again.evaluated,
-                        spent=stats.spent + again.spent, used_s=stats.used_s + again.used_s,
-                        exhausted=stats.exhausted and again.exhausted, best=best.label,
-                        time_capped=stats.time_capped or again.time_capped,
-                        lane=again.lane)
+        stats = _both(stats, again, best.label)
     return assemble(object_set, parts, best, solution, options, tol, stats, unheld,
                     time.monotonic() - clock.start)
+
+
+def _both(first: SearchStats, then: SearchStats, best: str) -> SearchStats:
+    """The statistics of two searches run one after the other (the whole set's, then that
+    of the parts some pin holds, :func:`_held_apart`), ``best`` the arrangement kept."""
+    return replace(first, candidates=first.candidates + then.candidates,
+                   evaluated=first.evaluated + then.evaluated, spent=first.spent + then.spent,
+                   used_s=first.used_s + then.used_s,
+                   exhausted=first.exhausted and then.exhausted, best=best,
+                   time_capped=first.time_capped or then.time_capped, lane=then.lane)
 
 
 def _fitted(part, fit: float) -> Polygon:

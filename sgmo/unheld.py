@@ -21,16 +21,16 @@ from .tolerance import Tolerances
 __all__ = ["unheld_reasons"]
 
 
-def _off_round(outline: Polygon) -> float | None:
+def _off_round(outline: Polygon, fit: float) -> float | None:
     """How far (mm) a many-vertex outline strays from the circle about its centroid, where
     it is nearly round (within :data:`_NEARLY_ROUND` of its radius) but not within the
-    fit tolerance (:meth:`Polygon.is_round`): a disc written with coarsely rounded
-    coordinates. ``None`` for any other outline."""
+    fit tolerance ``fit`` (mm, :meth:`Polygon.is_round`): a disc written with coarsely
+    rounded coordinates. ``None`` for any other outline."""
     if len(outline) < ROUND_VERTICES:
         return None
     r = np.linalg.norm(outline.vertices - outline.centroid, axis=1)
     off = 0.5 * float(r.max() - r.min())
-    return off if off <= _NEARLY_ROUND * float(r.mean()) else None
+    return off if fit < off <= _NEARLY_ROUND * float(r.mean()) else None
 
 
 #: An outline whose radius varies by at most this share is a circle drawn coarsely (a
@@ -46,7 +46,7 @@ def _nice_up(x: float) -> float:
 
 def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
     """Whether some choice of pins immobilises the problem's set when slipping off a
-    corner within the play is not asked about (the reason :func:`_unheld` gives)."""
+    corner within the play is not asked about (the reason :func:`unheld_reasons` gives)."""
     try:
         minimum_fingers(problem, nodes=options.nodes, seed=options.seed)
     except (InfeasibleError, SearchLimitError, SolverError):
@@ -56,7 +56,13 @@ def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
 
 def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,
                    options: PlanOptions, clock: SafetyClock) -> dict[str, str]:
-    """Why each part that no choice of pins holds on its own cannot be held."""
+    """Why each part of ``object_set`` that no choice of pins holds on its own cannot be
+    held, by id, in one line each (parts held alone are left out). ``parts`` are their
+    fitted outlines and ``holes`` their holes, in their own frames (mm); ``tol`` the
+    whole set's tolerances. Each part alone is planned as a set (:func:`evaluate`), then
+    told apart: no stretch a pin fits; a disc written coarser than the fit tolerance
+    (with the fit at which it is a circle); pins that hold it only with a contact that
+    slips off a corner within the play; or no choice of pins that stops every motion."""
     out = {}
     for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
         alone = evaluate([poly], [Pose()], tol, options, clock=clock, holes=[rings])
@@ -66,7 +72,7 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
         if stretches == 0:
             out[part.id] = (f"no edge is long enough for a {2 * options.finger_radius:g} mm "
                             f"pin ({options.end_margin:g} mm from each corner)")
-        elif (off := _off_round(poly)) is not None:
+        elif (off := _off_round(poly, options.fit)) is not None:
             out[part.id] = (f"its outline is a circle only within {off:.2g} mm, more than "
                             f"the fit tolerance ({options.fit:g} mm), and its short edges "
                             "cannot stop it turning: at a fit tolerance of "
