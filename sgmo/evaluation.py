@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import networkx as nx
 import numpy as np
@@ -50,7 +51,7 @@ class Evaluation:
     def fingers(self) -> float:
         return math.inf if self.solution is None else len(self.solution.picks)
 
-    @property
+    @cached_property
     def fits(self) -> bool:
         """The bounding box keeps within :attr:`extent` either way round (the plate can be
         printed), or there is no extent."""

@@ -104,15 +104,10 @@ def _stiemke_margin(a: np.ndarray) -> float:
                        np.concatenate([np.full(m, np.inf), [1.0]]))
     cost = np.zeros(m + 1)
     cost[-1] = -1.0
-    try:
-        res = lp.minimize(cost)
-    except SolverError:
-        # every way HiGHS was asked ended unsure (rows within round-off of holding): no
-        # proof, so no margin; the set is not called held on a solve that did not end
-        return 0.0
-    if res.status != OPTIMAL:
-        return 0.0
-    return float(max(-res.value, 0.0) * m)
+    x = _solved(lp, cost)
+    # a solve that does not end optimal (every way HiGHS was asked ended unsure: rows
+    # within round-off of holding) proves nothing, so no margin: the set is not held
+    return 0.0 if x is None else float(max(x[-1], 0.0) * m)
 
 
 def _solved(lp: LinearProgram, cost: np.ndarray) -> np.ndarray | None:

@@ -429,10 +429,10 @@ def fewest_within(problem: FingerProblem, picks: Picks, *, clearance: float, cor
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play)
     options = play_positions(problem, keep=max_play + corner)
     if not options or len(options) > _MILP_OPTIONS:
         return None  # no pin fits where it cannot slip, or too many for the MILP
+    gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play)
     rows = [problem.rows((option,)) for option in options]
     gauge(picks, full=True)
     # with no pins, the limits shared by every choice, in the order the gauge keeps them
