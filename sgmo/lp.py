@@ -101,12 +101,14 @@ def _stdout_closed_once() -> Iterator[None]:
 class LPResult:
     """``status`` is one of OPTIMAL, INFEASIBLE, UNBOUNDED, LIMIT, TIME_LIMIT; ``x`` and
     ``value`` are set when optimal, or when a limit stopped a MILP with a feasible point in
-    hand; ``bound`` is the proven lower bound of a MILP's value (``-inf`` when none)."""
+    hand; ``bound`` is the proven lower bound of a MILP's value (``-inf`` when none);
+    ``row_duals`` the rows' dual values of an optimal LP, where asked for."""
 
     status: str
     x: np.ndarray | None
     value: float | None
     bound: float = -np.inf
+    row_duals: np.ndarray | None = None
 
 
 class LinearProgram:
@@ -152,14 +154,20 @@ class LinearProgram:
 
     def set_rows(self, first: int, row_lo, row_hi) -> None:
         """New bounds for rows ``first .. first + len(row_lo) - 1``."""
-        lo, hi = _clip(row_lo), _clip(row_hi)
-        which = np.arange(first, first + len(lo), dtype=np.int32)
-        self._h.changeRowsBounds(len(which), which, lo, hi)
+        self.set_bounds(np.arange(first, first + len(row_lo)), row_lo, row_hi)
+
+    def set_bounds(self, which, row_lo, row_hi) -> None:
+        """New bounds for the rows ``which`` (indices); the basis is kept."""
+        which = np.asarray(which, dtype=np.int32)
+        if len(which):
+            self._h.changeRowsBounds(len(which), which, _clip(row_lo), _clip(row_hi))
 
     def minimize(self, cost: np.ndarray, *, nodes: int | None = None,
-                 time_cap: float | None = None, point: bool = True) -> LPResult:
+                 time_cap: float | None = None, point: bool = True,
+                 duals: bool = False) -> LPResult:
         """Solve for ``cost``, starting from the previous basis; ``point=False`` returns
-        the optimal value only (copying the solution out costs more than a warm re-solve).
+        the optimal value only (copying the solution out costs more than a warm re-solve);
+        ``duals=True`` also the rows' dual values (an LP's optimality certificate).
 
         ``nodes`` bounds a MILP's branch-and-bound nodes (status LIMIT when reached): the
         work limit that makes answers the same on every machine. ``time_cap`` (s) is a
@@ -194,8 +202,10 @@ class LinearProgram:
             return LPResult(status, None, None, bound)
         if not point:
             return LPResult(status, None, float(info.objective_function_value), bound)
-        x = np.array(self._h.getSolution().col_value)
-        return LPResult(status, x, float(np.asarray(cost) @ x), bound)
+        solution = self._h.getSolution()
+        x = np.array(solution.col_value)
+        row_duals = np.array(solution.row_dual) if duals else None
+        return LPResult(status, x, float(np.asarray(cost) @ x), bound, row_duals)
 
     def _run(self) -> str | None:
         """One solve; the status name, or ``None`` for a state that answers nothing."""

@@ -17,7 +17,7 @@ from .immobility import matrix_rank
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
 
 __all__ = ["PLAY_COS", "PLAY_DIRECTIONS", "body_qualities", "farthest", "inscribed_radius",
-           "margins_until", "play", "slides"]
+           "margins_until", "play", "play_lp", "slides"]
 
 #: In-plane directions (radians) along which a play is maximised; the largest of them is
 #: at least ``PLAY_COS = cos(pi/8) = 0.92`` of the true largest motion, so dividing by it
@@ -67,7 +67,7 @@ def play(internal: np.ndarray, fingers: np.ndarray, *, clearance: float, length:
         When HiGHS fails on a bounded LP.
     """
     n = internal.shape[1] // 3
-    lp = _play_lp(internal, fingers, clearance, gaps)
+    lp = play_lp(internal, fingers, clearance, gaps)
     out = np.zeros((n, 2))
     for b in range(n):
         out[b, 0] = max(_largest(lp, _in_block(b, n, [np.cos(a), np.sin(a), 0.0]))
@@ -88,7 +88,7 @@ def slides(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray, *,
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    lp = _play_lp(internal, fingers, clearance, gaps)
+    lp = play_lp(internal, fingers, clearance, gaps)
     return np.array([_largest(lp, q) for q in queries])
 
 
@@ -108,7 +108,7 @@ def margins_until(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray
         When HiGHS fails on a bounded LP.
     """
     out = np.full(len(queries), np.nan)
-    lp = _play_lp(internal, fingers, clearance, gaps)
+    lp = play_lp(internal, fingers, clearance, gaps)
     for k, (q, room) in enumerate(zip(queries, rooms, strict=True)):
         out[k] = np.inf if np.isposinf(room) else room - _largest(lp, q)
         if out[k] <= floor:
@@ -126,7 +126,7 @@ def farthest(internal: np.ndarray, fingers: np.ndarray, query: np.ndarray, *,
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    res = _play_lp(internal, fingers, clearance, gaps).minimize(-query)
+    res = play_lp(internal, fingers, clearance, gaps).minimize(-query)
     if res.status == UNBOUNDED:
         return None
     if res.status != OPTIMAL:
@@ -134,8 +134,10 @@ def farthest(internal: np.ndarray, fingers: np.ndarray, query: np.ndarray, *,
     return res.x
 
 
-def _play_lp(internal: np.ndarray, fingers: np.ndarray, clearance: float,
-             gaps: np.ndarray | None) -> LinearProgram:
+def play_lp(internal: np.ndarray, fingers: np.ndarray, clearance: float,
+            gaps: np.ndarray | None) -> LinearProgram:
+    """The play polytope of :func:`play` as an LP over twists ``(3N,)``: the inter-object
+    rows first (``>= -gaps``), then the finger rows (``>= -clearance``); no objective yet."""
     rows = np.vstack([internal, fingers])
     inner = np.zeros(len(internal)) if gaps is None else -np.asarray(gaps, dtype=float)
     lo = np.concatenate([inner, np.full(len(fingers), -clearance)])

@@ -26,6 +26,7 @@ from scipy.sparse import coo_matrix, vstack
 from .immobility import holds
 from .lanes import run_lanes
 from .lp import LinearProgram
+from .playcache import PlayCache
 from .problem import FingerProblem
 from .quality import farthest, margins_until
 from .tolerance import MARGIN_TIE
@@ -180,14 +181,18 @@ def _runs(gauge: _Gauge, starts: list[Picks], options: list[tuple[int, float]], 
     where ``jobs`` > 1 (:func:`sgmo.lanes.run_lanes`). Each run first evaluates its start
     in full, which sets every bit of the gauge's state (what it watches, the last margins):
     no run depends on another, so the answers are the same for any ``jobs``."""
-    job = partial(_tightened, gauge, options=options, budget=budget, later=later)
+    job = partial(_tightened, gauge, known=gauge.cache.snapshot(), options=options,
+                  budget=budget, later=later)
     return run_lanes(job, starts, jobs=jobs if len(starts) > 1 else 1)
 
 
-def _tightened(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]], *,
-               budget: int, later: bool) -> tuple[Picks, float]:
+def _tightened(gauge: _Gauge, picks: Picks, known: dict, options: list[tuple[int, float]],
+               *, budget: int, later: bool) -> tuple[Picks, float]:
     """One run of :func:`tighten` from ``picks`` (after its batches, or none): pins one at
-    a time up to ``budget`` pins, then deletion and relocation."""
+    a time up to ``budget`` pins, then deletion and relocation. Every run starts from the
+    play certificates ``known`` before the runs (:meth:`PlayCache.snapshot`), wherever
+    and after whichever runs it goes."""
+    gauge.cache.restore(known)
     margin, query = gauge(picks, full=True)
     stalled, best = 0, margin
     while margin <= 0 and query is not None and len(picks) < budget and stalled < _STALL:
@@ -247,6 +252,7 @@ class _Gauge:
         self.watched: np.ndarray | None = None  # over the limits shared by every choice
         self.on: np.ndarray | None = None  # (shared limits, N): the parts each one moves
         self.last: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 0)))
+        self.cache = PlayCache(problem, clearance=clearance)
 
     def __call__(self, picks: Picks, *, full: bool = False, bodies: set[int] | None = None,
                  floor: float = -math.inf) -> tuple[float, np.ndarray | None]:
@@ -273,8 +279,7 @@ class _Gauge:
             return math.inf, None
         if floor > -math.inf:
             order = order[np.argsort(self._priority(owners)[order], kind="stable")]
-        got = margins_until(p.internal, p.rows(picks), queries[order], rooms[order],
-                            clearance=self.clearance, gaps=p.gaps, floor=floor)
+        got = self.cache.margins_until(picks, queries[order], rooms[order], floor=floor)
         if full and not np.isnan(got).any():
             margins = np.empty(len(rooms))
             margins[order] = got

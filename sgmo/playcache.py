@@ -1,0 +1,179 @@
+"""Play LPs reused between choices of pins that differ in a few pins, by their certificates.
+
+grasp-math.md, "Play": a limit is kept where ``max q . t`` over the play polytope
+``P(S) = {t : A t >= -g, r . t >= -clearance for the rows r of the pins S}`` is below its
+room. The tightening asks this of hundreds of limits for choices ``S`` one pin apart, and
+most answers do not change: by LP duality, an optimum ``t*`` for ``S`` with dual ``lam*``
+stays the optimum for ``S'`` when
+
+- every pin of ``S'`` not in ``S`` has ``r . t* >= -clearance`` (``t*`` is still feasible:
+  the maximum cannot fall, as added rows only shrink the polytope where ``t*`` is not), and
+- ``lam*`` is zero on the rows of every pin of ``S`` not in ``S'`` (``lam*`` is still dual
+  feasible with the same value: the maximum cannot rise).
+
+Both are exact tests, so a reused value is the LP's optimum for ``S'``, not an estimate; only
+the limits they fail are solved again. On 30 mixed parts at 1 mm, about ... of the LPs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SolverError
+from .lp import OPTIMAL, UNBOUNDED, LinearProgram
+from .problem import FingerProblem
+from .quality import play_lp
+from .tolerance import LP_TOL
+
+__all__ = ["PlayCache"]
+
+Pick = tuple[int, float]
+
+
+@dataclass(frozen=True)
+class _Certificate:
+    """An optimum ``value`` of one query, its twist ``t`` and the pins whose rows carry
+    its dual (``support``), valid for the choice ``picks``."""
+
+    picks: frozenset[Pick]
+    value: float
+    t: np.ndarray
+    support: frozenset[Pick]
+
+
+class PlayCache:
+    """The largest slides ``q . t`` over the play polytope of a choice of pins on
+    ``problem``, with ``clearance`` (mm) between each pin and its edge: solved by LP, or
+    taken from an earlier choice's certificate where that is exact (module docstring).
+
+    Queries are known by their rows' bytes, so a limit is found again whatever its index
+    in the caller's arrays. Every value is the LP's optimum for the choice asked (up to the
+    LP's own tolerance, :data:`~sgmo.tolerance.LP_TOL`), so callers decide as they would
+    on fresh solves; what may differ is the last bits of a value, which is why a caller
+    that needs answers independent of the order of its work starts each piece from a
+    :meth:`snapshot` (:meth:`restore`).
+    """
+
+    def __init__(self, problem: FingerProblem, *, clearance: float):
+        self.problem, self.clearance = problem, clearance
+        self._known: dict[bytes, _Certificate] = {}
+        self._rows: dict[Pick, np.ndarray] = {}
+        self.solved = self.reused = 0
+        self._lp: LinearProgram | None = None
+        self.restore({})
+
+    def __getstate__(self) -> dict:
+        """Pickled without its LP (HiGHS's models do not pickle): a worker that gets the
+        cache makes its own at its first solve."""
+        return {**self.__dict__, "_lp": None, "_slots": {}, "_owner": [],
+                "_on": frozenset()}
+
+    def snapshot(self) -> dict[bytes, _Certificate]:
+        """The certificates known now, for :meth:`restore`."""
+        return dict(self._known)
+
+    def restore(self, known: dict[bytes, _Certificate]) -> None:
+        """Know just the certificates of a :meth:`snapshot`, with a new LP (no basis): the
+        values to come, to their last bits, then depend on the snapshot and the calls
+        alone, not on what was solved in between."""
+        self._known = dict(known)
+        # one LP for every choice: each pin ever asked for has its rows, switched on
+        # (>= -clearance) or off (free), so each solve starts from the last basis
+        self._lp = None
+        self._slots: dict[Pick, np.ndarray] = {}
+        self._owner: list[Pick] = []
+        self._on: frozenset[Pick] = frozenset()
+
+    def margins_until(self, picks: tuple[Pick, ...], queries: np.ndarray, rooms: np.ndarray,
+                      *, floor: float = -np.inf) -> np.ndarray:
+        """``(q,)`` margins ``rooms - max q . t`` over the play polytope of ``picks``, as
+        :func:`sgmo.quality.margins_until` gives them: ``nan`` past the first at or below
+        ``floor``. Margins known from certificates are looked at first, so a call may end
+        before any LP; the least margin is then exact above ``floor`` and at most
+        ``floor`` otherwise, as there.
+
+        Raises
+        ------
+        SolverError
+            When HiGHS fails on a bounded LP.
+        """
+        out = np.full(len(queries), np.nan)
+        chosen = frozenset(picks)
+        keys = [q.tobytes() for q in queries]
+        todo = []
+        for k, (key, room) in enumerate(zip(keys, rooms, strict=True)):
+            if np.isposinf(room):
+                out[k] = np.inf
+                continue
+            known = self._valid(key, chosen)
+            if known is None:
+                todo.append(k)
+                continue
+            out[k] = room - known
+            if out[k] <= floor:
+                return out
+        if not todo:
+            return out
+        lp = self._switched(picks, chosen)
+        for k in todo:
+            out[k] = rooms[k] - self._solve(lp, chosen, keys[k], queries[k])
+            if out[k] <= floor:
+                break
+        return out
+
+    def _valid(self, key: bytes, chosen: frozenset[Pick]) -> float | None:
+        """The certified value of a query for ``chosen``, or ``None`` to solve it."""
+        cert = self._known.get(key)
+        if cert is None or not cert.support <= chosen:
+            return None
+        for pick in chosen - cert.picks:
+            if np.any(self._pick_rows(pick) @ cert.t < -self.clearance - LP_TOL):
+                return None
+        self.reused += 1
+        return cert.value
+
+    def _switched(self, picks: tuple[Pick, ...], chosen: frozenset[Pick]) -> LinearProgram:
+        """The play LP with the rows of ``chosen`` on and every other pin's off."""
+        p = self.problem
+        if self._lp is None:
+            self._lp = play_lp(p.internal, np.zeros((0, p.internal.shape[1])),
+                               self.clearance, p.gaps)
+        new = [pick for pick in dict.fromkeys(picks) if pick not in self._slots]
+        if new:
+            rows = [self._pick_rows(pick) for pick in new]
+            first = len(p.internal) + len(self._owner)
+            for pick, r in zip(new, rows, strict=True):
+                self._slots[pick] = np.arange(first, first + len(r))
+                self._owner += [pick] * len(r)
+                first += len(r)
+            stacked = np.vstack(rows)
+            free = np.full(len(stacked), np.inf)
+            self._lp.add_rows(stacked, -free, free)
+        for which, lo in ((chosen - self._on, -self.clearance), (self._on - chosen, -np.inf)):
+            index = np.concatenate([self._slots[pick] for pick in sorted(which)] or [[]])
+            self._lp.set_bounds(index, np.full(len(index), lo), np.full(len(index), np.inf))
+        self._on = chosen
+        return self._lp
+
+    def _solve(self, lp: LinearProgram, chosen: frozenset[Pick], key: bytes,
+               query: np.ndarray) -> float:
+        res = lp.minimize(-query, duals=True)
+        self.solved += 1
+        if res.status == UNBOUNDED:
+            return np.inf  # no certificate to keep: a pin added may bound it
+        if res.status != OPTIMAL:
+            raise SolverError(f"play LP ended {res.status}")
+        on_fingers = res.row_duals[len(self.problem.internal):]
+        support = frozenset(self._owner[i] for i in np.flatnonzero(on_fingers))
+        value = float(-res.value)
+        self._known[key] = _Certificate(chosen, value, res.x, support)
+        return value
+
+    def _pick_rows(self, pick: Pick) -> np.ndarray:
+        rows = self._rows.get(pick)
+        if rows is None:
+            rows = self._rows[pick] = self.problem.rows((pick,))
+        return rows
+

@@ -1,0 +1,92 @@
+"""Play LPs reused by their certificates (sgmo.playcache): every value it gives is the LP's
+optimum for the choice asked, whether solved or reused."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sgmo.immobility import holds
+from sgmo.planner import PlanOptions
+from sgmo.playcache import PlayCache
+from sgmo.quality import margins_until
+from sgmo.tighten import play_positions
+
+from .conftest import problem_of, square
+from .test_tighten import _greedy
+
+CLEARANCE, LIMIT, CORNER = 0.2, 1.0, 0.4
+_EV = _greedy("3-squares", PlanOptions(max_play=LIMIT))
+_PROBLEM = _EV.problem
+_OPTIONS = play_positions(_PROBLEM, keep=LIMIT + CORNER)
+
+
+def _fresh(problem, picks, queries, rooms):
+    return margins_until(problem.internal, problem.rows(picks), queries, rooms,
+                         clearance=CLEARANCE, gaps=problem.gaps)
+
+
+def _shared(problem, picks):
+    rooms, owners, queries = problem.limits(picks, corner=CORNER, max_play=LIMIT)
+    return queries[owners < 0], rooms[owners < 0]
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.sets(st.integers(0, len(_OPTIONS) - 1), min_size=1, max_size=6),
+                min_size=2, max_size=6))
+def test_reused_margins_are_the_fresh_lps_optimum(steps):
+    """Along a walk of pin choices (the held answer's pins, give or take some of the play
+    positions), each margin from the cache equals a fresh solve's to the LP tolerance, and
+    at least one step reuses a certificate."""
+    cache = PlayCache(_PROBLEM, clearance=CLEARANCE)
+    base = tuple(_EV.solution.picks)
+    asked = 0
+    for step in steps:
+        picks = tuple(dict.fromkeys((*base, *(_OPTIONS[j] for j in sorted(step)))))
+        if not holds(_PROBLEM.matrix(picks)):
+            continue
+        queries, rooms = _shared(_PROBLEM, picks)
+        got = cache.margins_until(picks, queries, rooms)
+        np.testing.assert_allclose(got, _fresh(_PROBLEM, picks, queries, rooms), atol=1e-6)
+        asked += 1
+    if asked > 1:
+        assert cache.reused > 0
+
+
+def test_a_pin_that_leaves_the_optimum_feasible_reuses_every_value():
+    """Adding a pin whose row the old optimum already keeps changes no maximum: with one
+    pin's rows far from every worst twist (a pin added where the others hold), the cache
+    solves only the limits that pin cuts, and the values match fresh solves."""
+    _, problem, _ = problem_of([square(20.0)])
+    options = play_positions(problem, keep=LIMIT + CORNER)
+    picks = tuple(options[j] for j in (0, 2, 4, 7, 10))
+    assert holds(problem.matrix(picks))
+    cache = PlayCache(problem, clearance=CLEARANCE)
+    queries, rooms = _shared(problem, picks)
+    cache.margins_until(picks, queries, rooms)
+    first = cache.solved
+    assert first == np.isfinite(rooms).sum()
+    more = (*picks, options[1])
+    got = cache.margins_until(more, queries, rooms)
+    np.testing.assert_allclose(got, _fresh(problem, more, queries, rooms), atol=1e-6)
+    assert cache.solved - first < first and cache.reused > 0
+    # taking the pin away again: every certificate of the smaller choice still holds
+    before = cache.solved
+    back = cache.margins_until(picks, queries, rooms)
+    np.testing.assert_allclose(back, _fresh(problem, picks, queries, rooms), atol=1e-6)
+    assert cache.solved - before < first
+
+
+def test_a_floor_ends_the_call_at_a_known_margin_without_an_lp():
+    """A certified margin at or below the floor ends the call before any LP: the least
+    margin reported is at most the floor, the others not looked at are nan."""
+    _, problem, _ = problem_of([square(20.0)])
+    options = play_positions(problem, keep=LIMIT + CORNER)
+    picks = tuple(options[j] for j in (0, 2, 4, 7, 10))
+    cache = PlayCache(problem, clearance=CLEARANCE)
+    queries, rooms = _shared(problem, picks)
+    full = cache.margins_until(picks, queries, rooms)
+    worst = float(np.min(full))
+    solved = cache.solved
+    got = cache.margins_until(picks, queries, rooms, floor=worst)
+    assert cache.solved == solved
+    assert np.nanmin(got) <= worst and np.isnan(got).any()
