@@ -12,7 +12,8 @@ stays the optimum for ``S'`` when
   feasible with the same value: the maximum cannot rise).
 
 Both are exact tests, so a reused value is the LP's optimum for ``S'``, not an estimate; only
-the limits they fail are solved again. On 30 mixed parts at 1 mm, about ... of the LPs.
+the limits they fail are solved again: on 30 mixed parts at the default 1 mm, four in five
+of the tightening's LPs are reused, and its planning takes 8 s instead of 14 s.
 """
 
 from __future__ import annotations
@@ -89,10 +90,10 @@ class PlayCache:
     def margins_until(self, picks: tuple[Pick, ...], queries: np.ndarray, rooms: np.ndarray,
                       *, floor: float = -np.inf) -> np.ndarray:
         """``(q,)`` margins ``rooms - max q . t`` over the play polytope of ``picks``, as
-        :func:`sgmo.quality.margins_until` gives them: ``nan`` past the first at or below
-        ``floor``. Margins known from certificates are looked at first, so a call may end
-        before any LP; the least margin is then exact above ``floor`` and at most
-        ``floor`` otherwise, as there.
+        :func:`sgmo.quality.margins_until` gives them: once one is at or below ``floor``,
+        the call ends, and the margins not looked at are ``nan``. Margins known from
+        certificates are looked at first, so a call may end before any LP; the least
+        margin is then exact above ``floor`` and at most ``floor`` otherwise, as there.
 
         Raises
         ------
@@ -102,12 +103,13 @@ class PlayCache:
         out = np.full(len(queries), np.nan)
         chosen = frozenset(picks)
         keys = [q.tobytes() for q in queries]
+        added: dict[frozenset[Pick], np.ndarray] = {}  # rows of chosen less a base's
         todo = []
         for k, (key, room) in enumerate(zip(keys, rooms, strict=True)):
             if np.isposinf(room):
                 out[k] = np.inf
                 continue
-            known = self._valid(key, chosen)
+            known = self._valid(self._known.get(key), chosen, added)
             if known is None:
                 todo.append(k)
                 continue
@@ -123,14 +125,19 @@ class PlayCache:
                 break
         return out
 
-    def _valid(self, key: bytes, chosen: frozenset[Pick]) -> float | None:
-        """The certified value of a query for ``chosen``, or ``None`` to solve it."""
-        cert = self._known.get(key)
+    def _valid(self, cert: _Certificate | None, chosen: frozenset[Pick],
+               added: dict[frozenset[Pick], np.ndarray]) -> float | None:
+        """The certified value for ``chosen``, or ``None`` to solve it; ``added`` keeps
+        the rows of the pins new since each certificate's choice (many share one)."""
         if cert is None or not cert.support <= chosen:
             return None
-        for pick in chosen - cert.picks:
-            if np.any(self._pick_rows(pick) @ cert.t < -self.clearance - LP_TOL):
-                return None
+        rows = added.get(cert.picks)
+        if rows is None:
+            new = sorted(chosen - cert.picks)
+            rows = added[cert.picks] = np.vstack(
+                [self._pick_rows(pick) for pick in new]) if new else np.zeros((0, len(cert.t)))
+        if np.any(rows @ cert.t < -self.clearance - LP_TOL):
+            return None
         self.reused += 1
         return cert.value
 

@@ -192,7 +192,7 @@ def _tightened(gauge: _Gauge, picks: Picks, known: dict, options: list[tuple[int
     a time up to ``budget`` pins, then deletion and relocation. Every run starts from the
     play certificates ``known`` before the runs (:meth:`PlayCache.snapshot`), wherever
     and after whichever runs it goes."""
-    gauge.cache.restore(known)
+    gauge.restart(known)
     margin, query = gauge(picks, full=True)
     stalled, best = 0, margin
     while margin <= 0 and query is not None and len(picks) < budget and stalled < _STALL:
@@ -253,6 +253,7 @@ class _Gauge:
         self.on: np.ndarray | None = None  # (shared limits, N): the parts each one moves
         self.last: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 0)))
         self.cache = PlayCache(problem, clearance=clearance)
+        self.held: frozenset[tuple[int, float]] | None = None  # the last full call's, held
 
     def __call__(self, picks: Picks, *, full: bool = False, bodies: set[int] | None = None,
                  floor: float = -math.inf) -> tuple[float, np.ndarray | None]:
@@ -263,8 +264,13 @@ class _Gauge:
         above ``floor`` and at most ``floor`` otherwise, and a full call so ended watches
         nothing new."""
         p = self.problem
-        if not holds(p.matrix(picks)):
+        chosen = frozenset(picks)
+        # pins added to a choice that holds cannot free it (more rows: still no twist
+        # that every row allows); only drops and moves need the exact test again
+        if not (self.held is not None and self.held <= chosen) and not holds(p.matrix(picks)):
             return -math.inf, None
+        if full:
+            self.held = chosen
         rooms, owners, queries = p.limits(picks, corner=self.corner, max_play=self.max_play)
         shared = owners < 0
         take = np.ones(len(rooms), dtype=bool)
@@ -286,6 +292,13 @@ class _Gauge:
             self._watch(margins[shared], queries[shared])
         worst = int(np.argmin(np.where(np.isnan(got), np.inf, got)))
         return float(got[worst]), queries[order[worst]]
+
+    def restart(self, known: dict) -> None:
+        """Start a run afresh from the play certificates ``known``
+        (:meth:`PlayCache.snapshot`): no choice known to hold, an LP with no basis. The
+        run's first call, a full one, sets the rest."""
+        self.cache.restore(known)
+        self.held = None
 
     def _priority(self, owners: np.ndarray) -> np.ndarray:
         """Sort keys of the limits of a call: the pins' own first, then the shared ones by
