@@ -49,6 +49,7 @@ __all__ = [
     "TIP_TO_TIP",
     "VERTEX_IN_CONCAVITY",
     "Placement",
+    "StepMemo",
     "apart",
     "arrange",
     "boundary",
@@ -477,6 +478,17 @@ _MOVE_RANK = {VERTEX_IN_CONCAVITY: 0, EDGE_INTO_CONCAVITY: 1, EDGE_TO_EDGE: 2, T
 MEMO_STEPS = 4096
 
 
+class StepMemo:
+    """The steps :func:`arrange` has taken for one set of parts (at most
+    :data:`MEMO_STEPS`), and ``laid``: the vertices of the parts it has laid in all, the
+    root pair's and those of every step it could not take from here (the work a search
+    is charged for)."""
+
+    def __init__(self) -> None:
+        self.steps: dict = {}
+        self.laid = 0
+
+
 def _step(part: Polygon, placed: list[Polygon], grown, tol: Tolerances, *, width: int,
           every_move: bool, extent: tuple[float, float] | None, compact: bool
           ) -> tuple[list[Placement], dict[Pose, object]]:
@@ -495,7 +507,7 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
             width: int = 1, root: tuple[int, Pose, int | None, Pose | None] | None = None,
             clock: SafetyClock | None = None, every_move: bool = False,
             extent: tuple[float, float] | None = None, compact: bool = False,
-            memo: dict | None = None) -> list[Pose]:
+            memo: StepMemo | None = None) -> list[Pose]:
     """Stack every part (the paper's Algorithm 2) and return one pose per part.
 
     Parameters
@@ -522,12 +534,11 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
         :func:`placements`); where none can, the best unbounded one is taken.
     compact : bool
         See :func:`placements`.
-    memo : dict, optional
+    memo : StepMemo, optional
         Steps already taken by calls with the same ``parts``, ``tol``, ``width`` and
         ``extent``: the candidates after each stack of placed parts (an arrangement that
         differs from an earlier one from some step on lays the steps before it again for
-        free; the same poses, as the steps are pure). It holds at most
-        :data:`MEMO_STEPS` steps.
+        free; the same poses, as the steps are pure); it counts the vertices laid.
 
     Raises
     ------
@@ -545,6 +556,8 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
         order = sorted(range(len(parts)),
                        key=lambda k: (int(_angle_step(parts[k].interior_angles).min()), k))
     placed = [parts[j].moved(poses[j]) for j in poses]
+    if memo is not None:
+        memo.laid += sum(len(parts[j]) for j in poses)
     grown = shapely.union_all([_grow(p, tol) for p in placed])
     stack: tuple = (every_move, compact, *poses.items())
     for k in order:
@@ -552,12 +565,14 @@ def arrange(parts: list[Polygon], tol: Tolerances, *, order: list[int] | None = 
             continue
         if clock is not None and clock.expired():
             raise SearchLimitError("the safety time cap stopped the arrangement")
-        step = None if memo is None else memo.get((stack, k))
+        step = None if memo is None else memo.steps.get((stack, k))
         if step is None:
             step = _step(parts[k], placed, grown, tol, width=width, every_move=every_move,
                          extent=extent, compact=compact)
-            if memo is not None and len(memo) < MEMO_STEPS:
-                memo[(stack, k)] = step
+            if memo is not None:
+                memo.laid += len(parts[k])
+                if len(memo.steps) < MEMO_STEPS:
+                    memo.steps[(stack, k)] = step
         cands, grown_by = step
         if not cands:
             raise InfeasibleError(f"found no place for part {k}")

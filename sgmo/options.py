@@ -28,7 +28,8 @@ class PlanOptions:
     budget : work of each lane of the arrangement search (:mod:`sgmo.lanes`), in work
         units: one for each simplex iteration of its LPs and MILPs
         (:func:`sgmo.lp.iterations`), and :data:`VERTEX_WORK` for each vertex of each part
-        laid, new arrangement or repeat. A lane stops once it has spent the budget (the
+        laid, new arrangement or repeat (a step an earlier candidate took is not laid
+        again). A lane stops once it has spent the budget (the
         greedy arrangement, which every lane starts from, is always scored).
         Counted, not timed, so the plan is the same on any machine and under any load.
     nodes : branch-and-bound nodes of each finger MILP solve in the search.

@@ -140,17 +140,20 @@ class _Lane:
         all be laid (round-off left no place) costs its work and is passed over.
         ``jobs``: processes each evaluation's tightening may use (1 in a lane's worker)."""
         parts, options = self.parts, self.options
-        work = VERTEX_WORK * sum(len(p) for p in parts)
         while self.generated < _MAX_CANDIDATES:
             if self.stopped():
                 self.exhausted = False
                 break
-            # every arrangement laid costs its parts, scored or not (a repeat is not scored)
-            self.generated, self.spent = self.generated + 1, self.spent + work
+            self.generated += 1
+            before = self.search.laid
             try:
                 recipe, poses = self.search.next()
             except (InfeasibleError, SearchLimitError):
                 continue
+            finally:
+                # every part laid costs its vertices, scored or not (a repeat is not
+                # scored); the steps an earlier candidate took cost nothing again
+                self.spent += VERTEX_WORK * (self.search.laid - before)
             key = signature([p.moved(q) for p, q in zip(parts, poses, strict=True)])
             if key in self.seen:
                 continue
@@ -281,7 +284,9 @@ _MAX_CANDIDATES = 400
 
 #: Work units of laying one vertex of a part (:attr:`PlanOptions.budget`): placing a
 #: triangle costs about as much time as 100 simplex iterations (0.1 ms each), and the cost
-#: grows with the part's vertices (a 96-gon: 30 times a triangle's).
+#: grows with the part's vertices (a 96-gon: 30 times a triangle's). A step that an
+#: earlier candidate of the lane took comes from its memo and costs nothing
+#: (:class:`sgmo.arrangement.StepMemo`).
 VERTEX_WORK = 30
 
 

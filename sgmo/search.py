@@ -30,7 +30,7 @@ from functools import partial
 
 import numpy as np
 
-from .arrangement import Placement, arrange, placements, root_pair
+from .arrangement import Placement, StepMemo, arrange, placements, root_pair
 from .effort import SafetyClock
 from .geometry import Polygon, Pose
 from .tolerance import Tolerances
@@ -112,7 +112,7 @@ class ArrangementSearch:
         self.restarts = 0
         self.visited: list[set[tuple[float, ...]]] = [set() for _ in range(len(parts) + 1)]
         # a neighbour lays the steps before the one it changes as its parent did
-        self.memo: dict = {}
+        self.memo = StepMemo()
         greedy = Recipe("greedy (Algorithms 1-2)")
         compact = Recipe("greedy, compact", compact=True)
         if len(parts) >= _COMPACT_FIRST:
@@ -133,6 +133,12 @@ class ArrangementSearch:
     def _label(self, label: str) -> str:
         """A recipe's label, named by its lane past lane 0."""
         return f"lane {self.lane}: {label}" if self.lane else label
+
+    @property
+    def laid(self) -> int:
+        """Vertices of parts laid so far, by every :meth:`next` (steps an earlier
+        candidate took already are not laid again)."""
+        return self.memo.laid
 
     def next(self) -> tuple[Recipe, list[Pose]]:
         """The next recipe and its poses.

@@ -140,3 +140,26 @@ def test_larger_budget_never_more_fingers(name):
     small = plan_object_set(s, options=PlanOptions(budget=1, max_play=math.inf))
     large = plan_object_set(s, options=PlanOptions(budget=200, max_play=math.inf))
     assert large.immobilized and len(large.fingers) <= len(small.fingers)
+
+
+def test_a_candidate_is_charged_for_the_parts_it_lays_anew_only():
+    """The search's work counts each part laid by its vertices, but a step that an earlier
+    candidate took (same parts down, same part next) comes from the memo for nothing: the
+    greedy of 4 squares lays 16 vertices; its neighbour that changes the last step lays
+    the root pair (8) again and no step; the one that changes step 2 also the last
+    square (12)."""
+    from sgmo.search import ArrangementSearch
+    from sgmo.tolerance import Tolerances
+
+    parts = [p.polygon for p in builtin_set("4-squares").parts]
+    search = ArrangementSearch(parts, Tolerances.for_polygons([p.vertices for p in parts]),
+                               seed=0)
+    laid = {}
+    for _ in range(4):
+        before = search.laid
+        recipe, _ = search.next()
+        laid[recipe.label] = search.laid - before
+    assert laid == {"greedy (Algorithms 1-2)": 16,
+                    "greedy (Algorithms 1-2); step 1 takes 1": 8,
+                    "greedy (Algorithms 1-2); step 2 takes 1": 12,
+                    "greedy (Algorithms 1-2); step 3 takes 1": 8}
