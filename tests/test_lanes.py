@@ -124,9 +124,9 @@ def test_remembered_steps_lay_the_same_arrangements(lane):
     memo = ArrangementSearch(parts, s.tol, seed=1, lane=lane)
     for _ in range(8):
         a, b = fresh.next(), memo.next()
-        fresh.memo.clear()
+        fresh.memo.steps.clear()
         assert a == b
-    assert memo.memo and not fresh.memo
+    assert memo.memo.steps and not fresh.memo.steps
 
 
 def test_the_search_stats_add_up_over_lanes():

@@ -1,6 +1,8 @@
 """Play LPs reused by their certificates (sgmo.playcache): every value it gives is the LP's
 optimum for the choice asked, whether solved or reused."""
 
+from functools import cache
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -15,9 +17,13 @@ from .conftest import problem_of, square
 from .test_tighten import _greedy
 
 CLEARANCE, LIMIT, CORNER = 0.2, 1.0, 0.4
-_EV = _greedy("3-squares", PlanOptions(max_play=LIMIT))
-_PROBLEM = _EV.problem
-_OPTIONS = play_positions(_PROBLEM, keep=LIMIT + CORNER)
+
+
+@cache
+def _three_squares():
+    """The greedy arrangement of 3 squares held at 1 mm, and its play positions."""
+    ev = _greedy("3-squares", PlanOptions(max_play=LIMIT))
+    return ev, play_positions(ev.problem, keep=LIMIT + CORNER)
 
 
 def _fresh(problem, picks, queries, rooms):
@@ -31,22 +37,24 @@ def _shared(problem, picks):
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.lists(st.sets(st.integers(0, len(_OPTIONS) - 1), min_size=1, max_size=6),
+@given(st.lists(st.sets(st.integers(0, 10**6), min_size=1, max_size=6),
                 min_size=2, max_size=6))
 def test_reused_margins_are_the_fresh_lps_optimum(steps):
-    """Along a walk of pin choices (the held answer's pins, give or take some of the play
+    """Along a walk of pin choices (the held answer's pins and some of the play
     positions), each margin from the cache equals a fresh solve's to the LP tolerance, and
     at least one step reuses a certificate."""
-    cache = PlayCache(_PROBLEM, clearance=CLEARANCE)
-    base = tuple(_EV.solution.picks)
+    ev, options = _three_squares()
+    problem = ev.problem
+    cache = PlayCache(problem, clearance=CLEARANCE)
     asked = 0
     for step in steps:
-        picks = tuple(dict.fromkeys((*base, *(_OPTIONS[j] for j in sorted(step)))))
-        if not holds(_PROBLEM.matrix(picks)):
+        more = sorted({j % len(options) for j in step})
+        picks = tuple(dict.fromkeys((*ev.solution.picks, *(options[j] for j in more))))
+        if not holds(problem.matrix(picks)):
             continue
-        queries, rooms = _shared(_PROBLEM, picks)
+        queries, rooms = _shared(problem, picks)
         got = cache.margins_until(picks, queries, rooms)
-        np.testing.assert_allclose(got, _fresh(_PROBLEM, picks, queries, rooms), atol=1e-6)
+        np.testing.assert_allclose(got, _fresh(problem, picks, queries, rooms), atol=1e-6)
         asked += 1
     if asked > 1:
         assert cache.reused > 0
