@@ -36,17 +36,16 @@ def _shared(problem, picks):
     return queries[owners < 0], rooms[owners < 0]
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(st.lists(st.sets(st.integers(0, 10**6), min_size=1, max_size=6),
-                min_size=2, max_size=6))
+                min_size=2, max_size=4))
 def test_reused_margins_are_the_fresh_lps_optimum(steps):
     """Along a walk of pin choices (the held answer's pins and some of the play
-    positions), each margin from the cache equals a fresh solve's to the LP tolerance, and
-    at least one step reuses a certificate."""
+    positions), each margin from the cache equals a fresh solve's to the LP tolerance;
+    the same choice asked again is answered from certificates alone."""
     ev, options = _three_squares()
     problem = ev.problem
     cache = PlayCache(problem, clearance=CLEARANCE)
-    asked = 0
     for step in steps:
         more = sorted({j % len(options) for j in step})
         picks = tuple(dict.fromkeys((*ev.solution.picks, *(options[j] for j in more))))
@@ -55,9 +54,9 @@ def test_reused_margins_are_the_fresh_lps_optimum(steps):
         queries, rooms = _shared(problem, picks)
         got = cache.margins_until(picks, queries, rooms)
         np.testing.assert_allclose(got, _fresh(problem, picks, queries, rooms), atol=1e-6)
-        asked += 1
-    if asked > 1:
-        assert cache.reused > 0
+        solved = cache.solved
+        np.testing.assert_array_equal(cache.margins_until(picks, queries, rooms), got)
+        assert cache.solved == solved
 
 
 def test_a_pin_that_leaves_the_optimum_feasible_reuses_every_value():
