@@ -6,10 +6,10 @@ room. The tightening asks this of hundreds of limits for choices ``S`` one pin a
 most answers do not change: by LP duality, an optimum ``t*`` for ``S`` with dual ``lam*``
 stays the optimum for ``S'`` when
 
-- every pin of ``S'`` not in ``S`` has ``r . t* >= -clearance`` (``t*`` is still feasible:
-  the maximum cannot fall, as added rows only shrink the polytope where ``t*`` is not), and
+- every pin of ``S'`` not in ``S`` has ``r . t* >= -clearance`` (``t*`` is still in the
+  polytope, so the maximum cannot fall below ``q . t*``), and
 - ``lam*`` is zero on the rows of every pin of ``S`` not in ``S'`` (``lam*`` is still dual
-  feasible with the same value: the maximum cannot rise).
+  feasible with the same objective, so the maximum cannot rise above it).
 
 Both are exact tests, so a reused value is the LP's optimum for ``S'``, not an estimate; only
 the limits they fail are solved again: on 30 mixed parts at the default 1 mm, four in five
@@ -54,15 +54,14 @@ class PlayCache:
     LP's own tolerance, :data:`~sgmo.tolerance.LP_TOL`), so callers decide as they would
     on fresh solves; what may differ is the last bits of a value, which is why a caller
     that needs answers independent of the order of its work starts each piece from a
-    :meth:`snapshot` (:meth:`restore`).
+    :meth:`snapshot` (:meth:`restore`). ``solved`` and ``reused`` count the LPs solved
+    and the values taken from certificates.
     """
 
     def __init__(self, problem: FingerProblem, *, clearance: float):
         self.problem, self.clearance = problem, clearance
-        self._known: dict[bytes, _Certificate] = {}
         self._rows: dict[Pick, np.ndarray] = {}
         self.solved = self.reused = 0
-        self._lp: LinearProgram | None = None
         self.restore({})
 
     def __getstate__(self) -> dict:
@@ -79,10 +78,10 @@ class PlayCache:
         """Know just the certificates of a :meth:`snapshot`, with a new LP (no basis): the
         values to come, to their last bits, then depend on the snapshot and the calls
         alone, not on what was solved in between."""
-        self._known = dict(known)
+        self._known: dict[bytes, _Certificate] = dict(known)
         # one LP for every choice: each pin ever asked for has its rows, switched on
         # (>= -clearance) or off (free), so each solve starts from the last basis
-        self._lp = None
+        self._lp: LinearProgram | None = None
         self._slots: dict[Pick, np.ndarray] = {}
         self._owner: list[Pick] = []
         self._on: frozenset[Pick] = frozenset()

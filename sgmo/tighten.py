@@ -242,7 +242,8 @@ class _Gauge:
     judged on the watched ones only (of the parts in ``bodies``, where given) and on the
     pins' own limits, except those of ``free`` pins (at :func:`play_positions`, which
     cannot slip while every point limit is kept): 30 mixed parts have 700 limits, of
-    which a few dozen bind at a time. Only a full evaluation decides.
+    which a few dozen bind at a time. Only a full evaluation decides. The limits' LP
+    values come from its :class:`~sgmo.playcache.PlayCache`, exact either way.
     """
 
     def __init__(self, problem: FingerProblem, *, clearance: float, corner: float,
