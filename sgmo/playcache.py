@@ -66,9 +66,12 @@ class PlayCache:
 
     def __getstate__(self) -> dict:
         """Pickled without its LP (HiGHS's models do not pickle): a worker that gets the
-        cache makes its own at its first solve."""
-        return {**self.__dict__, "_lp": None, "_slots": {}, "_owner": [],
-                "_on": frozenset()}
+        cache makes its own at its first solve (:meth:`__setstate__`)."""
+        return {**self.__dict__, "_lp": None}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.restore(self._known)
 
     def snapshot(self) -> dict[bytes, _Certificate]:
         """The certificates known now, for :meth:`restore`."""
