@@ -91,11 +91,12 @@ class PlayCache:
 
     def margins_until(self, picks: tuple[Pick, ...], queries: np.ndarray, rooms: np.ndarray,
                       *, floor: float = -np.inf) -> np.ndarray:
-        """``(q,)`` margins ``rooms - max q . t`` over the play polytope of ``picks``, as
-        :func:`sgmo.quality.margins_until` gives them: once one is at or below ``floor``,
-        the call ends, and the margins not looked at are ``nan``. Margins known from
-        certificates are looked at first, so a call may end before any LP; the least
-        margin is then exact above ``floor`` and at most ``floor`` otherwise, as there.
+        """``(q,)`` margins ``rooms - max q . t`` over the play polytope of ``picks`` (an
+        endless room, ``inf``: a point on a curve, is kept without an LP, margin ``inf``).
+        Once one is at or below ``floor`` the call ends, and the margins not looked at are
+        ``nan``: the least margin is then exact above ``floor`` and at most ``floor``
+        otherwise, what a comparison with ``floor`` needs. Margins known from certificates
+        are looked at first, so a call may end before any LP.
 
         Raises
         ------

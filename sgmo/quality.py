@@ -17,7 +17,7 @@ from .immobility import matrix_rank
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
 
 __all__ = ["PLAY_COS", "PLAY_DIRECTIONS", "body_qualities", "farthest", "inscribed_radius",
-           "margins_until", "play", "play_lp", "slides"]
+           "play", "play_lp", "slides"]
 
 #: In-plane directions (radians) along which a play is maximised; the largest of them is
 #: at least ``PLAY_COS = cos(pi/8) = 0.92`` of the true largest motion, so dividing by it
@@ -90,30 +90,6 @@ def slides(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray, *,
     """
     lp = play_lp(internal, fingers, clearance, gaps)
     return np.array([_largest(lp, q) for q in queries])
-
-
-def margins_until(internal: np.ndarray, fingers: np.ndarray, queries: np.ndarray,
-                  rooms: np.ndarray, *, clearance: float, gaps: np.ndarray | None = None,
-                  floor: float = -np.inf) -> np.ndarray:
-    """``(q,)`` margins ``rooms - slide`` of the query rows (:func:`slides`), in their
-    order, up to the first at or below ``floor``; ``nan`` for the rows after it. An endless
-    room (``inf``: a point on a curve) is kept without an LP (margin ``inf``). The least
-    margin is then exact where it is above ``floor``, and at most ``floor`` otherwise: what
-    a comparison with ``floor`` needs, at a fraction of the LPs where a binding row comes
-    first.
-
-    Raises
-    ------
-    SolverError
-        When HiGHS fails on a bounded LP.
-    """
-    out = np.full(len(queries), np.nan)
-    lp = play_lp(internal, fingers, clearance, gaps)
-    for k, (q, room) in enumerate(zip(queries, rooms, strict=True)):
-        out[k] = np.inf if np.isposinf(room) else room - _largest(lp, q)
-        if out[k] <= floor:
-            break
-    return out
 
 
 def farthest(internal: np.ndarray, fingers: np.ndarray, query: np.ndarray, *,

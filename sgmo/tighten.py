@@ -28,7 +28,7 @@ from .lanes import run_lanes
 from .lp import LinearProgram
 from .playcache import PlayCache
 from .problem import FingerProblem
-from .quality import farthest, margins_until
+from .quality import farthest
 from .tolerance import MARGIN_TIE
 
 __all__ = ["deepest_cuts", "fewest_within", "out_of_reach", "play_positions", "tighten"]
@@ -105,8 +105,8 @@ def out_of_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corn
     every = tuple(dict.fromkeys((*picks, *play_positions(problem, keep=max_play + corner))))
     rooms, owners, queries = problem.limits(every, corner=corner, max_play=max_play)
     shared = owners < 0
-    margins = margins_until(problem.internal, problem.rows(every), queries[shared],
-                            rooms[shared], clearance=clearance, gaps=problem.gaps, floor=0.0)
+    margins = PlayCache(problem, clearance=clearance).margins_until(
+        every, queries[shared], rooms[shared], floor=0.0)
     return bool((margins <= 0).any())
 
 
@@ -261,7 +261,7 @@ class _Gauge:
         """The least margin and its query; ``(-inf, None)`` when ``picks`` do not
         immobilise the set. With a ``floor``, the limits likeliest to bind come first (the
         pins' own, then the lowest at the last full evaluation) and the first margin at or
-        below it ends the call (:func:`sgmo.quality.margins_until`): the answer is exact
+        below it ends the call (:meth:`PlayCache.margins_until`): the answer is exact
         above ``floor`` and at most ``floor`` otherwise, and a full call so ended watches
         nothing new."""
         p = self.problem

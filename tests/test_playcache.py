@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from sgmo.immobility import holds
 from sgmo.planner import PlanOptions
 from sgmo.playcache import PlayCache
-from sgmo.quality import margins_until
+from sgmo.quality import slides
 from sgmo.tighten import play_positions
 
 from .conftest import problem_of, square
@@ -27,8 +27,10 @@ def _three_squares():
 
 
 def _fresh(problem, picks, queries, rooms):
-    return margins_until(problem.internal, problem.rows(picks), queries, rooms,
-                         clearance=CLEARANCE, gaps=problem.gaps)
+    """The margins from fresh solves (an endless room keeps margin inf, as in the cache)."""
+    slide = slides(problem.internal, problem.rows(picks), queries, clearance=CLEARANCE,
+                   gaps=problem.gaps)
+    return np.where(np.isposinf(rooms), np.inf, rooms - slide)
 
 
 def _shared(problem, picks):
