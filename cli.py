@@ -159,7 +159,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(sources: list[str], args: argparse.Namespace) -> ObjectSet:
+def load_input(sources: list[str], args: argparse.Namespace) -> ObjectSet:
+    """The object set the command line names: a built-in set, one JSON file or CAD files,
+    every part made as tall as ``--height`` where it is given.
+
+    Raises
+    ------
+    InputError
+        An unknown name, or a file that cannot be read (one line naming it)."""
     name = sources[0]
     if len(sources) == 1 and not Path(name).exists() and not Path(name).suffix:
         if name not in builtin_set_names():
@@ -475,7 +482,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:36s} {builtin_set(name).note}")
         return EXIT_OK
     try:
-        objects = _load(args.input, args)
+        objects = load_input(args.input, args)
         out = args.out if args.out is not None else Path("out") / objects.name
         if out.exists() and not out.is_dir():
             raise InputError("is a file, not a folder; give --out a folder", source=str(out))

@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError
 from .immobility import holds
-from .lp import INFEASIBLE, OPTIMAL, TIME_LIMIT
+from .lanes import run_lanes
+from .lp import INFEASIBLE, OPTIMAL, TIME_LIMIT, LPResult
 from .milp import FingerMilp
 from .placing import place_fingers, settle
 from .problem import FingerProblem
@@ -92,7 +94,7 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                     at_most: int | None = None, clearance: float | None = None,
                     corner: float = 0.0, max_play: float = math.inf,
                     clock: SafetyClock | None = None, quick: bool = False,
-                    jobs: int = 1) -> FingerSolution:
+                    jobs: int = 1, placements: int = 1) -> FingerSolution:
     """The fewest fingers on the candidate stretches that immobilise the whole set.
 
     With ``clearance``, every answer has its sliding fingers centred in their allowed
@@ -110,7 +112,10 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     any part moves farther (:func:`sgmo.tighten.tighten`); its count stays the lower
     bound. Where that fails, or needs more than ``at_most`` pins, the held answer comes
     back with ``within=False`` (held, but looser than asked), tightened as far as it went
-    (:func:`tightest`).
+    (:func:`tightest`). With ``placements`` > 1 the held answers placed from ``seed``,
+    ``seed + 1``, ... are each tightened, the best by :meth:`FingerSolution.rank` kept
+    (the earliest of equals): the tightening adds pins greedily over a degenerate play
+    polytope, so where it ends depends on where the held pins sit.
 
     Parameters
     ----------
@@ -129,8 +134,10 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
         the held answer as it is (``within=False``), not tightened as far as it goes: what
         a search needs that scores many arrangements and tightens only the one it keeps.
     jobs : int
-        Processes the tightening may use (:func:`sgmo.tighten.tighten`); any number gives
-        the same answer.
+        Processes the tightening, and the placements, may use (:func:`sgmo.tighten.tighten`,
+        :func:`sgmo.lanes.run_lanes`); any number gives the same answer.
+    placements : int
+        Held answers tightened, each placed from its own seed (with a finite ``max_play``).
 
     Raises
     ------
@@ -141,15 +148,51 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     SolverError
         HiGHS failed every way it was asked.
     """
-    found = _held_fingers(problem, nodes=nodes, seed=seed, at_most=at_most,
-                          clearance=clearance, corner=corner, clock=clock)
     if clearance is None or not math.isfinite(max_play):
-        return found
+        return _held_fingers(problem, nodes=nodes, seed=seed, at_most=at_most,
+                             clearance=clearance, corner=corner, clock=clock)
+    each = partial(_placement, problem, nodes=nodes, seed=seed, at_most=at_most,
+                   clearance=clearance, corner=corner, max_play=max_play, clock=clock,
+                   quick=quick)
+    if jobs > 1 and placements > 1:
+        answers = run_lanes(partial(each, jobs=max(1, jobs // placements)),
+                            range(placements), jobs=jobs)
+    else:
+        answers = [each(0, jobs=jobs)]
+        first = answers[0][1]
+        if not first.within or len(first.picks) > first.lower_bound:
+            # the same held pins tighten the same way: not again
+            answers += [each(k, jobs=jobs, unless=answers[0][0])
+                        for k in range(1, placements)]
+    found = [answer for _, answer in answers if answer is not None]
+    return min(found, key=FingerSolution.rank)
+
+
+def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
+               at_most: int | None, clearance: float, corner: float, max_play: float,
+               clock: SafetyClock | None, quick: bool, jobs: int,
+               unless: tuple[tuple[int, float], ...] | None = None
+               ) -> tuple[tuple[tuple[int, float], ...] | None, FingerSolution | None]:
+    """Placement ``k`` of :func:`minimum_fingers` with a finite ``max_play``: the held
+    answer placed from ``seed + k``, tightened (or, ``quick`` and out of reach, marked
+    loose). Returns its held picks and that answer; ``(None, None)`` where placement
+    ``k`` > 0 finds no held answer, or holds with the picks ``unless`` (whose answer is
+    known). Placement 0 raises as :func:`minimum_fingers` does."""
+    try:
+        found = _held_fingers(problem, nodes=nodes, seed=seed + k, at_most=at_most,
+                              clearance=clearance, corner=corner, clock=clock)
+    except (InfeasibleError, SearchLimitError):
+        if k == 0:
+            raise
+        return None, None
+    if found.picks == unless:
+        return None, None
     if quick and out_of_reach(problem, found.picks, clearance=clearance, corner=corner,
                               max_play=max_play):
-        return _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)
-    return tightest(problem, found, clearance=clearance, corner=corner, max_play=max_play,
-                    at_most=at_most, jobs=jobs)
+        return found.picks, _loose(problem, found, clearance=clearance, corner=corner,
+                                   max_play=max_play)
+    return found.picks, tightest(problem, found, clearance=clearance, corner=corner,
+                                 max_play=max_play, at_most=at_most, jobs=jobs)
 
 
 def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int | None,
@@ -257,17 +300,19 @@ class _Hunt:
         self.slipped_by = -math.inf
         self.infeasible = False
         self.why = ""
+        # the answer of the model before any cut, and whether the model has none yet:
+        # a model started again is that model, and HiGHS gives it the same answer
+        self.uncut: LPResult | None = None
+        self.fresh = True
 
     def run(self, *, clearance: float | None, corner: float) -> FingerSolution | None:
         for _ in range(_MAX_CUTS):
-            res = self.model.solve(nodes=self.nodes,
-                                   time_cap=None if self.clock is None else self.clock.left())
-            if res.status == TIME_LIMIT and self.clock is not None:
-                self.clock.hit = True
+            res = self._solve()
             if res.status == INFEASIBLE and self.dropped:
                 # dropping notch pins was too hasty: look again, cutting choices one by one
                 self.model, self.dropping, self.dropped = FingerMilp(self.problem,
                                                                      self.at_most), False, False
+                self.fresh = True
                 continue
             if res.status == INFEASIBLE:
                 self.infeasible = self.exact
@@ -287,6 +332,21 @@ class _Hunt:
                 return None
         self.why = f"no finger choice passed the exact test within {_MAX_CUTS} cuts"
         return None
+
+    def _solve(self) -> LPResult:
+        """The MILP's answer as it stands (the uncut model's from the first time)."""
+        if self.fresh and self.uncut is not None:
+            res = self.uncut
+        else:
+            res = self.model.solve(nodes=self.nodes,
+                                   time_cap=None if self.clock is None else self.clock.left())
+            if res.status == TIME_LIMIT and self.clock is not None:
+                self.clock.hit = True
+            if self.fresh:
+                self.uncut = res
+        # every answer is cut off, or is the hunt's last
+        self.fresh = False
+        return res
 
     def _try(self, chosen: np.ndarray, milp_x: np.ndarray, clearance: float | None,
              corner: float) -> FingerSolution | None:

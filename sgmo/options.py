@@ -9,7 +9,12 @@ from dataclasses import dataclass
 from .errors import InputError
 from .tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM
 
-__all__ = ["PlanOptions"]
+__all__ = ["PLACEMENTS", "PlanOptions"]
+
+#: Placements of a kept arrangement's pins that are tightened to a finite play limit,
+#: each from its own seed (the option's, the next, ...), the best kept
+#: (:func:`sgmo.fingers.minimum_fingers`).
+PLACEMENTS = 2
 
 
 @dataclass(frozen=True, kw_only=True)

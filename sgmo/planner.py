@@ -31,7 +31,7 @@ from .groups import grouped, laid_apart, lift
 from .lanes import LANES, POOL_VERTICES, merge, run_lanes
 from .lp import iterations
 from .objectset import ObjectSet
-from .options import PlanOptions
+from .options import PLACEMENTS, PlanOptions
 from .plan import Plan, SearchStats
 from .problem import FingerProblem
 from .quality import body_qualities
@@ -73,6 +73,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
         results = run_lanes(_run_lane, lanes, done=totals.add,
                             jobs=jobs if vertices >= POOL_VERTICES else 1)
     won, best = merge([(r.lane, r.best.key(), r.best) for r in results if r.best is not None])
+    best = _placed_again(best, options, clock, jobs)
     evaluated = totals.evaluated
     for size in _fallback_sizes(best, len(parts), options):
         try:
@@ -251,6 +252,30 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
                       replace(found, picks=tuple(picks)), footprint(polygons), quality,
                       options.extent)
     return laid, stats
+
+
+def _placed_again(best: Evaluation, options: PlanOptions, clock: SafetyClock, jobs: int
+                  ) -> Evaluation:
+    """``best`` with its pins tightened from the other :data:`~sgmo.options.PLACEMENTS`
+    where one of them ranks better; ``best`` itself at ``--max-play inf``, where it is
+    looser than the limit (the groups held apart, :func:`_fallback_sizes`, are tried
+    then), and where it has no more pins than its first-order bound, which no choice
+    within the limit can beat."""
+    found = best.solution
+    if found is None or not found.within or len(found.picks) <= found.lower_bound or \
+            not math.isfinite(options.max_play) or PLACEMENTS < 2:
+        return best
+    try:
+        other = minimum_fingers(best.problem, nodes=options.nodes, seed=options.seed + 1,
+                                clearance=options.clearance, corner=options.corner_allowance,
+                                max_play=options.max_play, clock=clock, jobs=jobs,
+                                placements=PLACEMENTS - 1)
+    except (InfeasibleError, SearchLimitError, SolverError):
+        return best
+    if other.rank() >= found.rank():
+        return best
+    return replace(best, solution=other,
+                   quality=float(body_qualities(best.problem.matrix(other.picks)).min()))
 
 
 def _fallback_sizes(best: Evaluation, n: int, options: PlanOptions) -> list[int]:

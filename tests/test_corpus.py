@@ -395,6 +395,10 @@ def _exact_fingers(name: str) -> int:
                                options=PlanOptions(max_play=math.inf)).fingers)
 
 
+#: The built-in sets held in groups apart at the default play limit (sgmo.groups).
+DENSE = {"10-triangles", "20-triangles"}
+
+
 @pytest.mark.parametrize("case", sorted((CASES / "paper").glob("*.json")),
                          ids=lambda p: p.stem)
 def test_paper_set_at_the_default_play_limit_is_held_within_it_and_mounted(case, tmp_path):
@@ -417,6 +421,9 @@ def test_paper_set_at_the_default_play_limit_is_held_within_it_and_mounted(case,
     fixture = build_fixture(made, options=fixture_options(args))
     plan = json.loads(json.dumps({**made.to_dict(), "fixture": fixture.to_dict()}))
     assert plan["held"] and plan["play"]["within_limit"] and plan["play"]["limit_mm"] == 1.0
+    # ten and twenty triangles stacked round a corner leave inner ones out of every pin's
+    # reach at 1 mm: groups of six (and the rest), laid apart, are held within it
+    assert plan["search"]["best"].startswith("groups of 6") == (case.stem in DENSE)
     verdict = verify_plan(plan)
     assert verdict.immobilized and verdict.sound, verdict.problems
     assert max(point_play(plan).values()) <= 1.0

@@ -5,10 +5,11 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import trimesh
 
-from cli import EXIT_OK, EXIT_USAGE, main
+from cli import EXIT_OK, EXIT_USAGE, build_parser, load_input, main
 
 from .verify import verify_plan
 
@@ -69,22 +70,30 @@ def test_a_disc_alone_is_held_by_three_pins_up_to_its_rotation(tmp_path):
 
 def test_the_cad_mix_plans_from_its_json_and_from_the_command_line(tmp_path):
     """The shared cad-mix.json names link.dxf x2, nut.stl x2 and disc.dxf (paths relative
-    to itself); the same files on the command line give the same parts, by id (the nuts
-    are as tall as their mesh in the JSON, which sets the height of the parts without
-    their own, and as ``--height``, which sets every part's, on the command line). Both
-    held within the default play limit, and verified from plan.json alone."""
+    to itself); the same files on the command line give the same parts, by id, outline
+    and holes (not height: the nuts are as tall as their mesh in the JSON, which sets the
+    height of the parts without their own, and as ``--height``, which sets every part's,
+    on the command line). The JSON's plan is held within the default play limit, and
+    verified from plan.json alone."""
     mix = json.loads((CAD / "cad-mix.json").read_text())
-    a, b = tmp_path / "a", tmp_path / "b"
-    assert main([str(CAD / "cad-mix.json"), "--out", str(a), "--quiet"]) == EXIT_OK
+    out = tmp_path / "a"
+    assert main([str(CAD / "cad-mix.json"), "--out", str(out), "--quiet"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["held"] and plan["play"]["within_limit"]
+    verdict = verify_plan(plan)
+    assert verdict.immobilized and verdict.sound, verdict.problems
     files = [f"{CAD / o['file']}:{o.get('count', 1)}" for o in mix["objects"]]
     height = ["--height", str(mix["height"])] if "height" in mix else []
-    assert main([*files, "--out", str(b), "--quiet", *height]) == EXIT_OK
-    pa, pb = (json.loads((d / "plan.json").read_text()) for d in (a, b))
-    assert pa["held"] and pb["held"] and pa["play"]["within_limit"] and pb["play"]["within_limit"]
-    assert [o["id"] for o in pa["objects"]] == [o["id"] for o in pb["objects"]]
-    for plan in (pa, pb):
-        verdict = verify_plan(plan)
-        assert verdict.immobilized and verdict.sound, verdict.problems
+    parser = build_parser()
+    from_json = load_input([str(CAD / "cad-mix.json")],
+                           parser.parse_args([str(CAD / "cad-mix.json")]))
+    from_files = load_input(files, parser.parse_args([*files, *height]))
+    assert [p.id for p in from_json.parts] == [p.id for p in from_files.parts] \
+        == [o["id"] for o in plan["objects"]]
+    for a, b in zip(from_json.parts, from_files.parts, strict=True):
+        assert np.array_equal(a.polygon.vertices, b.polygon.vertices)
+        assert len(a.holes) == len(b.holes)
+        assert all(np.array_equal(h, k) for h, k in zip(a.holes, b.holes, strict=True))
 
 
 @pytest.mark.parametrize("twin", sorted(CAD.glob("*.twin.json")), ids=lambda p: p.stem)

@@ -33,7 +33,7 @@ PATTERN = MOUNTS[MOUNT]
 BED = FixtureOptions().bed
 CAD = Path(__file__).parent / "data" / "cad"
 #: One xdist worker runs this module: its fixtures plan the :data:`SETS` and the CAD mix
-#: once (at the default play limit), which two workers would each do.
+#: once, which two workers would each do.
 pytestmark = pytest.mark.xdist_group("mount")
 
 #: The CAD mix of tests/test_inputs_cli.py: two links, two nuts and a disc.
@@ -41,9 +41,11 @@ CAD_SET = [f"{CAD / 'link.dxf'}:2", f"{CAD / 'nut.stl'}:2", str(CAD / "disc.dxf"
 
 
 def _plan(objects):
-    """A small-budget plan kept to the bed as the CLI keeps it (:func:`cli.plan_options`)."""
+    """A small-budget plan kept to the bed as the CLI keeps it (:func:`cli.plan_options`),
+    for the fewest pins however loose: the mount takes the pins as they come, and
+    tests/test_corpus.py mounts every built-in set's plan at the default play limit."""
     return plan_object_set(objects, options=plan_options(build_parser().parse_args(
-        ["--budget", "30"])))
+        ["--budget", "30", "--max-play", "inf"])))
 
 
 #: The sets whose mounted plates are taken apart here: the smallest (a pad), the default,
@@ -235,7 +237,8 @@ def test_report_names_screws_length_and_dowel(mounted):
 def test_the_cli_writes_a_mounted_cad_set(tmp_path):
     out = tmp_path / "o"
     cad = [str(CAD / "two-parts.svg"), f"{CAD / 'nut.stl'}:2"]
-    code = main([*cad, "--mount", MOUNT, "--budget", "30", "--out", str(out), "--quiet"])
+    code = main([*cad, "--mount", MOUNT, "--budget", "30", "--max-play", "inf", "--out", str(out),
+                 "--quiet"])
     assert code == EXIT_OK
     doc = json.loads((out / "plan.json").read_text())
     mount = doc["fixture"]["mount"]

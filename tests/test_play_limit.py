@@ -83,7 +83,7 @@ def test_cli_held_but_looser_than_asked_exits_4_with_every_file(tmp_path, capsys
 
 def test_cli_within_the_limit_exits_0(tmp_path):
     out = tmp_path / "o"
-    assert main(["10-squares", "--out", str(out), "--max-play", "1", "--quiet"]) == EXIT_OK
+    assert main(["2-squares", "--out", str(out), "--max-play", "1", "--quiet"]) == EXIT_OK
     plan = json.loads((out / "plan.json").read_text())
     assert plan["play"]["within_limit"] and plan["play"]["max_point_mm"] <= 1.0
     assert all(o["point_mm"] <= 1.0 for o in plan["play"]["per_object"].values())

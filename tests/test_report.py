@@ -61,9 +61,9 @@ def test_twenty_parts_with_a_mount_take_two_identical_pages(squares, tmp_path):
     assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
 
 
-def test_twenty_triangles_at_forty_pins_take_two_pages_and_list_every_pin(tmp_path):
+def test_twenty_triangles_at_the_most_pins_take_two_pages_and_list_every_pin(tmp_path):
     """Issue 15: sets of up to 20 parts report on two pages. 20 triangles at the 1 mm play
-    limit is the built-in set with the most pins (40, 7 of them in notches: 47 finger
+    limit is the built-in set with the most pins (37, 7 of them in notches: 44 finger
     rows); with the mount its settings table has the hardware lines too. Every pin's row
     is on page 2, and no table was dropped to get there."""
     from cli import build_parser, fixture_options, plan_options, print_settings
@@ -73,7 +73,7 @@ def test_twenty_triangles_at_forty_pins_take_two_pages_and_list_every_pin(tmp_pa
 
     args = build_parser().parse_args(["20-triangles", "--mount", "iso9409-50"])
     plan = plan_object_set(builtin_set("20-triangles"), options=plan_options(args))
-    assert len(plan.fingers) >= 40
+    assert len(plan.fingers) >= 37
     fixture = build_fixture(plan, options=fixture_options(args))
     info = RunInfo(print_settings(args), {"plan": 4.5, "fixture (solids)": 0.6})
     write_report(plan, fixture, info, svg=tmp_path / "r.svg", pdf=tmp_path / "r.pdf")

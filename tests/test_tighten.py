@@ -98,11 +98,3 @@ def test_the_whole_plan_meets_the_limit_from_plan_json_alone():
     doc = plan.to_dict()
     assert plan.tight and verify_plan(doc).immobilized and max(point_play(doc).values()) <= LIMIT
     assert len(plan.fingers) <= 7
-
-
-def test_a_dense_cluster_falls_back_to_groups_held_on_their_own():
-    """Ten triangles stacked round a corner leave two inner ones out of every pin's
-    reach at 1 mm; groups of six and four, apart, are held within it."""
-    plan = plan_object_set(builtin_set("10-triangles"), options=PlanOptions(max_play=LIMIT))
-    assert plan.tight and plan.max_point <= LIMIT
-    assert plan.search.best.startswith("groups of 6")
