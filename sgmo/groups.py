@@ -17,7 +17,7 @@ from .evaluation import Evaluation, finger_problem, moved_holes
 from .fingers import FingerSolution, minimum_fingers
 from .geometry import Polygon, Pose
 from .immobility import check_immobility
-from .options import PLACEMENTS, PlanOptions
+from .options import PLACED_PARTS, PLACEMENTS, PlanOptions
 from .problem import FingerProblem
 from .quality import body_qualities
 from .tolerance import Tolerances
@@ -64,7 +64,8 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
                                   clearance=options.clearance,
                                   corner=options.corner_allowance,
                                   max_play=options.max_play, clock=clock, quick=True,
-                                  jobs=jobs, placements=PLACEMENTS)
+                                  jobs=jobs,
+                                  placements=PLACEMENTS if len(g) <= PLACED_PARTS else 1)
         except (InfeasibleError, SearchLimitError, SolverError):
             return Evaluation(label, poses, polygons, contacts, problem, None,
                               footprint(polygons), 0.0, options.extent)

@@ -9,12 +9,14 @@ from dataclasses import dataclass
 from .errors import InputError
 from .tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM
 
-__all__ = ["PLACEMENTS", "PlanOptions"]
+__all__ = ["PLACED_PARTS", "PLACEMENTS", "PlanOptions"]
 
 #: Placements of a kept arrangement's pins that are tightened to a finite play limit,
 #: each from its own seed (the option's, the next, ...), the best kept
-#: (:func:`sgmo.fingers.minimum_fingers`).
-PLACEMENTS = 2
+#: (:func:`sgmo.fingers.minimum_fingers`), on arrangements of at most
+#: :data:`PLACED_PARTS` parts. Larger ones take one: tightening 30 parts again cost
+#: mixed-30 half its time for no pin fewer, and 10 and 20 squares gained none either.
+PLACEMENTS, PLACED_PARTS = 2, 6
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -31,7 +31,7 @@ from .groups import grouped, laid_apart, lift
 from .lanes import LANES, POOL_VERTICES, merge, run_lanes
 from .lp import iterations
 from .objectset import ObjectSet
-from .options import PLACEMENTS, PlanOptions
+from .options import PLACED_PARTS, PLACEMENTS, PlanOptions
 from .plan import Plan, SearchStats
 from .problem import FingerProblem
 from .quality import body_qualities
@@ -257,13 +257,13 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
 def _placed_again(best: Evaluation, options: PlanOptions, clock: SafetyClock, jobs: int
                   ) -> Evaluation:
     """``best`` with its pins tightened from the other :data:`~sgmo.options.PLACEMENTS`
-    where one of them ranks better; ``best`` itself at ``--max-play inf``, where it is
-    looser than the limit (the groups held apart, :func:`_fallback_sizes`, are tried
-    then), and where it has no more pins than its first-order bound, which no choice
-    within the limit can beat."""
+    where one of them ranks better. ``best`` itself at ``--max-play inf``, on more than
+    :data:`~sgmo.options.PLACED_PARTS` parts, where it is looser than the limit (the
+    groups held apart, :func:`_fallback_sizes`, are tried then), and where it has no more
+    pins than its first-order bound, which no choice within the limit can beat."""
     found = best.solution
     if found is None or not found.within or len(found.picks) <= found.lower_bound or \
-            not math.isfinite(options.max_play) or PLACEMENTS < 2:
+            not math.isfinite(options.max_play) or best.problem.n_bodies > PLACED_PARTS:
         return best
     try:
         other = minimum_fingers(best.problem, nodes=options.nodes, seed=options.seed + 1,
