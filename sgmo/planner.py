@@ -157,6 +157,7 @@ class _Lane:
                 self.spent += VERTEX_WORK * (self.search.laid - before)
             key = signature([p.moved(q) for p, q in zip(parts, poses, strict=True)])
             if key in self.seen:
+                self.search.laid_again(recipe)
                 continue
             self.seen.add(key)
             best = self.best

@@ -7,9 +7,10 @@ distinct shapes (0 is Algorithm 2's own choice). Candidates come in this order:
 1. the paper's greedy Algorithms 1-2 (every choice 0): always scored, so searching never
    makes a plan worse;
 2. neighbours of the best recipe so far (one choice changed): a local search that moves
-   to every strict improvement at once and explores around it; after the greedy's, the
-   greedy grown compact (ties toward the middle; it and the plain greedy trade places
-   from :data:`_COMPACT_FIRST` parts on);
+   to every strict improvement at once and explores around it, and drops a recipe's
+   other neighbours once one lays a shape made before (:meth:`ArrangementSearch.
+   laid_again`); after the greedy's, the greedy grown compact (ties toward the middle;
+   it and the plain greedy trade places from :data:`_COMPACT_FIRST` parts on);
 3. random restarts (another root, order and choices), and their neighbours when they win.
 
 That is lane 0. Other lanes (:mod:`sgmo.lanes`) start elsewhere, each its own stream seeded
@@ -67,7 +68,8 @@ class Recipe:
     a shape no earlier candidate made at that depth, and records what it took.
     ``every_move`` offers each step the best placements of every move, not only of the
     preferred ones; ``compact`` breaks the last ties toward the middle (see
-    :func:`sgmo.arrangement.placements`).
+    :func:`sgmo.arrangement.placements`). ``parent``: the label of the recipe a neighbour
+    changes one choice of.
     """
 
     label: str
@@ -77,6 +79,7 @@ class Recipe:
     explore: float | None = None
     every_move: bool = False
     compact: bool = False
+    parent: str | None = None
 
     def choice(self, depth: int) -> int:
         return self.choices[depth] if depth < len(self.choices) else 0
@@ -208,8 +211,18 @@ class ArrangementSearch:
                 choices = list(recipe.choices) + [0] * (depth + 1 - len(recipe.choices))
                 choices[depth] = alt
                 out.append(replace(recipe, label=f"{recipe.label}; step {depth} takes {alt}",
-                                   choices=tuple(choices)))
+                                   choices=tuple(choices), parent=recipe.label))
         return out
+
+    def laid_again(self, recipe: Recipe) -> None:
+        """``recipe`` laid a shape an earlier candidate made (it is not scored): the rest
+        of its parent's neighbours are dropped from the queue. Alike parts close up the
+        same way from a different step: all seven of 10 triangles' greedy neighbours lay
+        the greedy's shape again, 3690 of the 8000 work units for nothing scored (with
+        them dropped, a restart finds 8 pins where the greedy's 9 stood; no built-in set
+        needs more pins, at inf or at 1 mm)."""
+        if recipe.parent is not None:
+            self.queue = deque(r for r in self.queue if r.parent != recipe.parent)
 
     def _restart(self) -> Recipe:
         rng, parts, n = self.rng, self.parts, len(self.parts)

@@ -163,3 +163,27 @@ def test_a_candidate_is_charged_for_the_parts_it_lays_anew_only():
                     "greedy (Algorithms 1-2); step 1 takes 1": 8,
                     "greedy (Algorithms 1-2); step 2 takes 1": 12,
                     "greedy (Algorithms 1-2); step 3 takes 1": 8}
+
+
+def test_a_neighbour_that_lays_a_shape_made_before_drops_its_siblings():
+    """Ten alike triangles: the greedy's neighbour that changes step 1 closes up into the
+    greedy's own shape; told so, the search drops the greedy's other neighbours (each would
+    lay the same shape again) and goes on with the compact greedy. Ten triangles then find
+    8 pins at the default budget, where the greedy has 9 (the reference code's minimum
+    for its own arrangement is 9)."""
+    from sgmo.search import ArrangementSearch, signature
+    from sgmo.tolerance import Tolerances
+
+    parts = [p.polygon for p in builtin_set("10-triangles").parts]
+    search = ArrangementSearch(parts, Tolerances.for_polygons([p.vertices for p in parts]),
+                               seed=0)
+    shape = [signature([p.moved(q) for p, q in zip(parts, search.next()[1], strict=True)])]
+    neighbour, poses = search.next()
+    assert neighbour.label.endswith("step 1 takes 1")
+    assert signature([p.moved(q) for p, q in zip(parts, poses, strict=True)]) in shape
+    assert any(r.parent == neighbour.parent for r in search.queue)
+    search.laid_again(neighbour)
+    assert not any(r.parent == neighbour.parent for r in search.queue)
+    assert search.next()[0].label == "greedy, compact"
+    plan = plan_object_set(builtin_set("10-triangles"), options=PlanOptions(max_play=math.inf))
+    assert plan.immobilized and len(plan.fingers) == 8
