@@ -240,16 +240,18 @@ class Run:
 
 
 def run_cli(case: Path, out: Path) -> Run:
-    """``make-gripper CASE --out OUT --quiet --max-play inf`` in process (imported
-    here, so that the verifier's own tests above run even while the planner does not
-    import). The corpus checks issue 11's claims on the paper's objective, the fewest pins
+    """``make-gripper CASE --out OUT --quiet --max-play inf --jobs 1`` in process
+    (imported here, so that the verifier's own tests above run even while the planner
+    does not import; one job, as the test workers keep the cores busy, and any number
+    gives the same plan: tests/test_lanes.py). The corpus checks issue 11's claims on the paper's objective, the fewest pins
     however loose; the default play limit has its own tests below."""
     err = io.StringIO()
     try:
         from cli import main
 
         with contextlib.redirect_stderr(err):
-            code = main([str(case), "--out", str(out), "--quiet", "--max-play", "inf"])
+            code = main([str(case), "--out", str(out), "--quiet", "--max-play", "inf",
+                         "--jobs", "1"])
     except SystemExit as exc:  # argparse
         code = exc.code if isinstance(exc.code, int) else 2
     except Exception:
