@@ -243,8 +243,9 @@ def run_cli(case: Path, out: Path) -> Run:
     """``make-gripper CASE --out OUT --quiet --max-play inf --jobs 1`` in process
     (imported here, so that the verifier's own tests above run even while the planner
     does not import; one job, as the test workers keep the cores busy, and any number
-    gives the same plan: tests/test_lanes.py). The corpus checks issue 11's claims on the paper's objective, the fewest pins
-    however loose; the default play limit has its own tests below."""
+    gives the same plan: tests/test_lanes.py). The corpus checks issue 11's claims on the
+    paper's objective, the fewest pins however loose; the default play limit has its own
+    tests below."""
     err = io.StringIO()
     try:
         from cli import main
