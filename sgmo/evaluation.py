@@ -133,10 +133,8 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
     if _may_hold(problem, at_most):
         try:
             solution = minimum_fingers(problem, nodes=options.nodes, seed=options.seed,
-                                       at_most=at_most, clearance=options.clearance,
-                                       corner=options.corner_allowance,
-                                       max_play=options.max_play, clock=clock, quick=True,
-                                       jobs=jobs)
+                                       at_most=at_most, **options.limits, clock=clock,
+                                       quick=True, jobs=jobs)
         except (InfeasibleError, SearchLimitError, SolverError):
             solution = None
     quality = 0.0

@@ -89,6 +89,11 @@ class FingerSolution:
             return (False, len(self.picks), 0)
         return (True, -round(self.excess or 0.0, 6), len(self.picks))
 
+    def beatable(self) -> bool:
+        """Another choice could rank better: this one is looser than the play limit, or
+        has more pins than the first-order bound, which no held choice goes below."""
+        return not self.within or len(self.picks) > self.lower_bound
+
 
 def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                     at_most: int | None = None, clearance: float | None = None,
@@ -159,8 +164,7 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
                             range(placements), jobs=jobs)
     else:
         answers = [each(0, jobs=jobs)]
-        first = answers[0][1]
-        if not first.within or len(first.picks) > first.lower_bound:
+        if answers[0][1].beatable():
             # the same held pins tighten the same way: not again
             answers += [each(k, jobs=jobs, unless=answers[0][0])
                         for k in range(1, placements)]

@@ -61,10 +61,7 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
                                   holes=[placed_holes[i] for i in g])
         try:
             sol = minimum_fingers(alone, nodes=options.nodes, seed=options.seed,
-                                  clearance=options.clearance,
-                                  corner=options.corner_allowance,
-                                  max_play=options.max_play, clock=clock, quick=True,
-                                  jobs=jobs,
+                                  **options.limits, clock=clock, quick=True, jobs=jobs,
                                   placements=PLACEMENTS if len(g) <= PLACED_PARTS else 1)
         except (InfeasibleError, SearchLimitError, SolverError):
             return Evaluation(label, poses, polygons, contacts, problem, None,

@@ -86,3 +86,11 @@ class PlanOptions:
     @property
     def reach(self) -> float:
         return self.finger_radius + self.clearance
+
+    @property
+    def limits(self) -> dict[str, float]:
+        """``clearance``, ``corner`` (the corner allowance) and ``max_play``, mm: the
+        keywords of :func:`sgmo.fingers.minimum_fingers`, :func:`sgmo.fingers.tightest`
+        and :func:`sgmo.tighten.out_of_reach`."""
+        return {"clearance": self.clearance, "corner": self.corner_allowance,
+                "max_play": self.max_play}

@@ -263,13 +263,12 @@ def _placed_again(best: Evaluation, options: PlanOptions, clock: SafetyClock, jo
     groups held apart, :func:`_fallback_sizes`, are tried then), and where it has no more
     pins than its first-order bound, which no choice within the limit can beat."""
     found = best.solution
-    if found is None or not found.within or len(found.picks) <= found.lower_bound or \
+    if found is None or not found.within or not found.beatable() or \
             not math.isfinite(options.max_play) or best.problem.n_bodies > PLACED_PARTS:
         return best
     try:
         other = minimum_fingers(best.problem, nodes=options.nodes, seed=options.seed + 1,
-                                clearance=options.clearance, corner=options.corner_allowance,
-                                max_play=options.max_play, clock=clock, jobs=jobs,
+                                **options.limits, clock=clock, jobs=jobs,
                                 placements=PLACEMENTS - 1)
     except (InfeasibleError, SearchLimitError, SolverError):
         return best
@@ -406,9 +405,7 @@ def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock, jobs: in
         return found
     try:
         again = minimum_fingers(best.problem, nodes=options.proof_nodes, seed=options.seed,
-                                clearance=options.clearance,
-                                corner=options.corner_allowance, max_play=options.max_play,
-                                clock=clock, quick=True, jobs=jobs)
+                                **options.limits, clock=clock, quick=True, jobs=jobs)
     except (InfeasibleError, SearchLimitError, SolverError):
         return found
     if again.rank() <= found.rank():
@@ -425,8 +422,7 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
     Where some choice could meet the limit, the search tightened ``found`` already."""
     if found is None or found.within or not math.isfinite(options.max_play):
         return found
-    limits = {"clearance": options.clearance, "corner": options.corner_allowance,
-              "max_play": options.max_play}
+    limits = options.limits
     try:
         if not out_of_reach(problem, found.picks, **limits):
             return found
