@@ -51,8 +51,9 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     the budget (work units), and take the best by :func:`sgmo.lanes.merge`.
 
     Lane 0 scores the greedy arrangement first, always; the other lanes start from it (its
-    count to beat, its cost already spent from their budgets), and run only where the
-    greedy has left them room (:data:`_LANE_ROOM`). ``jobs`` decides only where the lanes
+    count to beat, its cost already spent from their budgets), and run wherever the greedy
+    has left budget, as lane 0 goes on (:func:`_lanes_worth_running`). ``jobs`` decides
+    only where the lanes
     run, and :data:`sgmo.lanes.POOL_VERTICES` whether a pool is worth its start.
     """
     start = time.monotonic()
@@ -61,7 +62,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     first.run(progress=progress, until_scored=True, jobs=jobs)
     shared = first.result()
     lanes = [first]
-    if not first.stopped() and _LANE_ROOM * shared.spent <= options.budget:
+    if not first.stopped() and _lanes_worth_running(shared.best, options):
         lanes += [_Lane(parts, holes, tol, options, clock, lane=k, shared=shared)
                   for k in range(1, LANES)]
     totals = _Totals(progress, options.budget * len(lanes), shared)
@@ -75,7 +76,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     won, best = merge([(r.lane, r.best.key(), r.best) for r in results if r.best is not None])
     best = _placed_again(best, options, clock, jobs)
     evaluated = totals.evaluated
-    for size in _fallback_sizes(best, len(parts), options):
+    for size in _fallback_sizes(best, shared.best, len(parts), options):
         try:
             spread = grouped(parts, holes, tol, options, clock, size, jobs=jobs)
         except InfeasibleError:
@@ -278,15 +279,36 @@ def _placed_again(best: Evaluation, options: PlanOptions, clock: SafetyClock, jo
                    quality=float(body_qualities(best.problem.matrix(other.picks)).min()))
 
 
-def _fallback_sizes(best: Evaluation, n: int, options: PlanOptions) -> list[int]:
+def _lanes_worth_running(greedy: Evaluation, options: PlanOptions) -> bool:
+    """Whether the lanes past 0 run after the ``greedy`` (lane 0's first), which has left
+    them budget: always with no play limit, and with one only where the greedy is held
+    within it. Where it is not, the other lanes' arrangements, made by the same moves,
+    rarely are either, and the groups held apart are tried instead
+    (:func:`_fallback_sizes`): on 10 triangles at 1 mm (the greedy loose, its inner parts
+    out of every pin's reach) a lane's best needed 27 pins against 20 in groups, and on 50
+    mixed parts (the greedy not held) the lanes beat no group, for 32 s of a 62 s plan on
+    two cores. Lane 0 searches on either way."""
+    found = greedy.solution
+    return not math.isfinite(options.max_play) or (found is not None and found.within)
+
+
+def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanOptions
+                    ) -> list[int]:
     """Group sizes for :func:`sgmo.groups.grouped` worth trying after the search. Held
     apart, each part needs 4 pins or more: only where the search needs more, or found
     nothing, can apart be better. Where the best is looser than the play limit, or its
     box does not fit the extent (the groups' rows keep within its width), smaller groups
-    are tried, :data:`_GROUPS` and then each part on its own."""
+    are tried, :data:`_GROUPS` and then each part on its own; so they are where the
+    ``greedy`` (the paper's arrangement, lane 0's first) is looser than the limit, even if
+    another arrangement is not: the parts then close up into a dense cluster whose inner
+    ones no pin reaches, and the arrangements around it are held only by many pins (10
+    triangles at 1 mm: 27 on one a lane finds, 20 in groups of 6)."""
     if best.solution is None or best.fingers > 4 * n:
         return [1]
-    if best.fits and (best.solution.within or not math.isfinite(options.max_play)):
+    if not math.isfinite(options.max_play):
+        return [] if best.fits else [g for g in _GROUPS if g < n] + [1]
+    if best.fits and best.solution.within and greedy.solution is not None \
+            and greedy.solution.within:
         return []
     return [g for g in _GROUPS if g < n] + [1]
 
@@ -295,14 +317,6 @@ def _fallback_sizes(best: Evaluation, n: int, options: PlanOptions) -> list[int]
 #: (:func:`_fallback_sizes`): six triangles around a corner hold each other within 1 mm
 #: with 11 pins, where ten leave two inner ones out of the pins' reach.
 _GROUPS = (6, 3)
-
-
-#: The lanes past 0 run only where the greedy spent at most 1 / this of the budget: each
-#: can then afford at least one more arrangement as costly as the greedy. Where the greedy
-#: takes more (20 triangles on a bed: 5360 of 8000 units; 10 triangles: 4629), each other
-#: lane would score one or two arrangements, none better on the paper's sets, for a CPU
-#: second or more (three lanes of 20 triangles: 1.6 s on top of the 0.4 s search).
-_LANE_ROOM = 2
 
 #: The search stops after this many candidates (all sets here converge well before).
 _MAX_CANDIDATES = 400

@@ -77,10 +77,21 @@ def test_cli_plan_json_is_the_same_with_jobs_1_and_2(tmp_path):
     assert docs[0] == docs[1]
 
 
-def test_no_other_lane_where_the_greedy_takes_most_of_the_budget():
+def test_no_other_lane_where_the_greedy_spends_the_budget():
     plan = plan_object_set(builtin_set("3-triangles"),
                            options=PlanOptions(budget=300, max_play=math.inf), jobs=2)
     assert plan.search.lanes == 1 and plan.search.lane == 0
+
+
+def test_the_lanes_run_wherever_the_greedy_leaves_budget():
+    """Issue 14: 20 triangles at ``inf``, the default budget. The greedy spends 5300 of
+    the 8000 units, which used to keep the other lanes from running (they ran only where
+    the greedy left half). With the 2700 left, lane 2's first restart needs 12 pins: fewer
+    than the greedy's 13, the reference code's exact minimum for its own arrangement."""
+    plan = plan_object_set(builtin_set("20-triangles"),
+                           options=PlanOptions(max_play=math.inf), jobs=2)
+    assert plan.search.lanes == LANES and plan.search.best == "lane 2: restart 1"
+    assert plan.immobilized and len(plan.fingers) == 12
 
 
 def test_progress_sees_every_lane():
