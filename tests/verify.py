@@ -1,8 +1,9 @@
 """An independent checker of a written plan: rebuilt from plan.json alone.
 
 Nothing here imports ``sgmo``: the wrench rows, the whole-set test and the geometry checks
-are written again from ``/work/shared/design/grasp-math.md`` with numpy, scipy and shapely,
-so a planner bug is not hidden by the same bug in its own check.
+are written again from ``/work/shared/design/grasp-math.md`` with numpy, scipy, shapely and
+highspy (the HiGHS that scipy's ``linprog`` runs, called directly where one LP is solved
+again for many objectives), so a planner bug is not hidden by the same bug in its own check.
 
 Rows (grasp-math.md, "Contacts, linearised"): bodies are the placed ``objects`` (mm), each
 with its area centroid as reference point; ``L = quality.torque_length_mm``;
@@ -19,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import highspy
 import numpy as np
 import shapely
 from scipy.optimize import linprog
@@ -158,15 +160,15 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
     """How far any hull vertex of each part can move within the play, mm, from plan.json
     alone: contact rows may open by their ``gaps_mm``, finger rows by the clearance
     (grasp-math.md, "Play under clearance"); for each of ``directions`` directions, one LP
-    (scipy) for each of the two hull vertices with the largest and the least lever about
-    the centroid (the farthest vertex is one of them). A lower bound on the truth, within
+    for each of the two hull vertices with the largest and the least lever about the
+    centroid (the farthest vertex is one of them). A lower bound on the truth, within
     ``1 - cos(pi / directions)`` of it (0.4 % with 36)."""
     a, turns = wrench_rows(plan), turn_rows(plan)
     gaps = [g for c in plan["contacts"] for g in (c.get("gaps_mm") or [0.0] * len(c["points"]))]
     lower = np.concatenate([-np.asarray(gaps, float),
                             np.full(len(a) - len(gaps), -float(plan["play"]["clearance_mm"])),
                             np.zeros(len(turns))])
-    a = np.vstack([a, turns])
+    lp = _PlayLP(np.vstack([a, turns]), lower)
     objects = plan["objects"]
     length = float(plan["quality"]["torque_length_mm"])
     out = {}
@@ -181,12 +183,44 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
             # that lever, so the farthest vertex has the largest or the least of it
             levers = np.array([float(_cross(p - c, d)) for p in hull])
             for lever in {levers.max(), levers.min()}:
-                q = np.zeros(a.shape[1])
+                q = np.zeros(lp.n)
                 q[3 * i:3 * i + 3] = [d[0], d[1], lever / length]
-                res = _largest(-q, -a, -lower)
-                best = max(best, np.inf if res.status == 3 else -res.fun)
+                best = max(best, lp.largest(q))
         out[o["id"]] = best
     return out
+
+
+class _PlayLP:
+    """``max q . t`` over ``{t : a t >= lower}`` for many ``q``: one HiGHS model whose
+    cost alone changes, so each solve starts from the last basis, still feasible (20
+    squares' 1440 queries: a tenth of a second, against 4 s of fresh ``linprog`` solves).
+    A solve that ends neither optimal nor unbounded is asked again of ``linprog``'s three
+    ways (:func:`_largest`)."""
+
+    def __init__(self, a: np.ndarray, lower: np.ndarray):
+        self.a, self.lower, self.n = a, lower, a.shape[1]
+        self._h = highspy.Highs()
+        self._h.setOptionValue("output_flag", False)
+        self._h.setOptionValue("simplex_strategy", 4)  # primal: the basis stays feasible
+        inf = highspy.kHighsInf
+        self._h.addVars(self.n, np.full(self.n, -inf), np.full(self.n, inf))
+        rows, cols = np.nonzero(a)
+        starts = np.searchsorted(rows, np.arange(len(a))).astype(np.int32)
+        self._h.addRows(len(a), lower.astype(float), np.full(len(a), inf), len(rows), starts,
+                        cols.astype(np.int32), a[rows, cols].astype(float))
+        self._cols = np.arange(self.n, dtype=np.int32)
+
+    def largest(self, q: np.ndarray) -> float:
+        self._h.changeColsCost(self.n, self._cols, -q)
+        self._h.run()
+        status = self._h.getModelStatus()
+        if status == highspy.HighsModelStatus.kOptimal:
+            return -float(self._h.getInfo().objective_function_value)
+        if status == highspy.HighsModelStatus.kUnbounded:
+            return np.inf
+        self._h.clearSolver()
+        res = _largest(-q, -self.a, -self.lower)
+        return np.inf if res.status == 3 else -res.fun
 
 
 def _largest(c: np.ndarray, a_ub: np.ndarray, b_ub: np.ndarray):
