@@ -33,7 +33,8 @@ from .quality import slides
 from .tighten import deepest_cuts, fewest_within, out_of_reach, tighten
 from .tolerance import LP_TOL
 
-__all__ = ["FingerSolution", "minimum_fingers", "reinforce", "tightest"]
+__all__ = ["FingerSolution", "minimum_fingers", "minimum_fingers_each", "reinforce",
+           "tightest"]
 
 #: A MILP answer that fails a test is cut off and re-solved at most this often.
 _MAX_CUTS = 25
@@ -153,23 +154,58 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
     SolverError
         HiGHS failed every way it was asked.
     """
+    return minimum_fingers_each([problem], nodes=nodes, seed=seed, at_most=at_most,
+                                clearance=clearance, corner=corner, max_play=max_play,
+                                clock=clock, quick=quick, jobs=jobs,
+                                placements=[placements])[0]
+
+
+def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int,
+                         at_most: int | None, clearance: float | None, corner: float,
+                         max_play: float, clock: SafetyClock | None, quick: bool, jobs: int,
+                         placements: list[int]) -> list[FingerSolution]:
+    """:func:`minimum_fingers` of each of ``problems``, problem ``i`` from
+    ``placements[i]`` placements (with a finite ``max_play``): with ``jobs`` > 1, every
+    placement of every problem at once (:func:`sgmo.lanes.run_lanes`; the groups held
+    apart, :mod:`sgmo.groups`, are several problems), the same answers as one by one.
+
+    Raises
+    ------
+    InfeasibleError, SearchLimitError, SolverError
+        As :func:`minimum_fingers`, for the first problem that raises.
+    """
     if clearance is None or not math.isfinite(max_play):
-        return _held_fingers(problem, nodes=nodes, seed=seed, at_most=at_most,
-                             clearance=clearance, corner=corner, clock=clock)
-    each = partial(_placement, problem, nodes=nodes, seed=seed, at_most=at_most,
-                   clearance=clearance, corner=corner, max_play=max_play, clock=clock,
-                   quick=quick)
-    if jobs > 1 and placements > 1:
-        answers = run_lanes(partial(each, jobs=max(1, jobs // placements)),
-                            range(placements), jobs=jobs)
+        return [_held_fingers(problem, nodes=nodes, seed=seed, at_most=at_most,
+                              clearance=clearance, corner=corner, clock=clock)
+                for problem in problems]
+    each = partial(_placement, nodes=nodes, seed=seed, at_most=at_most, clearance=clearance,
+                   corner=corner, max_play=max_play, clock=clock, quick=quick)
+    tasks = [(i, k) for i, count in enumerate(placements) for k in range(count)]
+    if jobs > 1 and len(tasks) > 1:
+        done = run_lanes(partial(_placement_of, problems, partial(
+            each, jobs=max(1, jobs // len(tasks)))), tasks, jobs=jobs)
+        answers: list[list] = [[] for _ in problems]
+        for (i, _), answer in zip(tasks, done, strict=True):
+            answers[i].append(answer)
     else:
-        answers = [each(0, jobs=jobs)]
-        if answers[0][1].beatable():
-            # the same held pins tighten the same way: not again
-            answers += [each(k, jobs=jobs, unless=answers[0][0])
-                        for k in range(1, placements)]
-    found = [answer for _, answer in answers if answer is not None]
-    return min(found, key=FingerSolution.rank)
+        answers = [_one_by_one(partial(each, problem, jobs=jobs), count)
+                   for problem, count in zip(problems, placements, strict=True)]
+    return [min((a for _, a in found if a is not None), key=FingerSolution.rank)
+            for found in answers]
+
+
+def _placement_of(problems: list[FingerProblem], each, task: tuple[int, int]):
+    """Placement ``task[1]`` of problem ``task[0]`` (a pool's job: picklable)."""
+    return each(problems[task[0]], task[1])
+
+
+def _one_by_one(each, placements: int) -> list:
+    """The placements of one problem in turn, after the first only where it is beatable
+    and not with the first's held picks (the same held pins tighten the same way)."""
+    answers = [each(0)]
+    if answers[0][1].beatable():
+        answers += [each(k, unless=answers[0][0]) for k in range(1, placements)]
+    return answers
 
 
 def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,

@@ -14,7 +14,7 @@ from .candidates import Holes
 from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError, SolverError
 from .evaluation import Evaluation, finger_problem, moved_holes
-from .fingers import FingerSolution, minimum_fingers
+from .fingers import FingerSolution, minimum_fingers_each
 from .geometry import Polygon, Pose
 from .immobility import check_immobility
 from .options import PLACED_PARTS, PLACEMENTS, PlanOptions
@@ -48,35 +48,40 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     contacts, problem = finger_problem(polygons, tol, options, holes=placed_holes)
     label = ("apart (each part held on its own)" if size == 1 else
              f"groups of {size} apart (each group held on its own)")
-    solutions, solved = [], {}
-    for g in groups:
-        shape = shape_key([polygons[i] for i in g], [placed_holes[i] for i in g])
-        if shape in solved:
-            # the same parts laid the same way (copies of a part): the same pins, moved
-            alone, sol = solved[shape]
-            if (picks := lift(alone, sol.picks, problem, g)) is not None:
-                solutions.append((picks, sol))
-                continue
-        _, alone = finger_problem([polygons[i] for i in g], tol, options,
-                                  holes=[placed_holes[i] for i in g])
-        try:
-            sol = minimum_fingers(alone, nodes=options.nodes, seed=options.seed,
-                                  **options.limits, clock=clock, quick=True, jobs=jobs,
-                                  placements=PLACEMENTS if len(g) <= PLACED_PARTS else 1)
-        except (InfeasibleError, SearchLimitError, SolverError):
-            return Evaluation(label, poses, polygons, contacts, problem, None,
-                              footprint(polygons), 0.0, options.extent)
-        solved.setdefault(shape, (alone, sol))
-        solutions.append((lift(alone, sol.picks, problem, g), sol))
+    unplanned = Evaluation(label, poses, polygons, contacts, problem, None,
+                           footprint(polygons), 0.0, options.extent)
+
+    def own(g: list[int]) -> FingerProblem:
+        return finger_problem([polygons[i] for i in g], tol, options,
+                              holes=[placed_holes[i] for i in g])[1]
+
+    shapes = [shape_key([polygons[i] for i in g], [placed_holes[i] for i in g])
+              for g in groups]
+    # one solve for each shape, all at once: copies of a part laid the same way get the
+    # same pins, moved (a copy whose pins do not lift is solved on its own after)
+    first = {shape: k for k, shape in reversed(list(enumerate(shapes)))}
+    alone = {k: own(groups[k]) for k in sorted(first.values())}
+    try:
+        solved = dict(zip(alone, _solved(list(alone.values()), options, clock, jobs),
+                          strict=True))
+        solutions = []
+        for j, (g, shape) in enumerate(zip(groups, shapes, strict=True)):
+            k = first[shape]
+            problem_k, sol = alone[k], solved[k]
+            if (picks := lift(problem_k, sol.picks, problem, g)) is None and k != j:
+                problem_k = own(g)
+                sol = _solved([problem_k], options, clock, jobs)[0]
+                picks = lift(problem_k, sol.picks, problem, g)
+            solutions.append((picks, sol))
+    except (InfeasibleError, SearchLimitError, SolverError):
+        return unplanned
     if any(lifted is None for lifted, _ in solutions):
         # a group's stretches are not the whole set's (round-off at a group's edge): no plan
-        return Evaluation(label, poses, polygons, contacts, problem, None,
-                          footprint(polygons), 0.0, options.extent)
+        return unplanned
     picks = tuple(pick for lifted, _ in solutions for pick in lifted)
     if not check_immobility(problem.matrix(picks)).immobilized:
         # a group's grip that rests on round-off: no plan
-        return Evaluation(label, poses, polygons, contacts, problem, None,
-                          footprint(polygons), 0.0, options.extent)
+        return unplanned
     sols = [sol for _, sol in solutions]
     joined = FingerSolution(
         picks, all(sol.proven for sol in sols), sum(sol.lower_bound for sol in sols),
@@ -85,6 +90,16 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     quality = float(body_qualities(problem.matrix(picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, joined,
                       footprint(polygons), quality, options.extent)
+
+
+def _solved(problems: list[FingerProblem], options: PlanOptions, clock: SafetyClock,
+            jobs: int) -> list[FingerSolution]:
+    """The fewest pins of each group's own problem, two placements for groups of up to
+    :data:`~sgmo.options.PLACED_PARTS` parts, all at once on ``jobs`` processes."""
+    return minimum_fingers_each(
+        problems, nodes=options.nodes, seed=options.seed, at_most=None, **options.limits,
+        clock=clock, quick=True, jobs=jobs,
+        placements=[PLACEMENTS if p.n_bodies <= PLACED_PARTS else 1 for p in problems])
 
 
 def laid_apart(parts: list[Polygon], groups: list[list[int]], local: list[list[Pose]],

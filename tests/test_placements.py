@@ -64,3 +64,18 @@ def test_a_hunt_started_again_solves_its_uncut_milp_once(monkeypatch):
     solved = fingers.minimum_fingers(problem, **kw)
     assert solved.picks == reused.picks
     assert len(solves) == with_reuse + 1
+
+
+def test_several_problems_placed_at_once_get_each_ones_own_answer(five_triangles):
+    """sgmo.groups solves its groups' problems at once (minimum_fingers_each): five
+    triangles from two placements and two squares from one, in a pool of two and one by
+    one, are what minimum_fingers gives each alone."""
+    five = five_triangles
+    two = _greedy("2-squares", PlanOptions(max_play=math.inf)).problem
+    kw = {**LIMITS, "nodes": OPTIONS.nodes, "max_play": 1.0, "seed": 0, "quick": True}
+    alone = [fingers.minimum_fingers(five, placements=2, **kw),
+             fingers.minimum_fingers(two, **kw)]
+    for jobs in (1, 2):
+        assert fingers.minimum_fingers_each([five, two], placements=[2, 1], at_most=None,
+                                            clock=None, jobs=jobs, **kw) == alone
+    assert len(alone[0].picks) == 11 and alone[1].within
