@@ -30,7 +30,7 @@ from .milp import FingerMilp
 from .placing import place_fingers, settle
 from .problem import FingerProblem
 from .quality import slides
-from .tighten import deepest_cuts, fewest_within, out_of_reach, tighten
+from .tighten import deepest_cuts, exchange, fewest_within, out_of_reach, tighten
 from .tolerance import LP_TOL
 
 __all__ = ["FingerSolution", "minimum_fingers", "minimum_fingers_each", "reinforce",
@@ -304,17 +304,25 @@ def _fewer_within(problem: FingerProblem, found: FingerSolution, *, clearance: f
                   corner: float, max_play: float) -> FingerSolution:
     """``found`` (within the finite ``max_play``) with fewer pins where the play MILP
     (:func:`sgmo.tighten.fewest_within`) finds them, on sets of at most
-    :data:`_EXACT_PARTS` parts; otherwise ``found`` itself."""
-    if problem.n_bodies > _EXACT_PARTS:
-        return found
-    picks = fewest_within(problem, found.picks, clearance=clearance, corner=corner,
-                          max_play=max_play, nodes=_EXACT_NODES)
-    if picks is None:
-        return found
+    :data:`_EXACT_PARTS` parts; then with pairs of pins exchanged for one
+    (:func:`sgmo.tighten.exchange`; after the MILP, whose lazy limits come from the pins
+    it starts from: fig5e at 1 mm finds 5 from tightening's 7, none from 6)."""
+    limits = {"clearance": clearance, "corner": corner, "max_play": max_play}
+    if problem.n_bodies <= _EXACT_PARTS:
+        picks = fewest_within(problem, found.picks, **limits, nodes=_EXACT_NODES)
+        if picks is not None:
+            found = _repicked(problem, found, picks, limits)
+    picks = exchange(problem, found.picks, **limits)
+    return found if picks == found.picks else _repicked(problem, found, picks, limits)
+
+
+def _repicked(problem: FingerProblem, found: FingerSolution, picks, limits: dict
+              ) -> FingerSolution:
+    """``found`` with the fewer ``picks``, which keep every limit: its least margin and
+    reinforcement counted again."""
     first_order = len(found.picks) - found.reinforced
     return replace(found, picks=picks, proven=False,
-                   excess=problem.least_excess(picks, clearance=clearance, corner=corner,
-                                               max_play=max_play),
+                   excess=problem.least_excess(picks, **limits),
                    reinforced=max(0, len(picks) - first_order))
 
 

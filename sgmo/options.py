@@ -15,7 +15,8 @@ __all__ = ["PLACED_PARTS", "PLACEMENTS", "PlanOptions"]
 #: each from its own seed (the option's, the next, ...), the best kept
 #: (:func:`sgmo.fingers.minimum_fingers`), on arrangements of at most
 #: :data:`PLACED_PARTS` parts. Larger ones take one: tightening 30 parts again cost
-#: mixed-30 half its time for no pin fewer, and 10 and 20 squares gained none either.
+#: mixed-30 half its time for no pin fewer, and 10 and 20 squares gained none either. With
+#: one, ten triangles at 1 mm take 20 pins, not 19 (their first group of six, 11 not 10).
 PLACEMENTS, PLACED_PARTS = 2, 6
 
 

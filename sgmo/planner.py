@@ -315,7 +315,7 @@ def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanO
 
 #: Group sizes tried where the best arrangement is looser than the play limit
 #: (:func:`_fallback_sizes`): six triangles around a corner hold each other within 1 mm
-#: with 11 pins, where ten leave two inner ones out of the pins' reach.
+#: with 10 pins, where ten leave two inner ones out of the pins' reach.
 _GROUPS = (6, 3)
 
 #: The search stops after this many candidates (all sets here converge well before).

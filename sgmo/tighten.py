@@ -9,7 +9,8 @@ margin it leaves, then drops every pin the others no longer need (reverse deleti
 are offered only where they cannot slip off their edge within the limit, at the ends and
 the middle of each stretch: a pin near a stretch's end has a long lever arm, which is what
 stops a part turning, while the finger MILP's own placement centres pins. On small sets an
-exact MILP over the same positions then looks for fewer pins (:func:`fewest_within`).
+exact MILP over the same positions then looks for fewer pins (:func:`fewest_within`), and
+on sets of up to ten parts pairs of pins are exchanged for one (:func:`exchange`).
 
 Neither proves its count minimal for the limit (the first-order minimum stays the lower
 bound). Every answer is checked by the exact LPs on its final rows; the limits are counts.
@@ -17,6 +18,7 @@ bound). Every answer is checked by the exact LPs on its final rows; the limits a
 
 from __future__ import annotations
 
+import itertools
 import math
 from functools import partial
 
@@ -31,7 +33,8 @@ from .problem import FingerProblem
 from .quality import farthest
 from .tolerance import MARGIN_TIE
 
-__all__ = ["deepest_cuts", "fewest_within", "out_of_reach", "play_positions", "tighten"]
+__all__ = ["deepest_cuts", "exchange", "fewest_within", "out_of_reach", "play_positions",
+           "tighten"]
 
 #: Fractions of a stretch's slip-free part at which a pin is offered: its ends (the longest
 #: lever arms) and its middle. Finer grids did worse: the look-ahead's deepest cuts then
@@ -60,6 +63,12 @@ _STALL, _RISE = 3, 1e-3
 #: :data:`_RELOCATE_PARTS` parts (each round tries every pin at every other position: on
 #: 30 mixed parts, 18 s for a pin or two).
 _PASSES, _RELOCATE_PARTS = 2, 10
+
+#: Pairs of pins are exchanged for one (:func:`_exchange`) on sets of at most this many
+#: parts: every pair on a common part is tried, each with up to :data:`_LOOK_AHEAD` full
+#: evaluations. Pairs on no common part as well found one pin fewer on 6 squares at 1 mm
+#: but took an 8-part random set from 6 s to 16 s.
+_EXCHANGE_PARTS = 10
 
 #: Rounds of :func:`fewest_within`: each a MILP, then the limits its answer breaks added.
 _MILP_ROUNDS = 3
@@ -173,6 +182,29 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
         tried += _runs(gauge, starts, options, budget=budget, later=False, jobs=jobs)
     best, margin = min(tried, key=lambda t: (t[1] <= 0, len(t[0]), -t[1]))
     return best, margin, max(0, len(best) - len(picks))
+
+
+def exchange(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
+             max_play: float) -> Picks:
+    """``picks``, which keep every limit of :meth:`FingerProblem.excess`, with two pins
+    exchanged for one at :func:`play_positions` while some pair can go, and every pin
+    the others do without dropped after each (:func:`_exchange`): a set-cover move that
+    deletion, one pin at a time, cannot make. On sets of at most :data:`_EXCHANGE_PARTS`
+    parts (every pair is tried); ``picks`` themselves on larger ones. A fresh play cache:
+    the answer depends on ``picks`` alone.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
+    if problem.n_bodies > _EXCHANGE_PARTS:
+        return picks
+    options = play_positions(problem, keep=max_play + corner)
+    free = frozenset(o for o in options if not problem.is_notch(o[0]))
+    gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play, free=free)
+    margin, _ = gauge(picks, full=True)
+    return _exchange(gauge, picks, margin, options)[0] if margin > 0 else picks
 
 
 def _runs(gauge: _Gauge, starts: list[Picks], options: list[tuple[int, float]], *,
@@ -393,6 +425,40 @@ def _relocation(gauge: _Gauge, picks: Picks, margin: float,
             if full > margin + _RISE:
                 picks, margin = best[1], full
     return picks, margin
+
+
+def _exchange(gauge: _Gauge, picks: Picks, margin: float,
+              options: list[tuple[int, float]]) -> tuple[Picks, float]:
+    """Two pins for one while some pair can go (:func:`_swap`), deleting again after
+    each: a set-cover move that deletion, which drops one pin at a time, cannot make
+    (the default 6 triangles at 1 mm: 10 pins where tightening ends at 11)."""
+    while (swapped := _swap(gauge, picks, options)) is not None:
+        picks, margin = _deletion(gauge, *swapped)
+    return picks, margin
+
+
+def _swap(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]]
+          ) -> tuple[Picks, float] | None:
+    """The first pair of ``picks`` on a common part (in index order) whose place one
+    option takes with every margin kept, and the new picks' least margin; ``None`` where
+    none does. For each pair whose removal still holds the set, the options tried are
+    those that cut deepest the motion behind the first limit it breaks among those
+    watched (:func:`deepest_cuts`); only a full evaluation accepts one."""
+    bodies = [gauge.bodies(pick) for pick in picks]
+    for i, j in itertools.combinations(range(len(picks)), 2):
+        if not bodies[i] & bodies[j]:
+            continue  # one pin that stands in for two touches what both touched
+        rest = tuple(p for k, p in enumerate(picks) if k not in (i, j))
+        _, query = gauge(rest, floor=0.0)
+        if query is None:
+            continue  # the rest no longer holds the set
+        for c in deepest_cuts(gauge.problem, rest, query, options,
+                              clearance=gauge.clearance, count=_LOOK_AHEAD):
+            trial = (*rest, options[c])
+            margin, _ = gauge(trial, full=True, floor=0.0)
+            if margin > 0:
+                return trial, margin
+    return None
 
 
 def _deletion(gauge: _Gauge, picks: Picks, margin: float) -> tuple[Picks, float]:

@@ -19,23 +19,40 @@ LIMITS = {"clearance": OPTIONS.clearance, "corner": OPTIONS.corner_allowance}
 
 
 @pytest.fixture(scope="module")
-def five_triangles():
-    """The five triangles' greedy arrangement (its finger problem)."""
-    return _greedy("5-triangles", PlanOptions(max_play=math.inf)).problem
+def six_of_ten():
+    """The first group that the planner holds apart for ten triangles at 1 mm, laid as
+    sgmo.groups lays it (the greedy, moved into its row): its own finger problem."""
+    from sgmo.arrangement import arrange
+    from sgmo.evaluation import finger_problem
+    from sgmo.groups import laid_apart
+    from sgmo.planner import _fitted
+    from sgmo.sets import builtin_set
+    from sgmo.tolerance import Tolerances
+
+    parts = [_fitted(p, OPTIONS.fit) for p in builtin_set("10-triangles").parts]
+    tol = Tolerances.for_polygons([p.vertices for p in parts], fit=OPTIONS.fit)
+    groups = [list(range(6)), list(range(6, 10))]
+    poses = laid_apart(parts, groups, [arrange([parts[i] for i in g], tol) for g in groups],
+                       OPTIONS)
+    return finger_problem([parts[i].moved(poses[i]) for i in groups[0]], tol, OPTIONS)[1]
 
 
-def test_two_placements_keep_the_better_one_with_any_jobs(five_triangles):
-    """At 1 mm the pins placed from seed 0 tighten to 12, from seed 1 to 11; two
-    placements give the 11, within the limit by the exact LPs, with one job or two."""
-    problem = five_triangles
-    kw = {**LIMITS, "nodes": OPTIONS.nodes, "max_play": 1.0}
-    first = fingers.minimum_fingers(problem, seed=0, **kw)
-    both = fingers.minimum_fingers(problem, seed=0, placements=2, **kw)
+def test_two_placements_keep_the_better_one_with_any_jobs(six_of_ten):
+    """At 1 mm the pins placed from seed 0 tighten to 11, from seed 1 to 10; two
+    placements give the 10, within the limit by the exact LPs. In a pool of two, with
+    another problem beside it (minimum_fingers_each, as sgmo.groups asks), each gets the
+    answer it gets alone."""
+    problem = six_of_ten
+    kw = {**LIMITS, "nodes": OPTIONS.nodes, "max_play": 1.0, "seed": 0, "quick": True}
+    first = fingers.minimum_fingers(problem, **kw)
+    both = fingers.minimum_fingers(problem, placements=2, **kw)
     assert first.within and both.within
     assert len(both.picks) < len(first.picks)
     assert problem.least_excess(both.picks, max_play=1.0, **LIMITS) > 0
-    again = fingers.minimum_fingers(problem, seed=0, placements=2, jobs=2, **kw)
-    assert again == both
+    squares = _greedy("2-squares", PlanOptions(max_play=math.inf)).problem
+    together = fingers.minimum_fingers_each([problem, squares], placements=[2, 1],
+                                            at_most=None, clock=None, jobs=2, **kw)
+    assert together == [both, fingers.minimum_fingers(squares, **kw)]
 
 
 def test_a_hunt_started_again_solves_its_uncut_milp_once(monkeypatch):
@@ -65,17 +82,3 @@ def test_a_hunt_started_again_solves_its_uncut_milp_once(monkeypatch):
     assert solved.picks == reused.picks
     assert len(solves) == with_reuse + 1
 
-
-def test_several_problems_placed_at_once_get_each_ones_own_answer(five_triangles):
-    """sgmo.groups solves its groups' problems at once (minimum_fingers_each): five
-    triangles from two placements and two squares from one, in a pool of two and one by
-    one, are what minimum_fingers gives each alone."""
-    five = five_triangles
-    two = _greedy("2-squares", PlanOptions(max_play=math.inf)).problem
-    kw = {**LIMITS, "nodes": OPTIONS.nodes, "max_play": 1.0, "seed": 0, "quick": True}
-    alone = [fingers.minimum_fingers(five, placements=2, **kw),
-             fingers.minimum_fingers(two, **kw)]
-    for jobs in (1, 2):
-        assert fingers.minimum_fingers_each([five, two], placements=[2, 1], at_most=None,
-                                            clock=None, jobs=jobs, **kw) == alone
-    assert len(alone[0].picks) == 11 and alone[1].within

@@ -98,3 +98,25 @@ def test_the_whole_plan_meets_the_limit_from_plan_json_alone():
     doc = plan.to_dict()
     assert plan.tight and verify_plan(doc).immobilized and max(point_play(doc).values()) <= LIMIT
     assert len(plan.fingers) <= 7
+
+
+def test_two_pins_exchanged_for_one_keep_every_limit():
+    """The default set, six triangles, on the greedy arrangement at 1 mm: tightening the
+    fewest held pins ends at 11, and none can go alone; two of them exchanged for one
+    pin give 10 that hold (the exact whole-set test) and keep every limit (the exact
+    LPs), and the exchange then finds no pair more."""
+    from sgmo.tighten import exchange
+
+    problem = _greedy("6-triangles", PlanOptions(max_play=LIMIT)).problem
+    held = _greedy("6-triangles", PlanOptions(max_play=math.inf)).solution.picks
+    heuristic, margin, _ = tighten(problem, held, clearance=CLEARANCE, corner=CORNER,
+                                   max_play=LIMIT, most=22)
+    assert margin > 0 and len(heuristic) == 11
+    assert all(not check_immobility(problem.matrix(heuristic[:i] + heuristic[i + 1:]))
+               .immobilized or _margin(problem, heuristic[:i] + heuristic[i + 1:]) <= 0
+               for i in range(len(heuristic)))
+    fewer = exchange(problem, heuristic, clearance=CLEARANCE, corner=CORNER, max_play=LIMIT)
+    assert len(fewer) == 10 and len(set(fewer) - set(heuristic)) >= 1
+    assert check_immobility(problem.matrix(fewer)).immobilized and _margin(problem, fewer) > 0
+    assert exchange(problem, fewer, clearance=CLEARANCE, corner=CORNER,
+                    max_play=LIMIT) == fewer
