@@ -65,9 +65,9 @@ _STALL, _RISE = 3, 1e-3
 _PASSES, _RELOCATE_PARTS = 2, 10
 
 #: Pairs of pins are exchanged for one (:func:`_exchange`) on sets of at most this many
-#: parts: every pair on a common part is tried, each with up to :data:`_LOOK_AHEAD` full
-#: evaluations. Pairs on no common part as well found one pin fewer on 6 squares at 1 mm
-#: but took an 8-part random set from 6 s to 16 s.
+#: parts: every pair of pins on one part or on two in contact is tried, each with up to
+#: :data:`_LOOK_AHEAD` full evaluations (pairs on one part only: 6 squares at 1 mm keep
+#: 11 pins, not 10; every pair: an 8-part random set takes 16 s, not 8.5 s).
 _EXCHANGE_PARTS = 10
 
 #: Rounds of :func:`fewest_within`: each a MILP, then the limits its answer breaks added.
@@ -439,15 +439,21 @@ def _exchange(gauge: _Gauge, picks: Picks, margin: float,
 
 def _swap(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]]
           ) -> tuple[Picks, float] | None:
-    """The first pair of ``picks`` on a common part (in index order) whose place one
-    option takes with every margin kept, and the new picks' least margin; ``None`` where
-    none does. For each pair whose removal still holds the set, the options tried are
-    those that cut deepest the motion behind the first limit it breaks among those
-    watched (:func:`deepest_cuts`); only a full evaluation accepts one."""
+    """The first pair of ``picks`` on one part or on two in contact (in index order)
+    whose place one option takes with every margin kept, and the new picks' least
+    margin; ``None`` where none does. For each pair whose removal still holds the set,
+    the options tried are those that cut deepest the motion behind the first limit it
+    breaks among those watched (:func:`deepest_cuts`); only a full evaluation accepts
+    one."""
+    near: dict[int, set[int]] = {}
+    for c in gauge.problem.contacts:
+        near.setdefault(c.a, {c.a}).add(c.b)
+        near.setdefault(c.b, {c.b}).add(c.a)
     bodies = [gauge.bodies(pick) for pick in picks]
+    reach = [set().union(*(near.get(b, {b}) for b in bs)) for bs in bodies]
     for i, j in itertools.combinations(range(len(picks)), 2):
-        if not bodies[i] & bodies[j]:
-            continue  # one pin that stands in for two touches what both touched
+        if not reach[i] & bodies[j]:
+            continue  # one pin seldom stands in for two on parts that do not touch
         rest = tuple(p for k, p in enumerate(picks) if k not in (i, j))
         _, query = gauge(rest, floor=0.0)
         if query is None:
