@@ -53,8 +53,8 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     Lane 0 scores the greedy arrangement first, always; the other lanes start from it (its
     count to beat, its cost already spent from their budgets), and run wherever the greedy
     has left budget, as lane 0 goes on (:func:`_lanes_worth_running`). ``jobs`` decides
-    only where the lanes
-    run, and :data:`sgmo.lanes.POOL_VERTICES` whether a pool is worth its start.
+    only where the lanes run, and :data:`sgmo.lanes.POOL_VERTICES` whether a pool is worth
+    its start.
     """
     start = time.monotonic()
     vertices = sum(len(p) for p in parts)
@@ -288,8 +288,12 @@ def _lanes_worth_running(greedy: Evaluation, options: PlanOptions) -> bool:
     out of every pin's reach) a lane's best needed 27 pins against 20 in groups, and on 50
     mixed parts (the greedy not held) the lanes beat no group, for 32 s of a 62 s plan on
     two cores. Lane 0 searches on either way."""
-    found = greedy.solution
-    return not math.isfinite(options.max_play) or (found is not None and found.within)
+    return not math.isfinite(options.max_play) or _within(greedy)
+
+
+def _within(ev: Evaluation) -> bool:
+    """The arrangement is held within the play limit."""
+    return ev.solution is not None and ev.solution.within
 
 
 def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanOptions
@@ -305,12 +309,8 @@ def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanO
     triangles at 1 mm: 27 on one a lane finds, 20 in groups of 6)."""
     if best.solution is None or best.fingers > 4 * n:
         return [1]
-    if not math.isfinite(options.max_play):
-        return [] if best.fits else [g for g in _GROUPS if g < n] + [1]
-    if best.fits and best.solution.within and greedy.solution is not None \
-            and greedy.solution.within:
-        return []
-    return [g for g in _GROUPS if g < n] + [1]
+    tight = not math.isfinite(options.max_play) or (_within(best) and _within(greedy))
+    return [] if best.fits and tight else [g for g in _GROUPS if g < n] + [1]
 
 
 #: Group sizes tried where the best arrangement is looser than the play limit
