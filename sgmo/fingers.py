@@ -16,6 +16,7 @@ on every machine and under any load. The only clock is an optional safety cap.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -94,6 +95,10 @@ class FingerSolution:
         """Another choice could rank better: this one is looser than the play limit, or
         has more pins than the first-order bound, which no held choice goes below."""
         return not self.within or len(self.picks) > self.lower_bound
+
+
+#: What :func:`_placement` returns: the held picks, and their answer (``None``: skipped).
+_Placed = tuple[tuple[tuple[int, float], ...] | None, FingerSolution | None]
 
 
 def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
@@ -184,7 +189,7 @@ def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int
     if jobs > 1 and len(tasks) > 1:
         done = run_lanes(partial(_placement_of, problems, partial(
             each, jobs=max(1, jobs // len(tasks)))), tasks, jobs=jobs)
-        answers: list[list] = [[] for _ in problems]
+        answers: list[list[_Placed]] = [[] for _ in problems]
         for (i, _), answer in zip(tasks, done, strict=True):
             answers[i].append(answer)
     else:
@@ -194,12 +199,13 @@ def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int
             for found in answers]
 
 
-def _placement_of(problems: list[FingerProblem], each, task: tuple[int, int]):
+def _placement_of(problems: list[FingerProblem], each: Callable[..., _Placed],
+                  task: tuple[int, int]) -> _Placed:
     """Placement ``task[1]`` of problem ``task[0]`` (a pool's job: picklable)."""
     return each(problems[task[0]], task[1])
 
 
-def _one_by_one(each, placements: int) -> list:
+def _one_by_one(each: Callable[..., _Placed], placements: int) -> list[_Placed]:
     """The placements of one problem in turn, after the first only where it is beatable
     and not with the first's held picks (the same held pins tighten the same way)."""
     answers = [each(0)]
@@ -211,8 +217,7 @@ def _one_by_one(each, placements: int) -> list:
 def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
                at_most: int | None, clearance: float, corner: float, max_play: float,
                clock: SafetyClock | None, quick: bool, jobs: int,
-               unless: tuple[tuple[int, float], ...] | None = None
-               ) -> tuple[tuple[tuple[int, float], ...] | None, FingerSolution | None]:
+               unless: tuple[tuple[int, float], ...] | None = None) -> _Placed:
     """Placement ``k`` of :func:`minimum_fingers` with a finite ``max_play``: the held
     answer placed from ``seed + k``, tightened (or, ``quick`` and out of reach, marked
     loose). Returns its held picks and that answer; ``(None, None)`` where placement
