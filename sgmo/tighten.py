@@ -154,9 +154,7 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    options = play_positions(problem, keep=max_play + corner)
-    free = frozenset(o for o in options if not problem.is_notch(o[0]))
-    gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play, free=free)
+    gauge, options = _gauged(problem, clearance=clearance, corner=corner, max_play=max_play)
     picks = tuple(picks)
     budget = len(picks) + most
     first, _ = gauge(picks, full=True)
@@ -190,8 +188,8 @@ def exchange(problem: FingerProblem, picks: Picks, *, clearance: float, corner: 
     exchanged for one at :func:`play_positions` while some pair can go, and every pin
     the others do without dropped after each (:func:`_exchange`): a set-cover move that
     deletion, one pin at a time, cannot make. On sets of at most :data:`_EXCHANGE_PARTS`
-    parts (every pair is tried); ``picks`` themselves on larger ones. A fresh play cache:
-    the answer depends on ``picks`` alone.
+    parts (the pairs on one part or on two in contact are tried); ``picks`` themselves on
+    larger ones. A fresh play cache: the answer depends on ``picks`` alone.
 
     Raises
     ------
@@ -200,11 +198,19 @@ def exchange(problem: FingerProblem, picks: Picks, *, clearance: float, corner: 
     """
     if problem.n_bodies > _EXCHANGE_PARTS:
         return picks
-    options = play_positions(problem, keep=max_play + corner)
-    free = frozenset(o for o in options if not problem.is_notch(o[0]))
-    gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play, free=free)
+    gauge, options = _gauged(problem, clearance=clearance, corner=corner, max_play=max_play)
     margin, _ = gauge(picks, full=True)
     return _exchange(gauge, picks, margin, options)[0] if margin > 0 else picks
+
+
+def _gauged(problem: FingerProblem, *, clearance: float, corner: float, max_play: float
+            ) -> tuple[_Gauge, list[tuple[int, float]]]:
+    """A gauge of the limits and the pin positions offered (:func:`play_positions`),
+    whose pins on stretches it need not watch for slipping."""
+    options = play_positions(problem, keep=max_play + corner)
+    free = frozenset(o for o in options if not problem.is_notch(o[0]))
+    return _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play,
+                  free=free), options
 
 
 def _runs(gauge: _Gauge, starts: list[Picks], options: list[tuple[int, float]], *,
@@ -432,23 +438,23 @@ def _exchange(gauge: _Gauge, picks: Picks, margin: float,
     """Two pins for one while some pair can go (:func:`_swap`), deleting again after
     each: a set-cover move that deletion, which drops one pin at a time, cannot make
     (the default 6 triangles at 1 mm: 10 pins where tightening ends at 11)."""
-    while (swapped := _swap(gauge, picks, options)) is not None:
+    near: dict[int, set[int]] = {}  # each part and those it touches
+    for c in gauge.problem.contacts:
+        near.setdefault(c.a, {c.a}).add(c.b)
+        near.setdefault(c.b, {c.b}).add(c.a)
+    while (swapped := _swap(gauge, picks, options, near)) is not None:
         picks, margin = _deletion(gauge, *swapped)
     return picks, margin
 
 
-def _swap(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]]
-          ) -> tuple[Picks, float] | None:
+def _swap(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]],
+          near: dict[int, set[int]]) -> tuple[Picks, float] | None:
     """The first pair of ``picks`` on one part or on two in contact (in index order)
     whose place one option takes with every margin kept, and the new picks' least
     margin; ``None`` where none does. For each pair whose removal still holds the set,
     the options tried are those that cut deepest the motion behind the first limit it
     breaks among those watched (:func:`deepest_cuts`); only a full evaluation accepts
-    one."""
-    near: dict[int, set[int]] = {}
-    for c in gauge.problem.contacts:
-        near.setdefault(c.a, {c.a}).add(c.b)
-        near.setdefault(c.b, {c.b}).add(c.a)
+    one. ``near``: each part and the parts it touches."""
     bodies = [gauge.bodies(pick) for pick in picks]
     reach = [set().union(*(near.get(b, {b}) for b in bs)) for bs in bodies]
     for i, j in itertools.combinations(range(len(picks)), 2):
