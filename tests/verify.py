@@ -193,7 +193,7 @@ def point_play(plan: dict, *, directions: int = 36) -> dict[str, float]:
 class _PlayLP:
     """``max q . t`` over ``{t : a t >= lower}`` for many ``q``: one HiGHS model whose
     cost alone changes, so each solve starts from the last basis, still feasible (20
-    squares' 1440 queries: a tenth of a second, against 4 s of fresh ``linprog`` solves).
+    squares' 1440 queries: 0.56 s, against 5.5 s of fresh ``linprog`` solves).
     A solve that ends neither optimal nor unbounded is asked again of ``linprog``'s three
     ways (:func:`_largest`)."""
 
