@@ -71,7 +71,9 @@ _PASSES, _RELOCATE_PARTS = 2, 10
 _EXCHANGE_PARTS = 10
 
 #: Rounds of :func:`fewest_within`: each a MILP, then the limits its answer breaks added.
-_MILP_ROUNDS = 3
+#: Which of its equal optima HiGHS returns decides how many rounds the lazy limits need:
+#: on 3 squares at 1 mm, highspy 1.16.0 meets them all in 3 rounds, 1.16.1 in 5.
+_MILP_ROUNDS = 6
 
 #: :func:`fewest_within` takes sets with at most this many candidate pins: its LPs grow
 #: with them and degenerate (the paper's sets of 2-4 parts have 18-26, three hexagons

@@ -22,6 +22,7 @@ from fixtures.mount import (
     mount_hardware,
     mount_stack,
 )
+from fixtures.plate import STL_WELD_MM
 from sgmo.planner import plan_object_set
 from sgmo.sets import builtin_set
 
@@ -153,7 +154,8 @@ def test_a_builtin_set_that_fits_the_bed_takes_the_mount(name, builtin_plans, tm
         return
     fx = build_fixture(plan, options=FixtureOptions(mount=MOUNT))
     assert [h.kind for h in fx.holes] == ["screw"] * PATTERN.count + ["dowel"]
-    assert fx.plate.bounds[0, 2] == pytest.approx(-fx.hub, abs=1e-5)
+    # the weld (manifold3d's simplify) may move a vertex by up to its tolerance (4.0 does)
+    assert fx.plate.bounds[0, 2] == pytest.approx(-fx.hub, abs=STL_WELD_MM)
     write_stl(fx.plate, tmp_path / "plate.stl")  # reads it back: closed, same volume
     assert _pin_checks(fx) == len(fx.holes) * len(fx.pins) >= 5 * 3
     o = fx.options
