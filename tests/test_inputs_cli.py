@@ -123,3 +123,25 @@ def test_a_mesh_part_comes_out_as_the_real_part_not_a_prism(tmp_path):
     scene = trimesh.load(out / "gripper.3mf")
     assert any(abs(g.volume - part.volume) < 1e-3 * part.volume
                for g in scene.geometry.values())
+
+
+def test_an_open_scan_comes_out_as_the_prism_of_its_outline(tmp_path):
+    """A cup with no lid (an open mesh manifold3d will not close) beside a box: the plan
+    holds both by their silhouettes, and the cup's file is the closed prism of its outline
+    (the real part cannot be written as a closed solid), not a crash."""
+    cup = trimesh.creation.cylinder(radius=10.0, height=5.0, sections=128)
+    cup.update_faces(cup.face_normals[:, 2] < 0.5)
+    assert not cup.is_watertight
+    cup.export(tmp_path / "cup.stl")
+    trimesh.creation.box(extents=(30, 20, 5)).export(tmp_path / "box.stl")
+    out = tmp_path / "o"
+    code = main([str(tmp_path / "cup.stl"), str(tmp_path / "box.stl"), "--out", str(out),
+                 "--quiet", "--max-play", "inf"])
+    assert code == EXIT_OK
+    written = trimesh.load_mesh(out / "objects" / "cup.stl")
+    assert written.is_watertight
+    assert written.extents == pytest.approx((20.0, 20.0, 5.0), abs=1e-3)
+    # the disc's prism, less its engraved id
+    assert 0.95 < written.volume / (np.pi * 10.0**2 * 5.0) < 1.0
+    verdict = verify_plan(json.loads((out / "plan.json").read_text()))
+    assert verdict.immobilized and verdict.sound, verdict.problems
