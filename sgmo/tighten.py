@@ -28,6 +28,7 @@ from scipy.sparse import coo_matrix, vstack
 from .immobility import holds
 from .lanes import run_lanes
 from .lp import LinearProgram
+from .options import PLACED_PARTS
 from .playcache import PlayCache
 from .problem import FingerProblem
 from .quality import farthest
@@ -67,7 +68,12 @@ _PASSES, _RELOCATE_PARTS = 2, 10
 #: Pairs of pins are exchanged for one (:func:`_exchange`) on sets of at most this many
 #: parts: every pair of pins on one part or on two in contact is tried, each with up to
 #: :data:`_LOOK_AHEAD` full evaluations (pairs on one part only: 6 squares at 1 mm keep
-#: 11 pins, not 10; every pair: an 8-part random set takes 16 s, not 8.5 s).
+#: 11 pins, not 10; every pair: an 8-part random set takes 16 s, not 8.5 s). On sets of
+#: more than :data:`~sgmo.options.PLACED_PARTS` parts, tightened from one placement, each
+#: of :func:`tighten`'s runs is exchanged before the best is kept (10 squares at 1 mm: 16
+#: pins, not 17; an 8-part random set 23, not 25, for a fifth more time); on smaller
+#: sets, two placements' best only (each run: the same pins on 5 triangles and four
+#: random 5-part sets, in 2-3 times the time).
 _EXCHANGE_PARTS = 10
 
 #: Rounds of :func:`fewest_within`: each a MILP, then the limits its answer breaks added.
@@ -175,11 +181,13 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
         moved, _ = _relocation(gauge, picks, margin, options)
         if moved not in starts:
             starts.append(moved)
-    tried = _runs(gauge, starts, options, budget=budget, later=True, jobs=jobs)
+    runs = partial(_runs, gauge, starts, options, budget=budget, jobs=jobs,
+                   swap=_exchanged_each(problem))
+    tried = runs(later=True)
     if all(margin <= 0 for _, margin in tried):
         # ties the other way: where the later, shallower cuts lead nowhere (3 squares'
         # greedy), the deepest may
-        tried += _runs(gauge, starts, options, budget=budget, later=False, jobs=jobs)
+        tried += runs(later=False)
     best, margin = min(tried, key=lambda t: (t[1] <= 0, len(t[0]), -t[1]))
     return best, margin, max(0, len(best) - len(picks))
 
@@ -191,14 +199,16 @@ def exchange(problem: FingerProblem, picks: Picks, *, clearance: float, corner: 
     the others do without dropped after each (:func:`_exchange`): a set-cover move that
     deletion, one pin at a time, cannot make. On sets of at most :data:`_EXCHANGE_PARTS`
     parts (the pairs on one part or on two in contact are tried); ``picks`` themselves on
-    larger ones. A fresh play cache: the answer depends on ``picks`` alone.
+    larger ones, and on those of more than :data:`~sgmo.options.PLACED_PARTS`, whose
+    every run :func:`tighten` exchanged already. A fresh play cache: the answer depends
+    on ``picks`` alone.
 
     Raises
     ------
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    if problem.n_bodies > _EXCHANGE_PARTS:
+    if problem.n_bodies > PLACED_PARTS:
         return picks
     gauge, options = _gauged(problem, clearance=clearance, corner=corner, max_play=max_play)
     margin, _ = gauge(picks, full=True)
@@ -215,21 +225,28 @@ def _gauged(problem: FingerProblem, *, clearance: float, corner: float, max_play
                   free=free), options
 
 
+def _exchanged_each(problem: FingerProblem) -> bool:
+    """Whether each of :func:`tighten`'s runs ends with :func:`_exchange`
+    (:data:`_EXCHANGE_PARTS`)."""
+    return PLACED_PARTS < problem.n_bodies <= _EXCHANGE_PARTS
+
+
 def _runs(gauge: _Gauge, starts: list[Picks], options: list[tuple[int, float]], *,
-          budget: int, later: bool, jobs: int) -> list[tuple[Picks, float]]:
+          budget: int, later: bool, jobs: int, swap: bool) -> list[tuple[Picks, float]]:
     """:func:`_tightened` from each start, in start order; in ``jobs`` forked processes
     where ``jobs`` > 1 (:func:`sgmo.lanes.run_lanes`). Each run first evaluates its start
     in full, which sets every bit of the gauge's state (what it watches, the last margins):
     no run depends on another, so the answers are the same for any ``jobs``."""
     job = partial(_tightened, gauge, known=gauge.cache.snapshot(), options=options,
-                  budget=budget, later=later)
+                  budget=budget, later=later, swap=swap)
     return run_lanes(job, starts, jobs=jobs if len(starts) > 1 else 1)
 
 
 def _tightened(gauge: _Gauge, picks: Picks, known: dict, options: list[tuple[int, float]],
-               *, budget: int, later: bool) -> tuple[Picks, float]:
+               *, budget: int, later: bool, swap: bool) -> tuple[Picks, float]:
     """One run of :func:`tighten` from ``picks`` (after its batches, or none): pins one at
-    a time up to ``budget`` pins, then deletion and relocation. Every run starts from the
+    a time up to ``budget`` pins, then deletion and relocation, and with ``swap`` the
+    two-for-one exchange (:func:`_exchange`). Every run starts from the
     play certificates ``known`` before the runs (:meth:`PlayCache.snapshot`), wherever
     and after whichever runs it goes."""
     gauge.restart(known)
@@ -248,6 +265,8 @@ def _tightened(gauge: _Gauge, picks: Picks, known: dict, options: list[tuple[int
             if moved == picks:
                 break
             picks, margin = _deletion(gauge, moved, margin)
+    if swap and margin > 0:
+        picks, margin = _exchange(gauge, picks, margin, options)
     return picks, margin
 
 

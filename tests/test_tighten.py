@@ -120,3 +120,23 @@ def test_two_pins_exchanged_for_one_keep_every_limit():
     assert check_immobility(problem.matrix(fewer)).immobilized and _margin(problem, fewer) > 0
     assert exchange(problem, fewer, clearance=CLEARANCE, corner=CORNER,
                     max_play=LIMIT) == fewer
+
+
+def test_each_run_is_exchanged_on_a_set_placed_once(monkeypatch):
+    """Ten squares (more parts than get a second placement), the greedy arrangement at
+    1 mm: with every tightening run exchanged, 16 pins that hold and keep every limit;
+    with only the best run's answer exchanged, 17."""
+    import sgmo.tighten
+
+    problem = _greedy("10-squares", PlanOptions(max_play=LIMIT)).problem
+    held = _greedy("10-squares", PlanOptions(max_play=math.inf)).solution.picks
+    each, margin, _ = tighten(problem, held, clearance=CLEARANCE, corner=CORNER,
+                              max_play=LIMIT, most=22)
+    assert len(each) == 16 and margin > 0 and math.isclose(margin, _margin(problem, each))
+    assert check_immobility(problem.matrix(each)).immobilized
+    monkeypatch.setattr(sgmo.tighten, "_exchanged_each", lambda _: False)
+    best, margin, _ = tighten(problem, held, clearance=CLEARANCE, corner=CORNER,
+                              max_play=LIMIT, most=22)
+    gauge, options = sgmo.tighten._gauged(problem, clearance=CLEARANCE, corner=CORNER,
+                                          max_play=LIMIT)
+    assert len(sgmo.tighten._exchange(gauge, best, margin, options)[0]) == 17
