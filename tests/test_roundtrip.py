@@ -171,7 +171,9 @@ def test_svg_path_with_arcs_and_a_transform_a_rect_and_a_circle(tmp_path):
     path.write_text(SVG)
     slot_area, slot_perimeter = stadium(30.0, 10.0)
     plate_area, plate_perimeter = rounded_rectangle(40.0, 25.0, 5.0)
-    plan = plan_files(tmp_path, str(path))
+    # what is read is under test: the play limit's tightening of these curved parts (15 s
+    # at 1 mm) is the CAD corpus's (test_corpus, test_inputs_cli)
+    plan = plan_files(tmp_path, str(path), options=("--max-play", "inf"))
     check_shapes(plan, {
         "slot": Shape(slot_area - math.pi * 5.0**2, slot_perimeter, (2 * math.pi * 5.0,)),
         "plate": Shape(plate_area, plate_perimeter),
@@ -207,7 +209,7 @@ def test_mesh_extruded_plate_with_a_through_hole(tmp_path, suffix):
         scene.export(path)
     else:
         plate_with_hole().export(path)
-    plan = plan_files(tmp_path, f"{path}:2")
+    plan = plan_files(tmp_path, f"{path}:2", options=("--max-play", "inf"))  # as the SVG's
     hexagon = 1.5 * math.sqrt(3) * HEX**2
     shape = Shape(PLATE_W * PLATE_H - hexagon, 2 * (PLATE_W + PLATE_H), (6 * HEX,))
     check_shapes(plan, {"bracket-1": shape, "bracket-2": shape})
