@@ -62,15 +62,15 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     first = {shape: k for k, shape in reversed(list(enumerate(shapes)))}
     alone = {k: own(groups[k]) for k in sorted(first.values())}
     try:
-        solved = dict(zip(alone, _solved(list(alone.values()), options, clock, jobs),
-                          strict=True))
+        solved = dict(zip(alone, _solved(list(alone.values()), options, clock, jobs,
+                                         parts=len(parts)), strict=True))
         solutions = []
         for j, (g, shape) in enumerate(zip(groups, shapes, strict=True)):
             k = first[shape]
             problem_k, sol = alone[k], solved[k]
             if (picks := lift(problem_k, sol.picks, problem, g)) is None and k != j:
                 problem_k = own(g)
-                sol = _solved([problem_k], options, clock, jobs)[0]
+                sol = _solved([problem_k], options, clock, jobs, parts=len(parts))[0]
                 picks = lift(problem_k, sol.picks, problem, g)
             solutions.append((picks, sol))
     except (InfeasibleError, SearchLimitError, SolverError):
@@ -93,13 +93,32 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
 
 
 def _solved(problems: list[FingerProblem], options: PlanOptions, clock: SafetyClock,
-            jobs: int) -> list[FingerSolution]:
-    """The fewest pins of each group's own problem, two placements for groups of up to
-    :data:`~sgmo.options.PLACED_PARTS` parts, all at once on ``jobs`` processes."""
+            jobs: int, *, parts: int) -> list[FingerSolution]:
+    """The fewest pins of each group's own problem, all at once on ``jobs`` processes,
+    from :data:`~sgmo.options.PLACEMENTS` placements (:func:`_placements`) in a set of
+    ``parts`` parts."""
     return minimum_fingers_each(
         problems, nodes=options.nodes, seed=options.seed, at_most=None, **options.limits,
         clock=clock, quick=True, jobs=jobs,
-        placements=[PLACEMENTS if p.n_bodies <= PLACED_PARTS else 1 for p in problems])
+        placements=[_placements(p, parts) for p in problems])
+
+
+def _placements(problem: FingerProblem, parts: int) -> int:
+    """Placements of a group's pins tightened (the best kept): two for a group of at
+    most :data:`~sgmo.options.PLACED_PARTS` parts in a set of at most
+    :data:`_PLACED_SETS`, and for a part alone in any set; one otherwise. Each is a
+    tightening of its own, and a large set has many groups: at 1 mm, two cost 20
+    triangles 9.0 s against 5.8 s and 50 mixed parts 61 s against 38 s (two cores) for
+    the same pins (37, 104), while on 10 triangles they give 19 against 20. A part alone
+    has a few pins and is cheap to tighten twice (random-02: 21 pins, not 22)."""
+    if problem.n_bodies == 1 or (problem.n_bodies <= PLACED_PARTS and parts <= _PLACED_SETS):
+        return PLACEMENTS
+    return 1
+
+
+#: Sets of up to this many parts have each group held apart tightened from two
+#: placements (:func:`_placements`).
+_PLACED_SETS = 10
 
 
 def laid_apart(parts: list[Polygon], groups: list[list[int]], local: list[list[Pose]],

@@ -16,7 +16,9 @@ __all__ = ["PLACED_PARTS", "PLACEMENTS", "PlanOptions"]
 #: (:func:`sgmo.fingers.minimum_fingers`), on arrangements of at most
 #: :data:`PLACED_PARTS` parts. Larger ones take one: tightening 30 parts again cost
 #: mixed-30 half its time for no pin fewer, and 10 and 20 squares gained none either. With
-#: one, ten triangles at 1 mm take 20 pins, not 19 (their first group of six, 11 not 10).
+#: one, six squares at 1 mm take 11 pins, not 10, and three hexagons 9, not 8. A group
+#: laid apart takes them in a set of up to 10 parts, or where it is one part
+#: (:func:`sgmo.groups._placements`).
 PLACEMENTS, PLACED_PARTS = 2, 6
 
 
