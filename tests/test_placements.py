@@ -82,3 +82,18 @@ def test_a_hunt_started_again_solves_its_uncut_milp_once(monkeypatch):
     assert solved.picks == reused.picks
     assert len(solves) == with_reuse + 1
 
+
+
+def test_groups_take_two_placements_only_where_they_pay(six_of_ten):
+    """A group of six in a set of ten (ten triangles: 19 pins with two, 20 with one) is
+    tightened from two placements, the same group in a set of twenty from one (the same
+    37 pins in 5.8 s, not 9.0 s), and a part alone from two in a set of any size."""
+    from sgmo.groups import _placements
+    from sgmo.options import PLACEMENTS
+
+    from .conftest import problem_of, square
+
+    _, alone, _ = problem_of([square(20.0)])
+    assert _placements(six_of_ten, 10) == PLACEMENTS == 2
+    assert _placements(six_of_ten, 20) == 1
+    assert _placements(alone, 50) == PLACEMENTS
