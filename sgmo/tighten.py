@@ -151,7 +151,9 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     have not raised the least margin (parts inside a dense cluster can be out of the
     pins' reach). Deletion then drops, in one pass, every pin the others do without
     (:func:`_deletion`); on up to :data:`_RELOCATE_PARTS` parts pins are moved along their
-    stretches and deleted again. The set stays immobilised throughout, with a margin of
+    stretches and deleted again; on sets of more than :data:`~sgmo.options.PLACED_PARTS`
+    and at most :data:`_EXCHANGE_PARTS` parts each run then exchanges two pins for one
+    (:func:`_exchange`). The set stays immobilised throughout, with a margin of
     :data:`sgmo.tolerance.HOLD_MARGIN` (:func:`sgmo.immobility.holds`).
 
     The runs from the starts are independent (:func:`_runs`): with ``jobs`` > 1 they go
