@@ -210,7 +210,7 @@ def exchange(problem: FingerProblem, picks: Picks, *, clearance: float, corner: 
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    if problem.n_bodies > PLACED_PARTS:
+    if problem.n_bodies > _EXCHANGE_PARTS or _exchanged_each(problem):
         return picks
     gauge, options = _gauged(problem, clearance=clearance, corner=corner, max_play=max_play)
     margin, _ = gauge(picks, full=True)

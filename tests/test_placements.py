@@ -83,7 +83,6 @@ def test_a_hunt_started_again_solves_its_uncut_milp_once(monkeypatch):
     assert len(solves) == with_reuse + 1
 
 
-
 def test_groups_take_two_placements_only_where_they_pay(six_of_ten):
     """A group of six in a set of ten (ten triangles: 19 pins with two, 20 with one) is
     tightened from two placements, the same group in a set of twenty from one (the same
