@@ -128,7 +128,9 @@ def read_json(path: Path) -> Any:
         Missing or unreadable file, or broken JSON.
     """
     try:
-        text = path.read_text(encoding="utf-8")
+        # utf-8-sig: Windows editors (Notepad, Excel's exports) open the file with a
+        # byte-order mark, which JSON forbids and every JSON reader of a CAD tool skips
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError("no such file", source=str(path)) from None
     except (OSError, UnicodeDecodeError) as err:

@@ -169,6 +169,40 @@ def test_spline_closed_by_a_line(tmp_path):
     assert np.count_nonzero(~part.smooth) == 1
 
 
+def test_a_cubic_spline_on_three_control_points_is_read_at_the_degree_they_allow(tmp_path):
+    # what some exporters write for a short curve, and ezdxf refuses: CAD programs draw
+    # it as the quadratic on its 3 points, the parabola of the test above
+    def draw(msp):
+        msp.add_open_spline([(0, 0), (10, 20), (20, 0)], degree=3)
+        msp.add_line((20, 0), (0, 0))
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
+    arc_length = 5 * (2 * math.sqrt(5) + math.asinh(2))
+    check_outline(part, area_mm2=400 / 3, perimeter_mm=arc_length + 20)
+
+
+def test_a_closed_spline_through_fit_points_closes_through_the_first(tmp_path):
+    """12 fit points on a circle of radius 20, the closed flag set and no control points:
+    one closed outline through every fit point, the circle's area and length."""
+    fit = [(20 * math.cos(a), 20 * math.sin(a)) for a in np.arange(12) * math.pi / 6]
+
+    def draw(msp):
+        msp.add_spline(fit).closed = True
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
+    check_outline(part, area_mm2=400 * math.pi, perimeter_mm=40 * math.pi)
+    ring = shapely.LinearRing(part.exterior)
+    assert max(ring.distance(shapely.Point(p)) for p in fit) < FINE
+
+
+def test_a_spline_of_one_control_point_is_no_curve(tmp_path):
+    def draw(msp):
+        msp.add_open_spline([(0, 0)], degree=3)
+
+    with pytest.raises(InputError, match="SPLINE with 1 control points"):
+        read_dxf(dxf_file(tmp_path, draw))
+
+
 def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     def draw(msp):
         msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)

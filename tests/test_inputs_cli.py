@@ -48,6 +48,17 @@ def test_a_set_json_names_files_relative_to_itself(tmp_path):
     assert ids == ["nut-1", "nut-2", "rounded-triangle", "tab"]
 
 
+def test_a_set_json_with_a_byte_order_mark_is_read(tmp_path):
+    """Windows editors start a UTF-8 file with a byte-order mark, which JSON itself
+    forbids: the set is read as without it."""
+    square = [[0, 0], [20, 0], [20, 20], [0, 20]]
+    text = json.dumps({"units": "mm", "objects": [{"id": "a", "vertices": square}]})
+    (tmp_path / "set.json").write_bytes(b"\xef\xbb\xbf" + text.encode())
+    objects = load_input([str(tmp_path / "set.json")], build_parser().parse_args([]))
+    assert [p.id for p in objects.parts] == ["a"]
+    assert objects.parts[0].polygon.area == pytest.approx(400.0)
+
+
 def test_an_unsupported_file_is_one_line_and_touches_nothing(tmp_path, capsys):
     bad = tmp_path / "part.xyz"
     bad.write_text("0 0 0\n")

@@ -28,7 +28,7 @@ from pathlib import Path
 import ezdxf
 import numpy as np
 from ezdxf.entities import DXFGraphic
-from ezdxf.math import OCS, Vec3, bulge_center
+from ezdxf.math import OCS, BSpline, Vec3, bulge_center, fit_points_to_cad_cv
 from ezdxf.units import unit_name
 
 from ..errors import InputError
@@ -152,7 +152,7 @@ def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | No
     if kind == "ELLIPSE":
         return _ellipse(entity, chord_error=chord_error)
     if kind == "SPLINE":
-        pts = _xy(entity.construction_tool().flattening(chord_error, SPLINE_MIN_SEGMENTS))
+        pts = _xy(_spline(entity, source=source).flattening(chord_error, SPLINE_MIN_SEGMENTS))
         return Piece(pts, np.ones(len(pts) - 1, dtype=bool))
     if kind == "LWPOLYLINE":
         xyb = np.array(list(entity.get_points("xyb")), dtype=float).reshape(-1, 3)
@@ -167,6 +167,37 @@ def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | No
         return _polyline(xyb, closed=entity.is_closed, ocs=_ocs(entity, source=source),
                          elevation=entity.dxf.elevation.z, chord_error=chord_error)
     return None
+
+
+def _spline(entity: DXFGraphic, *, source: str) -> BSpline:
+    """The SPLINE's curve, as CAD programs draw it. A closed one given by fit points
+    closes through its first fit point. One with fewer control points than its degree
+    needs (3 for a cubic, which some exporters write for a short arc) is read at the
+    highest degree its control points allow; with fewer than two it is no curve.
+
+    Raises
+    ------
+    InputError
+        A SPLINE with neither two control points nor enough fit points.
+    """
+    fit = [Vec3(p) for p in entity.fit_points]
+    if entity.closed and fit and not len(entity.control_points) and not fit[0].isclose(fit[-1]):
+        # a closed spline through fit points runs back to its first, smoothly, where
+        # ezdxf would end it at the last: through them all and the first again, with one
+        # tangent at the seam (that of its two neighbours' chord)
+        seam = (fit[1] - fit[-1]).normalize()
+        return fit_points_to_cad_cv([*fit, fit[0]], tangents=[seam, seam])
+    try:
+        return entity.construction_tool()
+    except ezdxf.DXFValueError:
+        points = list(entity.control_points)
+        if len(points) < 2:
+            raise InputError(f"a SPLINE with {len(points)} control points and "
+                             f"{len(entity.fit_points)} fit points is no curve",
+                             source=source) from None
+        weights = list(entity.weights)
+        return BSpline(points, order=len(points),
+                       weights=weights if len(weights) == len(points) else None)
 
 
 def _xy(points: Iterable[Vec3]) -> np.ndarray:
