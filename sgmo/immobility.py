@@ -16,7 +16,8 @@ from .errors import SolverError
 from .lp import OPTIMAL, LinearProgram
 from .tolerance import HOLD_MARGIN, LP_TOL, RANK_TOL
 
-__all__ = ["ImmobilityResult", "check_immobility", "distinct_rows", "holds", "matrix_rank"]
+__all__ = ["HoldTest", "ImmobilityResult", "check_immobility", "distinct_rows", "holds",
+           "matrix_rank"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,6 +87,102 @@ def holds(a: np.ndarray) -> bool:
     round-off."""
     verdict = check_immobility(a)
     return verdict.immobilized and verdict.margin >= HOLD_MARGIN
+
+
+class HoldTest:
+    """:func:`holds` for many choices of pins on one set, each solved warm from the last.
+
+    ``internal`` are the ``(m, 3N)`` rows every choice has (the parts' contacts);
+    ``rows_of(pick)`` the ``(k, 3N)`` rows of a pin. One Stiemke LP, ``max s`` s.t.
+    ``A^T lam = 0, sum lam = 1, lam >= s``, has a column and a row ``lam_j >= s`` for every
+    row ever asked for; a pin not chosen has its columns fixed at 0 and their rows free.
+    A new choice changes bounds only, so the dual simplex goes on from the last basis:
+    the tightening asks this of hundreds of choices a pin apart (6 triangles at 1 mm:
+    921), which built afresh cost 1.5 ms each. The verdict is :func:`holds`'s, to the
+    LP's own tolerance; which basis a solve starts from can change a margin's last bits,
+    so a caller whose answers must not depend on the order of its work starts each
+    piece with :meth:`reset`.
+    """
+
+    def __init__(self, internal: np.ndarray, rows_of) -> None:
+        self._internal, self._rows_of = internal, rows_of
+        self.reset()
+
+    def reset(self) -> None:
+        """A new LP, with no basis and no pin's rows."""
+        self._lp: LinearProgram | None = None
+        self._slots: dict = {}  # pick -> its columns
+        self._on: frozenset = frozenset()
+
+    def __getstate__(self) -> dict:
+        """Pickled reset (HiGHS's models do not pickle): a worker makes its own LP."""
+        return {"_internal": self._internal, "_rows_of": self._rows_of}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.reset()
+
+    def __call__(self, picks) -> bool:
+        """Whether the internal rows and those of ``picks`` hold the set with a Stiemke
+        margin of at least :data:`~sgmo.tolerance.HOLD_MARGIN` and full rank (a pick
+        given twice counts once)."""
+        picks = tuple(dict.fromkeys(picks))
+        a = np.vstack([self._internal, *(self._rows_of(pick) for pick in picks)])
+        if matrix_rank(a) < a.shape[1]:
+            return False
+        lp = self._switched(picks)
+        cost = np.zeros(lp.n)
+        cost[0] = -1.0
+        x = _solved(lp, cost)
+        return x is not None and max(float(x[0]), 0.0) * len(a) >= HOLD_MARGIN
+
+    def _switched(self, picks) -> LinearProgram:
+        """The LP with the columns and rows of ``picks`` on and every other pin's off."""
+        dof = self._internal.shape[1]
+        if self._lp is None:
+            self._lp = _stiemke_lp(self._internal)
+        for pick in picks:
+            if pick not in self._slots:
+                self._slots[pick] = self._add(self._rows_of(pick), dof)
+        chosen = frozenset(picks)
+        for which, on in ((chosen - self._on, True), (self._on - chosen, False)):
+            cols = np.concatenate([self._slots[pick] for pick in sorted(which)] or [[]])
+            self._lp.set_column_bounds(cols, np.zeros(len(cols)),
+                                       np.full(len(cols), np.inf if on else 0.0))
+            self._lp.set_bounds(cols + dof, np.full(len(cols), 0.0 if on else -np.inf),
+                                np.full(len(cols), np.inf))
+        self._on = chosen
+        return self._lp
+
+    def _add(self, rows: np.ndarray, dof: int) -> np.ndarray:
+        """Columns for a pin's ``rows``, switched off, and their rows ``lam_j - s >= 0``,
+        free: column ``c`` has its row at ``dof + c``."""
+        k, first = len(rows), self._lp.n
+        entries = np.zeros((dof + first, k))
+        entries[:dof] = rows.T
+        entries[dof] = 1.0
+        self._lp.add_columns(entries, np.zeros(k), np.zeros(k))
+        cols = np.arange(first, first + k)
+        link = np.zeros((k, self._lp.n))
+        link[:, 0] = -1.0
+        link[np.arange(k), cols] = 1.0
+        self._lp.add_rows(link, np.full(k, -np.inf), np.full(k, np.inf))
+        return cols
+
+
+def _stiemke_lp(internal: np.ndarray) -> LinearProgram:
+    """:class:`HoldTest`'s LP with the ``internal`` rows only: column 0 is ``s``, column
+    ``c`` >= 1 the weight of row ``c - 1``, with its row ``lam_c - s >= 0`` at ``dof + c``
+    after the ``dof`` rows of ``A^T lam = 0`` and the row ``sum lam = 1``."""
+    m, dof = internal.shape
+    a = np.zeros((dof + 1 + m, 1 + m))
+    a[:dof, 1:] = internal.T
+    a[dof, 1:] = 1.0
+    a[dof + 1:, 0] = -1.0
+    a[dof + 1 + np.arange(m), 1 + np.arange(m)] = 1.0
+    lo = np.concatenate([np.zeros(dof), [1.0], np.zeros(m)])
+    hi = np.concatenate([np.zeros(dof), [1.0], np.full(m, np.inf)])
+    return LinearProgram(a, lo, hi, np.zeros(1 + m), np.concatenate([[1.0], np.full(m, np.inf)]))
 
 
 def _stiemke_margin(a: np.ndarray) -> float:

@@ -152,6 +152,23 @@ class LinearProgram:
             self._h.addRows(len(starts), _clip(row_lo), _clip(row_hi), len(value), starts,
                             index, value)
 
+    def add_columns(self, a, col_lo, col_hi) -> None:
+        """Append columns (cost 0) with entries ``a`` (dense, ``(rows so far, k)``) and
+        bounds ``col_lo <= x <= col_hi``."""
+        a = np.asarray(a, dtype=float)
+        col, row = np.nonzero(a.T)  # column by column
+        starts = np.searchsorted(col, np.arange(a.shape[1])).astype(np.int32)
+        self._h.addCols(a.shape[1], np.zeros(a.shape[1]), _clip(col_lo), _clip(col_hi),
+                        len(col), starts, row.astype(np.int32), a.T[col, row])
+        self.n += a.shape[1]
+        self._cols = np.arange(self.n, dtype=np.int32)
+
+    def set_column_bounds(self, which, col_lo, col_hi) -> None:
+        """New bounds for the columns ``which`` (indices); the basis is kept."""
+        which = np.asarray(which, dtype=np.int32)
+        if len(which):
+            self._h.changeColsBounds(len(which), which, _clip(col_lo), _clip(col_hi))
+
     def set_rows(self, first: int, row_lo, row_hi) -> None:
         """New bounds for rows ``first .. first + len(row_lo) - 1``."""
         self.set_bounds(np.arange(first, first + len(row_lo)), row_lo, row_hi)
@@ -194,7 +211,7 @@ class LinearProgram:
         if status is None:
             name = self._h.modelStatusToString(self._h.getModelStatus())
             raise SolverError(f"HiGHS: {name} (after {len(_RETRIES)} other ways)")
-        info = self._h.getInfo()
+        info = self._info
         bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else -np.inf
         found = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
         feasible = status == OPTIMAL or (status in (LIMIT, TIME_LIMIT) and found)
@@ -233,7 +250,7 @@ class LinearProgram:
     def _solve(self) -> None:
         global _iterations
         self._h.run()
-        info = self._h.getInfo()
+        info = self._info = self._h.getInfo()  # the last solve's, for minimize()
         _iterations += max(int(info.simplex_iteration_count), 0) + max(
             int(info.ipm_iteration_count), 0)
 

@@ -108,8 +108,9 @@ class PlayCache:
         keys = [q.tobytes() for q in queries]
         added: dict[frozenset[Pick], np.ndarray] = {}  # rows of chosen less a base's
         todo = []
+        endless = np.isposinf(rooms)
         for k, (key, room) in enumerate(zip(keys, rooms, strict=True)):
-            if np.isposinf(room):
+            if endless[k]:
                 out[k] = np.inf
                 continue
             known = self._valid(self._known.get(key), chosen, added)
@@ -138,7 +139,7 @@ class PlayCache:
         if rows is None:
             new = sorted(chosen - cert.picks)
             rows = added[cert.picks] = np.vstack(
-                [self._pick_rows(pick) for pick in new]) if new else np.zeros((0, len(cert.t)))
+                [self.pick_rows(pick) for pick in new]) if new else np.zeros((0, len(cert.t)))
         if np.any(rows @ cert.t < -self.clearance - LP_TOL):
             return None
         self.reused += 1
@@ -152,7 +153,7 @@ class PlayCache:
                                self.clearance, p.gaps)
         new = [pick for pick in dict.fromkeys(picks) if pick not in self._slots]
         if new:
-            rows = [self._pick_rows(pick) for pick in new]
+            rows = [self.pick_rows(pick) for pick in new]
             first = len(p.internal) + len(self._owner)
             for pick, r in zip(new, rows, strict=True):
                 self._slots[pick] = np.arange(first, first + len(r))
@@ -181,7 +182,8 @@ class PlayCache:
         self._known[key] = _Certificate(chosen, value, res.x, support)
         return value
 
-    def _pick_rows(self, pick: Pick) -> np.ndarray:
+    def pick_rows(self, pick: Pick) -> np.ndarray:
+        """The rows of one pin (:meth:`FingerProblem.rows`), made once."""
         rows = self._rows.get(pick)
         if rows is None:
             rows = self._rows[pick] = self.problem.rows((pick,))

@@ -242,20 +242,33 @@ class FingerProblem:
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rooms (mm), owners and query rows of :meth:`slip_margins`: a margin is its
         room less the largest ``query . t`` over the play."""
-        # pins: the part's point at the contact moving away from ``toward`` brings the end in
-        bodies, points, directions, rooms, owners = [], [], [], [], []
-        for i, seg, u in self.touches(picks):
-            toward, gap = seg.to_end(u)
-            bodies.append(seg.body)
-            points.append(seg.at(u)[1])
-            directions.append(-toward)
-            rooms.append(gap)
-            owners.append(i)
+        own = [self._pin_slips(pick) for pick in picks]
         part_rooms, part_queries = self._part_slips
-        return (np.concatenate([np.array(rooms, dtype=float), part_rooms]),
-                np.concatenate([np.array(owners, dtype=int),
-                                np.full(len(part_rooms), -1)]),
-                np.vstack([self._velocities(bodies, points, directions), part_queries]))
+        return (np.concatenate([*(rooms for rooms, _ in own), part_rooms]),
+                np.concatenate([*(np.full(len(rooms), i) for i, (rooms, _) in enumerate(own)),
+                                np.full(len(part_rooms), -1)]).astype(int),
+                np.vstack([*(queries for _, queries in own), part_queries]))
+
+    def _pin_slips(self, pick: tuple[int, float]) -> tuple[np.ndarray, np.ndarray]:
+        """The rooms and queries of one pin's contacts in :meth:`slip_queries`, made once
+        per pin (the tightening asks for the same pins' thousands of times)."""
+        cache = self._pin_slip_cache
+        if pick not in cache:
+            # the part's point at the contact moving away from ``toward`` brings the end in
+            bodies, points, directions, rooms = [], [], [], []
+            for _, seg, u in self.touches((pick,)):
+                toward, gap = seg.to_end(u)
+                bodies.append(seg.body)
+                points.append(seg.at(u)[1])
+                directions.append(-toward)
+                rooms.append(gap)
+            cache[pick] = (_frozen(np.array(rooms, dtype=float)),
+                           _frozen(self._velocities(bodies, points, directions)))
+        return cache[pick]
+
+    @cached_property
+    def _pin_slip_cache(self) -> dict:
+        return {}
 
     @cached_property
     def _part_slips(self) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,7 @@ from functools import partial
 import numpy as np
 from scipy.sparse import coo_matrix, vstack
 
-from .immobility import holds
+from .immobility import HoldTest
 from .lanes import run_lanes
 from .lp import LinearProgram
 from .options import PLACED_PARTS
@@ -315,6 +315,7 @@ class _Gauge:
         self.on: np.ndarray | None = None  # (shared limits, N): the parts each one moves
         self.last: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 0)))
         self.cache = PlayCache(problem, clearance=clearance)
+        self.hold = HoldTest(problem.internal, self.cache.pick_rows)
         self.held: frozenset[tuple[int, float]] | None = None  # the last full call's, held
 
     def __call__(self, picks: Picks, *, full: bool = False, bodies: set[int] | None = None,
@@ -329,7 +330,7 @@ class _Gauge:
         chosen = frozenset(picks)
         # pins added to a choice that holds cannot free it (more rows: still no twist
         # that every row allows); only drops and moves need the exact test again
-        if not (self.held is not None and self.held <= chosen) and not holds(p.matrix(picks)):
+        if not (self.held is not None and self.held <= chosen) and not self.hold(picks):
             return -math.inf, None
         if full:
             self.held = chosen
@@ -360,6 +361,7 @@ class _Gauge:
         (:meth:`PlayCache.snapshot`): no choice known to hold, an LP with no basis. The
         run's first call, a full one, sets the rest."""
         self.cache.restore(known)
+        self.hold.reset()
         self.held = None
 
     def _priority(self, owners: np.ndarray) -> np.ndarray:
