@@ -17,7 +17,7 @@ from .lp import OPTIMAL, LinearProgram
 from .tolerance import HOLD_MARGIN, LP_TOL, RANK_TOL
 
 __all__ = ["HoldTest", "ImmobilityResult", "check_immobility", "distinct_rows", "holds",
-           "matrix_rank"]
+           "matrix_rank", "weakest_motion"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,9 +239,18 @@ def _free_motion(a: np.ndarray, rank: int) -> np.ndarray:
                                np.full(dof, np.inf))
             t = _solved(lp, np.zeros(dof))
         if t is None:
-            # the twist the rows resist least, turned the way they allow more
-            t = np.linalg.svd(a)[2][-1]
-            t = t if (a @ t).sum() >= 0 else -t
+            return weakest_motion(a)
     # a margin within round-off of zero can leave no motion to show: then the zero twist
     scale = float(np.abs(t).max())
     return (t / scale if scale > 0 else t).reshape(-1, 3)
+
+
+def weakest_motion(a: np.ndarray) -> np.ndarray:
+    """``(N, 3)`` the twist the rows of ``a`` resist least (its smallest singular
+    vector), turned the way they allow more and scaled to a largest entry of 1: the
+    motion of a grip that holds on round-off only, such as a part turning about a round
+    hole whose pins push through its centre, with one pin whose lever arm is the noise
+    of a mesh's float32 vertices."""
+    t = np.linalg.svd(a)[2][-1]
+    t = t if (a @ t).sum() >= 0 else -t
+    return (t / float(np.abs(t).max())).reshape(-1, 3)

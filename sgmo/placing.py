@@ -12,10 +12,10 @@ import math
 
 import numpy as np
 
-from .immobility import check_immobility
+from .immobility import check_immobility, holds, weakest_motion
 from .lp import OPTIMAL, LinearProgram
 from .problem import FingerProblem
-from .tolerance import FINGER_BIG_M, REGION_WEIGHT
+from .tolerance import FINGER_BIG_M, HOLD_MARGIN, REGION_WEIGHT
 
 __all__ = ["allowed_interval", "centre_fingers", "place_fingers", "settle"]
 
@@ -26,8 +26,9 @@ _SAMPLES, _TRIES = 3, 3
 
 def place_fingers(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Generator,
            milp_x: np.ndarray) -> tuple[tuple[tuple[int, float], ...] | None, list[np.ndarray]]:
-    """Positions on the chosen stretches that pass the exact test, or ``None`` and the free
-    motions (flat twists) that the failed placements left. A notch pin has no position to
+    """Positions on the chosen stretches that pass the exact test with a Stiemke margin of
+    :data:`~sgmo.tolerance.HOLD_MARGIN` (a grip on round-off is none), or ``None`` and
+    the free motions (flat twists) that the failed placements left. A notch pin has no position to
     choose: its two rows keep their own weights.
 
     Equilibrium alone may land on a rank-deficient point (four fingers at a rectangle's
@@ -63,10 +64,12 @@ def place_fingers(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Gen
         mu1, mu2 = x[m:m + k], x[m + k:]
         picks = tuple((int(j), 0.0 if p.is_notch(j) else float(b / (a + b)))
                       for j, a, b in zip(chosen, mu1, mu2, strict=True))
-        verdict = check_immobility(p.matrix(picks))
-        if verdict.immobilized:
+        a = p.matrix(picks)
+        verdict = check_immobility(a)
+        if verdict.immobilized and verdict.margin >= HOLD_MARGIN:
             return picks, []
-        t = verdict.free_motion.ravel()
+        # a grip on round-off is none: its motion is the one its rows barely resist
+        t = (weakest_motion(a) if verdict.immobilized else verdict.free_motion).ravel()
         motions += [t, -t] if verdict.rank < verdict.dof else [t]
     return None, motions
 
@@ -122,12 +125,13 @@ def centre_fingers(problem: FingerProblem, picks: tuple[tuple[int, float], ...],
 def settle(problem: FingerProblem, picks: tuple[tuple[int, float], ...], clearance: float,
            corner: float) -> tuple[tuple[tuple[int, float], ...], float, list[int]]:
     """The picks with their sliding fingers centred (kept as they were if centring lost
-    the grip), how far every contact keeps more than ``corner`` from its edge's end within
-    the play (mm, :meth:`FingerProblem.excess` without a play limit), and the candidates
-    among them (stretches and notches) with a contact that comes within ``corner`` of its
-    edge's end."""
+    the grip, or left it on round-off: :func:`sgmo.immobility.holds`), how far every
+    contact keeps more than ``corner`` from its edge's end within the play (mm,
+    :meth:`FingerProblem.excess` without a play limit), and the candidates among them
+    (stretches and notches) with a contact that comes within ``corner`` of its edge's
+    end."""
     centred = centre_fingers(problem, picks)
-    if check_immobility(problem.matrix(centred)).immobilized:
+    if holds(problem.matrix(centred)):
         picks = centred
     excess, owner, _ = problem.excess(picks, clearance=clearance, corner=corner,
                                       max_play=math.inf)

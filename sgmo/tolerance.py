@@ -52,9 +52,13 @@ HOLD_MARGIN = 1e-6
 #: one way for one order of solves and the other way for another. Ten times :data:`LP_TOL`.
 MARGIN_TIE = 1e-6
 
-#: Singular values below this fraction of the largest are zero in rank tests (well above
-#: the ~1e-13 round-off of O(1) entries, well below any geometric rank gap we meet).
-RANK_TOL = 1e-9
+#: Singular values below this fraction of the largest are zero in rank tests. Ten times
+#: :data:`LP_TOL`: a pin that equilibrium places where it has no torque (the finger LP's
+#: weights are exact to HiGHS's tolerance) keeps one of the LP's round-off, 6e-7 of a unit
+#: row (a box turning about the round hole in its middle), which adds no rank; a real
+#: lever arm is far above it (0.01 mm in a 50 mm set: 2e-4). At 1e-9 such a turn passed
+#: the rank test, and the play LPs then let the box turn 9e8 degrees.
+RANK_TOL = 1e-6
 
 
 #: Physical, mm: outlines that come within this of each other touch (the fit tolerance,

@@ -59,6 +59,25 @@ def test_a_set_json_with_a_byte_order_mark_is_read(tmp_path):
     assert objects.parts[0].polygon.area == pytest.approx(400.0)
 
 
+def test_a_box_with_a_round_hole_in_its_middle_is_held(tmp_path):
+    """A 40 x 30 mm box with a 48-gon hole of radius 6 at its centre, from an STL (float32
+    vertices). Pins in the hole push through its centre and cannot stop the box turning;
+    an outer pin that equilibrium places where it has no torque about the hole keeps the
+    LP's round-off of one (6e-7 of a unit row), which must not count as a grip (it was
+    planned as one, exit 3: not held)."""
+    from shapely.geometry import Polygon as ShapelyPolygon
+
+    hole = [(20 + 6 * np.cos(a), 15 + 6 * np.sin(a)) for a in np.arange(48) * np.pi / 24]
+    box = ShapelyPolygon([(0, 0), (40, 0), (40, 30), (0, 30)], [hole])
+    trimesh.creation.extrude_polygon(box, 6.0).export(tmp_path / "box.stl")
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "box.stl"), "--out", str(out), "--quiet"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["held"] and plan["verification"]["margin"] > 1e-3
+    verdict = verify_plan(plan)
+    assert verdict.immobilized and verdict.sound, verdict.problems
+
+
 def test_an_unsupported_file_is_one_line_and_touches_nothing(tmp_path, capsys):
     bad = tmp_path / "part.xyz"
     bad.write_text("0 0 0\n")
