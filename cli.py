@@ -316,10 +316,11 @@ def print_settings(args: argparse.Namespace) -> dict[str, str]:
 def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namespace,
                  timings: dict[str, float], worker: ProcessPoolExecutor | None) -> dict:
     """Every output file into ``staging``; returns the plan.json document."""
-    from fixtures.export import write_3mf, write_stl
+    from fixtures.export import part_files, write_3mf, write_stl
 
-    files = ["plan.json", "plate.stl", *[f"objects/{pid}.stl" for pid in fixture.parts],
-             "gripper.3mf", "report.svg", "report.pdf", "preview.png"]
+    names = part_files(fixture.parts)
+    files = ["plan.json", "plate.stl", *names.values(), "gripper.3mf", "report.svg",
+             "report.pdf", "preview.png"]
     info = {"settings": print_settings(args),
             "timings": {"plan": timings["plan_s"], "fixture (solids)": timings["fixture_s"]},
             "simulation": None if simulation is None else simulation.to_dict()}
@@ -330,7 +331,7 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
     t1 = time.monotonic()
     write_stl(fixture.plate, staging / "plate.stl")
     for pid, mesh in fixture.parts.items():
-        write_stl(mesh, staging / "objects" / f"{pid}.stl")
+        write_stl(mesh, staging / names[pid])
     write_3mf(fixture, staging / "gripper.3mf")
     timings["fixture_s"] += time.monotonic() - t1
     report.result()
@@ -340,6 +341,7 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
     if simulation is not None:
         doc["simulation"] = simulation.to_dict()
     doc["files"] = files
+    doc["part_files"] = names
     doc["timings"] = timings
     (staging / "plan.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     return doc

@@ -87,6 +87,30 @@ def test_plan_json_contract(run_cli):
     assert "simulation" not in plan  # only with --simulate
 
 
+def test_part_ids_that_are_paths_write_inside_the_output_folder(tmp_path):
+    """An id is a name: ``../../x``, ``/abs/x``, ``a/b`` and ``CON`` must not write outside
+    ``--out`` or where Windows cannot; two ids that meet as file names (``x`` and ``X``
+    on a file system that ignores case) get two files. plan.json maps each id to its file,
+    and nothing is written beside the output folder."""
+    square = [[0, 0], [20, 0], [20, 20], [0, 20]]
+    ids = ["../../escaped", str(tmp_path / "absolute"), "a/b", "CON", "x", "X"]
+    objects = [{"id": pid, "vertices": [[x + 30 * k, y] for x, y in square]}
+               for k, pid in enumerate(ids)]
+    (tmp_path / "set.json").write_text(json.dumps({"units": "mm", "objects": objects}))
+    out = tmp_path / "deep" / "o"
+    assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet",
+                 "--max-play", "inf"]) in (EXIT_OK, EXIT_NOT_IMMOBILIZED)
+    plan = json.loads((out / "plan.json").read_text())
+    files = plan["part_files"]
+    assert set(files) == set(ids) and len({f.casefold() for f in files.values()}) == len(ids)
+    for name in files.values():
+        path = (out / name).resolve()
+        assert path.parent == (out / "objects").resolve() and path.is_file(), name
+        assert path.stem.split(".")[0].upper() != "CON"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["deep", "set.json"]
+    assert [p.name for p in (tmp_path / "deep").iterdir()] == ["o"]
+
+
 def test_rerun_replaces_files(run_cli):
     _, out = run_cli
     (out / "stale.txt").write_text("old")

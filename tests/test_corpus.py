@@ -295,13 +295,14 @@ def test_case_exits_0_or_names_what_no_pin_holds(case, runs):
 
 @pytest.mark.parametrize("case", [param(p) for p in ALL])
 def test_case_solids_read_back_closed(case, runs):
-    """plate.stl is one watertight body; each objects/<id>.stl is watertight."""
+    """plate.stl is one watertight body; each part's file (plan.json's ``part_files``) is
+    watertight."""
     run = runs(case)
     assert (run.out / "plate.stl").exists(), f"no plate.stl: exit {run.code}, {run.last_line}"
     plate = trimesh.load_mesh(run.out / "plate.stl")
     assert plate.is_watertight and len(plate.split(only_watertight=False)) == 1
     for obj in run.plan["objects"]:
-        part = trimesh.load_mesh(run.out / "objects" / f"{obj['id']}.stl")
+        part = trimesh.load_mesh(run.out / run.plan["part_files"][obj["id"]])
         assert part.is_watertight and part.volume > 0, obj["id"]
 
 
