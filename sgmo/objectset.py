@@ -8,6 +8,7 @@ Input format (units converted to mm here, the only place they are)::
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import dataclass
@@ -16,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
+import shapely.ops
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from .errors import InputError, InvalidPolygonError
@@ -220,7 +223,27 @@ def _holes(outline: Polygon, rings: tuple[np.ndarray, ...], *, source: str, obje
     if out and not ShapelyPolygon(outline.vertices, out).is_valid:
         raise InvalidPolygonError("its holes are not inside it, or cross each other",
                                   source=source, object_id=object_id)
+    pinch = _pinch(outline.vertices, out, tol.distance)
+    if pinch is not None:
+        raise InvalidPolygonError(
+            f"a hole touches its outline or another hole at ({pinch[0]:.6g}, "
+            f"{pinch[1]:.6g}): the part would be pinched to a point there (no solid can be "
+            "printed or written so); move the hole off or open it out", source=source,
+            object_id=object_id)
     return tuple(out)
+
+
+def _pinch(exterior: np.ndarray, holes: list[np.ndarray], within: float
+           ) -> tuple[float, float] | None:
+    """A point (mm) where a hole comes within ``within`` of the outline or of another
+    hole, or ``None``. A polygon may touch itself at a point and stay valid, but its
+    solid is then two bodies sharing an edge, which no STL keeps closed."""
+    rings = [shapely.LinearRing(exterior), *(shapely.LinearRing(h) for h in holes)]
+    for i, j in itertools.combinations(range(len(rings)), 2):
+        if rings[i].distance(rings[j]) <= within:
+            near = shapely.ops.nearest_points(rings[i], rings[j])[0]
+            return float(near.x), float(near.y)
+    return None
 
 
 def _parse_object(

@@ -166,6 +166,10 @@ BAD = {
     "empty": (json.dumps({"objects": []}), "non-empty"),
     "huge": (json.dumps({"objects": [_obj(vertices=((0, 0), (2e4, 0), (0, 10)))]}), "10 m"),
     "units": (json.dumps({"units": "furlong", "objects": [_obj()]}), "units"),
+    # valid as a polygon, but its solid would be pinched to a point at (0, 20)
+    "hole-touching-outline": (json.dumps({"objects": [{
+        "id": "ht", "vertices": [[0, 0], [40, 0], [40, 40], [0, 40]],
+        "holes": [[[0, 20], [15, 10], [15, 30]]]}]}), "touches its outline or another hole"),
 }
 
 

@@ -1,5 +1,7 @@
 """The printed solids: closed, one body, the volume predicted, pins exactly where planned."""
 
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +11,7 @@ import trimesh
 
 from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import read_back, write_3mf, write_stl
+from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
 
 from . import slicer
 from .slicer import needs_slicer
@@ -38,6 +41,36 @@ def test_grooves_meeting_at_a_corner_still_write_a_closed_stl(tmp_path):
     """5 squares as planned touch only at some corners: the engraved grooves meet in a
     point there, which float32 STL used to merge into a non-manifold vertex."""
     _check_written(_planned("5-squares")[1], tmp_path)
+
+
+def test_rings_touching_at_a_point_are_welded_there():
+    """Two squares meeting at a corner, and a hole whose corner lies on another's edge:
+    valid regions whose solids would have two vertices at one place. The cross-section
+    welds each touch with a disc of PINCH_WELD_MM and loses no other area."""
+    corner = shapely.union_all([shapely.box(0, 0, 10, 10), shapely.box(10, 10, 20, 20)])
+    holes = shapely.Polygon([(0, 0), (30, 0), (30, 30), (0, 30)],
+                            [[(5, 5), (5, 25), (15, 15)], [(15, 15), (25, 25), (25, 5)]])
+    for region in (corner, holes):
+        assert region.is_valid and _pinches(region)
+        assert not _pinches(_unpinched(region))
+        assert 0 < cross_section(region).area() - region.area < math.pi * PINCH_WELD_MM**2
+
+
+def test_an_l_beside_a_hexagon_writes_a_closed_plate(tmp_path):
+    """Their grooves snap onto one grid point, a touch that STL's float32 merged into a
+    non-manifold edge: exit 1, "plate.stl: the STL read back is not the solid written"
+    (found by fuzzing the CLI)."""
+    from cli import EXIT_OK, main
+
+    hexagon = [[60 + 20 * math.cos(a), 20 * math.sin(a)] for a in np.arange(6) * math.pi / 3]
+    (tmp_path / "lhex.json").write_text(json.dumps({"objects": [
+        {"id": "L", "vertices": [[0, 0], [40, 0], [40, 10], [10, 10], [10, 30], [0, 30]]},
+        {"id": "hex", "vertices": hexagon}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "lhex.json"), "--out", str(out), "--quiet",
+                 "--max-play", "inf"]) == EXIT_OK
+    plate = read_back(out / "plate.stl")
+    assert plate.is_watertight and len(plate.split(only_watertight=False)) == 1
 
 
 def _check_written(fixture, tmp_path) -> None:
