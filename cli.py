@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from fixtures.errors import FixtureError
 from sgmo.errors import InputError, SgmoError
@@ -88,8 +88,16 @@ def _count(text: str) -> int:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """An option the tool cannot take is one line, like every other bad input (exit 2),
+    not argparse's usage block before it."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="make-gripper",
         description="Lay flat parts together, find the fewest static pins that hold them "
                     "all (proved by an exact whole-set LP), and write printable STL/3MF "

@@ -4,6 +4,7 @@ import json
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -111,6 +112,30 @@ def test_part_ids_that_are_paths_write_inside_the_output_folder(tmp_path):
     assert [p.name for p in (tmp_path / "deep").iterdir()] == ["o"]
 
 
+def test_ids_in_scripts_the_fonts_lack_print_no_warning_under_quiet(tmp_path, capsys,
+                                                                  monkeypatch):
+    """Ids such as 部品 are drawn as boxes in the report (plan.json names them in full):
+    --quiet prints nothing, where matplotlib warned once for each missing glyph. The
+    report is drawn in this process (as off Linux), where the warnings can be seen."""
+    import contextlib
+
+    import cli
+
+    monkeypatch.setattr(cli, "_report_worker", contextlib.nullcontext)
+    triangle = [[0, 0], [30, 0], [15, 26]]
+    objects = [{"id": pid, "vertices": [[x + 40 * k, y] for x, y in triangle]}
+               for k, pid in enumerate(["部品🙂", "Größe"])]
+    (tmp_path / "set.json").write_text(json.dumps({"units": "mm", "objects": objects}))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main([str(tmp_path / "set.json"), "--out", str(tmp_path / "o"), "--quiet",
+                     "--max-play", "inf"]) == EXIT_OK
+    assert not [w for w in caught if "Glyph" in str(w.message)]
+    assert capsys.readouterr().err == ""
+    ids = [o["id"] for o in json.loads((tmp_path / "o" / "plan.json").read_text())["objects"]]
+    assert ids == ["部品🙂", "Größe"]
+
+
 def test_rerun_replaces_files(run_cli):
     _, out = run_cli
     (out / "stale.txt").write_text("old")
@@ -212,11 +237,15 @@ def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys):
     assert blocker.read_text().startswith("a file")
 
 
-def test_bad_option_is_usage_error(capsys):
+@pytest.mark.parametrize("argv", [["--bed", "huge"], ["--pin-diameter", "0"],
+                                  ["--height", "nan"], ["--clearance", "-0.1"],
+                                  ["--no-such-option"]])
+def test_bad_option_is_one_line_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main(["--bed", "huge"])
+        main(argv)
     assert exit_info.value.code == EXIT_USAGE
-    assert "--bed" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and argv[0] in err[0] and err[0].startswith("make-gripper: error:")
 
 
 def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
