@@ -300,6 +300,21 @@ def test_bad_dxf_drawings(tmp_path, draw, units, problem):
     assert "\n" not in str(info.value)
 
 
+def test_open_ends_are_named_where_they_are(tmp_path):
+    """A stray LINE beside a closed part: refused, as a broken outline would be (a part
+    with a gap must not vanish from the plan), with the loose ends and how far each is
+    from the next end, so that the drawing can be mended."""
+    def draw(msp):
+        msp.add_lwpolyline([(0, 0), (40, 0), (40, 10), (0, 10)], close=True)
+        msp.add_line((0, -10), (40, -10))
+
+    with pytest.raises(InputError) as info:
+        read_dxf(dxf_file(tmp_path, draw))
+    assert "2 open ends remain" in info.value.problem
+    assert "at (0, -10) 10 mm from the next end, (40, -10) 40 mm from the next end" \
+        in info.value.problem
+
+
 @pytest.mark.parametrize(("content", "problem"), [
     (b"", "the file is empty"),
     (b"hello\nthis is not a drawing\n", "not a DXF file"),

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -226,6 +226,10 @@ class _Chains:
     rings: list[_Ring]
     gaps: np.ndarray
     open_ends: int
+    #: ``(k, 2)`` the ends that found no mate, and each one's distance to the nearest
+    #: other end (mm): where a user looks to close the outline
+    loose: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    nearest: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def _join(pieces: list[Piece], *, tol: float) -> _Chains:
@@ -253,7 +257,11 @@ def _join(pieces: list[Piece], *, tol: float) -> _Chains:
             np.concatenate([p.smooth for p in parts]),
             common_circle([p.circle for p in parts]),
             parts[0].name if all(p.name == parts[0].name for p in parts) else None))
-    return _Chains(rings, np.array(gaps), open_ends=int(np.sum(mate < 0)))
+    alone = np.flatnonzero(mate < 0)
+    nearest = (cKDTree(ends).query(ends[alone], k=2)[0][:, 1] if len(ends) > 1 and len(alone)
+               else np.full(len(alone), np.inf))
+    return _Chains(rings, np.array(gaps), open_ends=len(alone), loose=ends[alone],
+                   nearest=nearest)
 
 
 def _follow(first: int, mate: np.ndarray) -> list[int] | None:
@@ -306,7 +314,8 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
     if chains.open_ends:
         if open_chains == "error":
             raise InputError(f"{chains.open_ends} open ends remain after joining chains within "
-                             f"{tol:.2g} mm: the outline is not closed", source=source)
+                             f"{tol:.2g} mm, {_where(chains)}: the outline is not closed",
+                             source=source)
         healed.append(f"ignored open strokes with {chains.open_ends} loose ends")
     healed_gaps = chains.gaps[chains.gaps > REL_ROUNDOFF * extent]
     if healed_gaps.size:
@@ -316,6 +325,16 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
     if not chains.rings:
         raise InputError("no closed outline found", source=source)
     return _nest(chains.rings, source=source, extent=extent), tuple(healed)
+
+
+def _where(chains: _Chains, *, shown: int = 3) -> str:
+    """Where the first ``shown`` loose ends are, and how far each is from the nearest other
+    end: a gap to close, or a stray line to delete."""
+    spots = [f"({x:.6g}, {y:.6g}) {gap:.2g} mm from the next end" if np.isfinite(gap) else
+             f"({x:.6g}, {y:.6g})" for (x, y), gap in zip(chains.loose[:shown],
+                                                          chains.nearest[:shown], strict=True)]
+    more = "" if chains.open_ends <= shown else f" and {chains.open_ends - shown} more"
+    return "at " + ", ".join(spots) + more
 
 
 def _extent(pieces: list[Piece]) -> float:
