@@ -126,9 +126,12 @@ def test_3mf_parts_stand_at_their_planned_poses(default_plan, default_fixture):
         assert top.symmetric_difference(shapely.Polygon(v)).area < 1e-3
 
 
-def test_plate_larger_than_bed_is_refused(default_plan):
-    with pytest.raises(FixtureError, match="does not fit"):
+def test_plate_larger_than_bed_is_refused_naming_the_largest_part(default_plan):
+    with pytest.raises(FixtureError, match="does not fit") as info:
         build_fixture(default_plan, options=FixtureOptions(bed=(40.0, 40.0)))
+    sizes = {o.id: np.ptp(np.asarray(o.vertices), axis=0).max() for o in default_plan.objects}
+    named = str(info.value).split("the largest part, '")[1].split("'")[0]
+    assert sizes[named] == max(sizes.values())
 
 
 @needs_slicer
