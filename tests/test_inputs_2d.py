@@ -157,28 +157,19 @@ def test_ellipse(tmp_path):
     assert part.smooth.all() and part.circle is None
 
 
-def test_spline_closed_by_a_line(tmp_path):
-    # A clamped quadratic B-spline on 3 points is the parabola y = 2x - x^2/10, 0 <= x <= 20.
+@pytest.mark.parametrize("degree", [2, 3])
+def test_spline_closed_by_a_line(tmp_path, degree):
+    """A clamped quadratic B-spline on 3 points is the parabola y = 2x - x^2/10, 0 <= x <=
+    20. Degree 3 on the same 3 control points is what some exporters write for a short
+    curve, and ezdxf refuses: CAD programs draw it as that quadratic."""
     def draw(msp):
-        msp.add_open_spline([(0, 0), (10, 20), (20, 0)], degree=2)
+        msp.add_open_spline([(0, 0), (10, 20), (20, 0)], degree=degree)
         msp.add_line((20, 0), (0, 0))
 
     (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
     arc_length = 5 * (2 * math.sqrt(5) + math.asinh(2))
     check_outline(part, area_mm2=400 / 3, perimeter_mm=arc_length + 20)
     assert np.count_nonzero(~part.smooth) == 1
-
-
-def test_a_cubic_spline_on_three_control_points_is_read_at_the_degree_they_allow(tmp_path):
-    # what some exporters write for a short curve, and ezdxf refuses: CAD programs draw
-    # it as the quadratic on its 3 points, the parabola of the test above
-    def draw(msp):
-        msp.add_open_spline([(0, 0), (10, 20), (20, 0)], degree=3)
-        msp.add_line((20, 0), (0, 0))
-
-    (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
-    arc_length = 5 * (2 * math.sqrt(5) + math.asinh(2))
-    check_outline(part, area_mm2=400 / 3, perimeter_mm=arc_length + 20)
 
 
 def test_a_closed_spline_through_fit_points_closes_through_the_first(tmp_path):
