@@ -57,22 +57,27 @@ def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
 def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,
                    options: PlanOptions, clock: SafetyClock) -> dict[str, str]:
     """Why each part of ``object_set`` that no choice of pins holds on its own cannot be
-    held, by id, in one line each (parts held alone are left out). ``parts`` are their
-    fitted outlines and ``holes`` their holes, in their own frames (mm); ``tol`` the
-    whole set's tolerances. Each part alone is planned as a set (:func:`evaluate`), then
-    told apart: no stretch a pin fits; a disc written coarser than the fit tolerance
-    (with the fit at which it is a circle); pins that hold it only with a contact that
-    slips off a corner within the play; or no choice of pins that stops every motion."""
+    held, by id, in one line each (parts held alone are left out, but for a disc drawn
+    coarser than the fit tolerance that is held only looser than the play limit).
+    ``parts`` are their fitted outlines and ``holes`` their holes, in their own frames
+    (mm); ``tol`` the whole set's tolerances. Each part alone is planned as a set
+    (:func:`evaluate`), then told apart: no stretch a pin fits; a disc written coarser
+    than the fit tolerance (with the fit at which it is a circle); pins that hold it only
+    with a contact that slips off a corner within the play; or no choice of pins that
+    stops every motion."""
     out = {}
     for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
         alone = evaluate([poly], [Pose()], tol, options, clock=clock, holes=[rings])
-        if alone.solution is not None:
+        off = _off_round(poly, options.fit)
+        # a disc drawn coarsely is held to first order by its chords' lever arms, but turns
+        # far beyond the play limit (a 96-gon rounded to 0.01 mm at 0.5 mm: 20 mm)
+        if alone.solution is not None and (alone.solution.within or off is None):
             continue
         stretches = len(alone.problem.segments)
         if stretches == 0:
             out[part.id] = (f"no edge is long enough for a {2 * options.finger_radius:g} mm "
                             f"pin ({options.end_margin:g} mm from each corner)")
-        elif (off := _off_round(poly, options.fit)) is not None:
+        elif off is not None:
             out[part.id] = (f"its outline is a circle only within {off:.2g} mm, more than "
                             f"the fit tolerance ({options.fit:g} mm), and its short edges "
                             "cannot stop it turning: at a fit tolerance of "

@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from cli import EXIT_LOOSE, EXIT_OK, EXIT_USAGE, main
+from cli import EXIT_LOOSE, EXIT_NOT_IMMOBILIZED, EXIT_OK, EXIT_USAGE, main
 from sgmo.errors import InputError
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.quality import PLAY_COS
@@ -155,3 +155,23 @@ def test_a_sliver_no_pin_keeps_in_place_is_named_and_exits_3(tmp_path, capsys):
     assert main([str(path), "--out", str(tmp_path / "out")]) == EXIT_NOT_IMMOBILIZED
     assert "sliver: pins on its" in capsys.readouterr().out
     assert (tmp_path / "out" / "plate.stl").exists()
+
+
+def test_discs_drawn_coarsely_are_named_and_the_rest_held_apart(tmp_path):
+    """Eight parts, two of them 96-gon discs whose coordinates were rounded (round only
+    within 0.06 mm), at 0.5 mm: nothing holds the whole set, and each disc alone is held
+    only by its chords' lever arms, 20 mm loose. The plan names both discs with the fit
+    tolerance at which they are circles (it named no part: "a contact can slip"); with
+    that tolerance they are (--fit-tolerance 0.1 holds the set, 1.3 mm loose: p1, a
+    long bar, alone takes that)."""
+    from pathlib import Path
+
+    case = Path(__file__).parent / "data" / "coarse-discs.json"
+    out = tmp_path / "o"
+    assert main([str(case), "--out", str(out), "--quiet", "--max-play", "0.5"]) == \
+        EXIT_NOT_IMMOBILIZED
+    named = json.loads((out / "plan.json").read_text())["unheld_parts"]
+    assert sorted(named) == ["Teil-3", "p7"]
+    assert all("at a fit tolerance of 0.1 mm it is held as a circle" in why
+               for why in named.values())
+
