@@ -160,6 +160,30 @@ def test_any_turned_box_lies_on_its_largest_face(tmp_path_factory, extents, quat
     assert outline.height == pytest.approx(small, rel=1e-5)
 
 
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**16),
+       quaternion=st.tuples(*[st.floats(-1.0, 1.0)] * 4).filter(lambda q: np.linalg.norm(q) > 0.1),
+       shift=st.tuples(*[st.floats(-800.0, 800.0)] * 3))
+def test_a_noisy_plate_with_a_round_hole_lies_on_its_face(tmp_path_factory, seed, quaternion,
+                                                          shift):
+    """A 60 x 40 x 8 plate with a 96-gon hole, every vertex moved by 1e-4 mm of noise (a
+    scan, a mesh from another exporter), turned and moved anywhere: it lies on its 60 x 40
+    face with its hole, 8 mm tall. At a round-off flatness its faces were not flat, and it
+    lay on an 8 mm side with no hole (found by fuzzing)."""
+    ring = [(30 + 6 * math.cos(a), 20 + 6 * math.sin(a)) for a in np.arange(96) * math.pi / 48]
+    mesh = trimesh.creation.extrude_polygon(
+        shapely.Polygon([(0, 0), (60, 0), (60, 40), (0, 40)], [ring]), 8.0)
+    mesh.vertices += np.random.default_rng(seed).normal(0.0, 1e-4, mesh.vertices.shape)
+    mesh.apply_transform(trimesh.transformations.quaternion_matrix(quaternion))
+    mesh.apply_translation(shift)
+    (outline,) = read_mesh(write(mesh, tmp_path_factory.mktemp("noisy") / "plate.stl"),
+                           chord_error=CHORD).outlines
+    assert len(outline.holes) == 1
+    area, _ = area_and_perimeter(outline.exterior, outline.holes)
+    assert area == pytest.approx(2400.0 - math.pi * 36.0, rel=2e-3)
+    assert outline.height == pytest.approx(8.0, abs=1e-3)
+
+
 def test_step_without_the_extra_says_how_to_install(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "OCP", None)  # makes every `import OCP...` fail
     path = tmp_path / "part.step"

@@ -240,7 +240,8 @@ def _outline(body: trimesh.Trimesh, *, name: str | None, up: str | None, chord_e
              healed: list[str], source: str) -> Outline:
     """Lay one body flat and take its outline from above."""
     size = float(np.linalg.norm(np.ptp(body.vertices, axis=0)))
-    rotation = _UP_ROTATIONS[up] if up else _lay_flat_rotation(body, size=size)
+    rotation = _UP_ROTATIONS[up] if up else _lay_flat_rotation(body, size=size,
+                                                               flat=chord_error)
     vertices = body.vertices @ rotation.T
     vertices[:, 2] -= vertices[:, 2].min()
     height = float(vertices[:, 2].max())
@@ -255,18 +256,21 @@ def _outline(body: trimesh.Trimesh, *, name: str | None, up: str | None, chord_e
                    height=height, solid=(vertices, np.asarray(body.faces, dtype=np.int64)))
 
 
-def _lay_flat_rotation(body: trimesh.Trimesh, *, size: float) -> np.ndarray:
+def _lay_flat_rotation(body: trimesh.Trimesh, *, size: float, flat: float) -> np.ndarray:
     """The rotation that turns the body's largest resting face down onto z = 0.
 
     Candidate planes are the convex hull's faces grouped by normal (a part can only rest on a
-    supporting plane). A plane scores the area of the mesh faces lying in it, ties going to
-    the plane the file already rests on. A hull plane holds at most its own area of mesh
-    faces, so planes are scored from the largest hull area down until none can win.
+    supporting plane). A plane scores the area of the mesh faces lying in it, within
+    ``flat`` mm (the chord error: a scan's or an export's face is flat to that, not to
+    float32; at round-off, 1e-4 mm of noise on a plate's top let its 8 mm side win and the
+    plan held a part that does not exist), ties going to the plane the file already rests
+    on. A hull plane holds at most its own area of mesh faces, so planes are scored from
+    the largest hull area down until none can win.
     """
     hull = body.convex_hull
     vertices, faces = body.vertices, body.faces
     face_areas = body.area_faces
-    on_plane_tol = REL_ROUNDOFF * size
+    on_plane_tol = max(REL_ROUNDOFF * size, flat)
     best_contact, best_normal = -1.0, np.array([0.0, 0.0, -1.0])
     for normal, hull_area in _hull_planes(hull):
         if hull_area < best_contact * (1.0 - REL_ROUNDOFF):
