@@ -239,6 +239,41 @@ def fixture_options(args: argparse.Namespace) -> FixtureOptions:
                           mount=args.mount, bed=args.bed, engrave=not args.no_engrave)
 
 
+def _check_out(out: Path, sources: list[str]) -> None:
+    """Refuse an output folder whose replacing would lose what is not ours: a file, a
+    folder holding an input, or a non-empty folder that no run wrote (``--out .`` or
+    ``--out ~/parts`` would delete the user's files).
+
+    Raises
+    ------
+    InputError
+        Naming the folder and what it holds."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise InputError("is a file, not a folder; give --out a folder", source=str(out))
+    inside = [Path(p) for src in sources for p in (src, src.rpartition(":")[0])
+              if p and Path(p).is_file() and Path(p).resolve().is_relative_to(out.resolve())]
+    if inside:
+        raise InputError(f"holds the input {inside[0].name}, which writing there would "
+                         "delete; give --out another folder", source=str(out))
+    held = sorted(p.name for p in out.iterdir())
+    if held and not _ours(out):
+        shown = ", ".join(held[:3]) + (", ..." if len(held) > 3 else "")
+        raise InputError(f"holds files that no make-gripper run wrote ({shown}), which "
+                         "writing there would delete; give a new or empty folder",
+                         source=str(out))
+
+
+def _ours(out: Path) -> bool:
+    """Whether ``out`` is a folder an earlier run wrote (its plan.json is a plan)."""
+    try:
+        doc = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and doc.get("format") == "sgmo-plan"
+
+
 def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
     from fixtures import build_fixture
 
@@ -491,19 +526,20 @@ def main(argv: list[str] | None = None) -> int:
         for name in builtin_set_names():
             print(f"{name:36s} {builtin_set(name).note}")
         return EXIT_OK
+    out = args.out
     try:
         objects = load_input(args.input, args)
         out = args.out if args.out is not None else Path("out") / objects.name
-        if out.exists() and not out.is_dir():
-            raise InputError("is a file, not a folder; give --out a folder", source=str(out))
+        _check_out(out, args.input)
         return _write_all(objects, args, out, say)
     except (InputError, FixtureError) as err:
         # both are the user's to fix: the input, or an option the plate cannot meet
         print(f"make-gripper: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as err:
-        # the output folder cannot be made or written: nothing was moved into place
-        print(f"make-gripper: error: cannot write {err.filename or ''}: {err.strerror}",
+        # the output folder cannot be made or written: nothing was moved into place. Named
+        # by the folder asked for (a full disk names no file, the rest a staging folder)
+        print(f"make-gripper: error: cannot write {out}: {err.strerror}",
               file=sys.stderr)
         return EXIT_USAGE
     except SgmoError as err:

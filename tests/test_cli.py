@@ -233,8 +233,34 @@ def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys):
     code = main(["2-triangles", "--out", str(blocker / "o"), "--budget", "4"])
     assert code == EXIT_USAGE
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "cannot write" in err and "Traceback" not in err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert f"cannot write {blocker / 'o'}:" in err  # the folder asked for, not a staging one
     assert blocker.read_text().startswith("a file")
+
+
+def test_a_folder_holding_an_input_or_foreign_files_is_refused_and_kept(tmp_path, capsys):
+    """Writing replaces the folder as a whole: ``--out`` the input's own folder, or one of
+    the user's (``--out .``), would delete what it holds. Refused, one line, untouched;
+    a folder a run wrote is replaced (test above), an empty one written."""
+    src = tmp_path / "mine"
+    src.mkdir()
+    (src / "set.json").write_text(json.dumps({"objects": [_obj()]}))
+    (src / "notes.txt").write_text("precious")
+    assert main([str(src / "set.json"), "--out", str(src), "--quiet"]) == EXIT_USAGE
+    assert "holds the input set.json" in capsys.readouterr().err
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("precious")
+    assert main([str(src / "set.json"), "--out", str(other), "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no make-gripper run wrote (notes.txt)" in err[0]
+    assert sorted(p.name for p in src.iterdir()) == ["notes.txt", "set.json"]
+    assert [p.name for p in other.iterdir()] == ["notes.txt"]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main([str(src / "set.json"), "--out", str(empty), "--quiet", "--max-play",
+                 "inf"]) == EXIT_OK
+    assert (empty / "plan.json").exists()
 
 
 @pytest.mark.parametrize("argv", [["--bed", "huge"], ["--pin-diameter", "0"],
@@ -249,13 +275,15 @@ def test_bad_option_is_one_line_exit_2(argv, capsys):
 
 
 def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
+    """An earlier run's folder (a plan.json of ours) is left as it was."""
     out = tmp_path / "out"
     out.mkdir()
+    (out / "plan.json").write_text(json.dumps({"format": "sgmo-plan"}))
     (out / "keep.txt").write_text("precious")
     code = main(["2-triangles", "--out", str(out), "--bed", "30x30", "--budget", "4"])
     assert code == EXIT_USAGE
     assert "does not fit" in capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "plan.json"]
 
 
 def test_readme_quick_start_is_two_commands():
