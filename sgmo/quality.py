@@ -135,4 +135,7 @@ def _largest(lp: LinearProgram, objective: np.ndarray) -> float:
         return float("inf")
     if res.status != OPTIMAL:
         raise SolverError(f"play LP ended {res.status}")
-    return float(-res.value)
+    # the still twist is in the polytope, so the largest is at least 0: what is below
+    # (-1e-12, or -0.0 with no clearance) is the LP's round-off
+    value = float(-res.value)
+    return value if value > 0.0 else 0.0

@@ -539,12 +539,13 @@ def fewest_within(problem: FingerProblem, picks: Picks, *, clearance: float, cor
     exactly when some ``lam >= 0`` has ``A^T lam = -q`` and ``g . lam <= b`` (LP
     duality). With a binary ``z`` per candidate pin and ``lam_j <= (b / clearance) z_j`` on its
     rows (the budget row bounds it so anyway), "every limit is kept" is linear: one such
-    certificate per limit; sets with more than :data:`_MILP_OPTIONS` candidates are left
-    as they are. Limits are added lazily (:data:`_MILP_ROUNDS` rounds): those that bind
-    at ``picks`` first, then, each round, every part's worst broken one. The
-    pins on stretches cannot slip once no point moves farther than ``max_play``
-    (:func:`play_positions`); a notch pin whose own contact slips is forbidden. Each
-    answer is checked by the exact LPs; each MILP is bounded by ``nodes``.
+    certificate per limit; sets with more than :data:`_MILP_OPTIONS` candidates, and pins
+    with no clearance, are left as they are. Limits are added lazily
+    (:data:`_MILP_ROUNDS` rounds): those that bind at ``picks`` first, then, each round,
+    every part's worst broken one. The pins on stretches cannot slip once no point moves
+    farther than ``max_play`` (:func:`play_positions`); a notch pin whose own contact
+    slips is forbidden. Each answer is checked by the exact LPs; each MILP is bounded by
+    ``nodes``.
 
     Raises
     ------
@@ -552,8 +553,11 @@ def fewest_within(problem: FingerProblem, picks: Picks, *, clearance: float, cor
         When HiGHS fails on a bounded LP.
     """
     options = play_positions(problem, keep=max_play + corner)
-    if not options or len(options) > _MILP_OPTIONS:
-        return None  # no pin fits where it cannot slip, or too many for the MILP
+    if not options or len(options) > _MILP_OPTIONS or clearance <= 0:
+        # no pin fits where it cannot slip, or too many for the MILP; or pins printed
+        # with no clearance, whose certificates no budget bounds (the tightening's pins
+        # then close only the fit's gaps)
+        return None
     gauge = _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play)
     rows = [problem.rows((option,)) for option in options]
     gauge(picks, full=True)

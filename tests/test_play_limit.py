@@ -175,3 +175,22 @@ def test_discs_drawn_coarsely_are_named_and_the_rest_held_apart(tmp_path):
     assert all("at a fit tolerance of 0.1 mm it is held as a circle" in why
                for why in named.values())
 
+
+def test_pins_printed_with_no_clearance_leave_no_play(tmp_path):
+    """``--clearance 0``: the parts move only within the fit's gaps (none here), so every
+    point's play is 0, written as 0 and not -0.000, and the play MILP, whose certificates
+    no clearance bounds, is not asked (it divided by zero, a warning on stderr)."""
+    import warnings
+
+    objects = [{"id": "a", "vertices": [[0, 0], [30, 0], [30, 20], [0, 20]]},
+               {"id": "b", "vertices": [[30, 0], [50, 0], [40, 20]]}]
+    (tmp_path / "set.json").write_text(json.dumps({"objects": objects}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main([str(tmp_path / "set.json"), "--out", str(tmp_path / "o"), "--quiet",
+                     "--clearance", "0", "--jobs", "1"]) == EXIT_OK
+    plan = json.loads((tmp_path / "o" / "plan.json").read_text())
+    play = [plan["play"]["max_point_mm"], *(p["point_mm"] for p in
+                                            plan["play"]["per_object"].values())]
+    assert plan["held"] and all(v == 0.0 and math.copysign(1.0, v) > 0 for v in play), play
+
