@@ -109,10 +109,14 @@ def test_pins_stand_exactly_the_clearance_off_their_edges(which, request):
 
 
 def test_3mf_holds_plate_and_parts_separately(default_fixture, tmp_path):
+    """One object a solid, mm; written twice, the same bytes (trimesh draws its objects'
+    UUIDs at random, which made every run's 3MF differ)."""
     path = write_3mf(default_fixture, tmp_path / "gripper.3mf")
     scene = trimesh.load(path, file_type="3mf")
     assert len(scene.geometry) == 1 + len(default_fixture.parts)
     assert scene.units in (None, "millimeter", "millimeters", "mm")
+    again = write_3mf(default_fixture, tmp_path / "again.3mf")
+    assert again.read_bytes() == path.read_bytes()
 
 
 def test_3mf_parts_stand_at_their_planned_poses(default_plan, default_fixture):
