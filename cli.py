@@ -491,7 +491,8 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         f"fit           contacts within {plan.fit_tolerance:g} mm; the largest gap closed "
         f"is {plan.largest_gap:.4f} mm (kept in the play)",
         f"search        {s.evaluated} arrangement{'' if s.evaluated == 1 else 's'} scored, "
-        f"{s.spent} of {s.budget} work units, {s.used_s:.2f} s; best: {s.best}"
+        f"{s.spent} work units ({s.budget} a lane; the paper's greedy and groups laid "
+        f"apart are scored in full whatever the budget), {s.used_s:.2f} s; best: {s.best}"
         + ("; STOPPED BY THE SAFETY TIME CAP (--time-cap)" if s.time_capped else ""),
         *([f"not computed  {', '.join(plan.not_computed)} (the solver failed every way)"]
           if plan.not_computed else []),
