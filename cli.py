@@ -427,6 +427,8 @@ def _replace(staging: Path, out: Path) -> None:
 def _slip(plan) -> str:
     if math.isnan(plan.slip_margin):
         return "slip margins not computed"
+    if math.isinf(plan.slip_margin):
+        return "no contact has a corner to slip off"
     if plan.slip_margin > plan.corner_allowance:
         return f"every contact keeps {plan.slip_margin:.2f} mm or more from its corner"
     return (f"A CONTACT CAN REACH A ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
@@ -488,6 +490,7 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
            "motions; check it with --simulate, or search longer (--budget)"]
           if plan.clearance > 0 and math.isfinite(play) and play > _LOOSE * plan.clearance
           else []),
+        *_coarse_note(plan),
         f"fit           contacts within {plan.fit_tolerance:g} mm; the largest gap closed "
         f"is {plan.largest_gap:.4f} mm (kept in the play)",
         f"search        {s.evaluated} arrangement{'' if s.evaluated == 1 else 's'} scored, "
@@ -502,6 +505,21 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         "report.pdf, preview.png)",
     ]
     return "\n".join(lines)
+
+
+def _coarse_note(plan) -> list[str]:
+    """Where a plan is looser than asked or not held, the parts drawn as circles coarser
+    than the fit tolerance that the reason does not name already: they turn on their
+    chords, and at a larger --fit-tolerance they are held as circles."""
+    coarse = {pid: v for pid, v in plan.coarse.items() if pid not in plan.unheld}
+    if plan.tight or not coarse:
+        return []
+    fit = max(f for _, f in coarse.values())
+    they, turn, are = ("it", "turns", "is") if len(coarse) == 1 else ("they", "turn", "are")
+    return [f"note          {', '.join(coarse)}: round only within "
+            f"{max(o for o, _ in coarse.values()):.2g} mm, more than the fit tolerance "
+            f"({plan.fit_tolerance:g} mm), so {they} {turn} on the chords; at "
+            f"--fit-tolerance {fit:g} {they} {are} held as circles"]
 
 
 def _simulation_line(simulation: dict) -> str:

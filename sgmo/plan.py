@@ -252,6 +252,10 @@ class Plan:
     point_play: dict[str, float] = field(default_factory=dict)
     max_play_limit: float = math.inf
     reach: dict[str, Reach | None] = field(default_factory=dict)
+    #: Parts drawn as circles coarser than the fit tolerance, by id: how far (mm) each
+    #: strays from its circle and the fit tolerance at which it is one
+    #: (:func:`sgmo.unheld.off_round`); such a part turns on its chords' lever arms.
+    coarse: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def min_quality(self) -> float:
@@ -316,6 +320,8 @@ class Plan:
             "held": self.held,
             "not_held_because": self.reason or None,
             "unheld_parts": dict(self.unheld),
+            "coarse_circles": {pid: {"round_within_mm": off, "round_at_fit_mm": fit}
+                               for pid, (off, fit) in self.coarse.items()},
             "proven_minimal": self.proven_minimal,
             "reinforced_pins": self.reinforced,
             "fit_tolerance_mm": self.fit_tolerance,

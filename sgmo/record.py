@@ -26,6 +26,7 @@ from .problem import FingerProblem
 from .quality import body_qualities, play
 from .reach import reaches
 from .tolerance import Tolerances
+from .unheld import circle_fit, off_round
 
 if TYPE_CHECKING:
     from .evaluation import Evaluation
@@ -107,6 +108,8 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
             pid: float(v) for pid, v in zip(ids, point, strict=True)},
         max_play_limit=options.max_play,
         reach=dict.fromkeys(ids) if reach is None else dict(zip(ids, reach, strict=True)),
+        coarse={pid: (off, circle_fit(off)) for pid, part in zip(ids, parts, strict=True)
+                if (off := off_round(part, options.fit)) is not None},
     )
 
 

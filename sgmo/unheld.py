@@ -18,10 +18,10 @@ from .options import PlanOptions
 from .problem import FingerProblem
 from .tolerance import Tolerances
 
-__all__ = ["unheld_reasons"]
+__all__ = ["circle_fit", "off_round", "unheld_reasons"]
 
 
-def _off_round(outline: Polygon, fit: float) -> float | None:
+def off_round(outline: Polygon, fit: float) -> float | None:
     """How far (mm) a many-vertex outline strays from the circle about its centroid, where
     it is nearly round (within :data:`_NEARLY_ROUND` of its radius) but not within the
     fit tolerance ``fit`` (mm, :meth:`Polygon.is_round`): a disc written with coarsely
@@ -38,10 +38,11 @@ def _off_round(outline: Polygon, fit: float) -> float | None:
 _NEARLY_ROUND = 0.02
 
 
-def _nice_up(x: float) -> float:
-    """``x`` rounded up to 1, 2 or 5 times a power of ten."""
-    step = 10.0 ** math.floor(math.log10(x))
-    return next(m * step for m in (1, 2, 5, 10) if m * step >= x)
+def circle_fit(off: float) -> float:
+    """The fit tolerance (mm) at which an outline :func:`off_round` by ``off`` is a
+    circle: ``off`` rounded up to 1, 2 or 5 times a power of ten."""
+    step = 10.0 ** math.floor(math.log10(off))
+    return next(m * step for m in (1, 2, 5, 10) if m * step >= off)
 
 
 def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
@@ -68,7 +69,7 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
     out = {}
     for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
         alone = evaluate([poly], [Pose()], tol, options, clock=clock, holes=[rings])
-        off = _off_round(poly, options.fit)
+        off = off_round(poly, options.fit)
         # a disc drawn coarsely is held to first order by its chords' lever arms, but turns
         # far beyond the play limit (a 96-gon rounded to 0.01 mm at 0.5 mm: 20 mm)
         if alone.solution is not None and (alone.solution.within or off is None):
@@ -81,7 +82,7 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
             out[part.id] = (f"its outline is a circle only within {off:.2g} mm, more than "
                             f"the fit tolerance ({options.fit:g} mm), and its short edges "
                             "cannot stop it turning: at a fit tolerance of "
-                            f"{_nice_up(off):g} mm it is held as a circle, up to its turn")
+                            f"{circle_fit(off):g} mm it is held as a circle, up to its turn")
         elif _holds_to_first_order(alone.problem, options):
             out[part.id] = (f"pins on its {stretches} free stretches hold it only with some "
                             f"contact closer than {options.corner_allowance:g} mm to its "
