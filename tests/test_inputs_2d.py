@@ -194,6 +194,78 @@ def test_a_spline_of_one_control_point_is_no_curve(tmp_path):
         read_dxf(dxf_file(tmp_path, draw))
 
 
+def _periodic(msp, *, knots_off_by: int = 0):
+    """A closed periodic cubic spline on a 20 mm square's corners, as LibreCAD writes it:
+    control points wrapped, uniform knots 0..10 (``knots_off_by`` one more or fewer, as
+    some exporters write them)."""
+    from ezdxf.math import closed_uniform_bspline
+
+    spline = msp.add_spline()
+    spline.apply_construction_tool(closed_uniform_bspline([(0, 0), (20, 0), (20, 20),
+                                                           (0, 20)], order=4))
+    spline.closed = True
+    if knots_off_by:
+        spline.knots = list(spline.knots)[:knots_off_by] if knots_off_by < 0 else [
+            *spline.knots, spline.knots[-1] + 1.0]
+
+
+def _periodic_area() -> float:
+    """The area of that spline, sampled finely over its valid knots (3 to 7)."""
+    from ezdxf.math import closed_uniform_bspline
+
+    curve = closed_uniform_bspline([(0, 0), (20, 0), (20, 20), (0, 20)], order=4)
+    return shapely.Polygon([curve.point(t).vec2 for t in np.linspace(3, 7, 4001)]).area
+
+
+@pytest.mark.parametrize("knots_off_by", [0, -1, 1])
+def test_a_closed_periodic_spline_closes(tmp_path, knots_off_by):
+    """Sampled over its valid knots, not its whole knot vector, whose ends lie off the
+    curve (it came out open: exit 2); with a knot too few or too many it is the closed
+    uniform spline on its control points (a traceback: exit 1)."""
+    (part,) = read_dxf(dxf_file(tmp_path, lambda msp: _periodic(msp, knots_off_by=knots_off_by)),
+                       chord_error=FINE).outlines
+    assert area(part) == pytest.approx(_periodic_area(), rel=1e-4)
+    assert part.smooth.all()
+
+
+def test_a_drawing_with_no_header_is_read_as_mm(tmp_path):
+    """ENTITIES alone, as small exporters write: ezdxf makes up a header whose units are
+    metres, and the part came out 1000 times too large."""
+    path = tmp_path / "bare.dxf"
+    lines = "".join(f"  0\nLINE\n  8\n0\n 10\n{a[0]}\n 20\n{a[1]}\n 11\n{b[0]}\n 21\n{b[1]}\n"
+                    for a, b in [((0, 0), (9, 0)), ((9, 0), (9, 6)), ((9, 6), (0, 6)),
+                                 ((0, 6), (0, 0))])
+    path.write_text(f"  0\nSECTION\n  2\nENTITIES\n{lines}  0\nENDSEC\n  0\nEOF\n")
+    result = read_dxf(path)
+    (part,) = result.outlines
+    assert area(part) == pytest.approx(54.0)
+    assert any("no drawing units" in note for note in result.healed)
+
+
+def test_hidden_entities_are_not_parts(tmp_path):
+    """What a CAD program does not show is no part: an entity flagged invisible, or on a
+    layer that is off or frozen (and a block placed on one); the healed note counts them."""
+    def draw(msp):
+        doc = msp.doc
+        doc.layers.add("OFF").off()
+        doc.layers.add("FROZEN").freeze()
+        msp.add_lwpolyline([(0, 0), (30, 0), (30, 20), (0, 20)], close=True)
+        msp.add_lwpolyline([(40, 0), (50, 0), (50, 10)], close=True,
+                           dxfattribs={"layer": "OFF"})
+        msp.add_lwpolyline([(60, 0), (70, 0), (70, 10)], close=True,
+                           dxfattribs={"layer": "FROZEN"})
+        msp.add_lwpolyline([(80, 0), (90, 0), (90, 10)], close=True,
+                           dxfattribs={"invisible": 1})
+        block = doc.blocks.new("TAB")
+        block.add_lwpolyline([(0, 0), (5, 0), (5, 5)], close=True)
+        msp.add_blockref("TAB", (100, 0), dxfattribs={"layer": "FROZEN"})
+
+    result = read_dxf(dxf_file(tmp_path, draw))
+    assert [area(o) for o in result.outlines] == [pytest.approx(600.0)]
+    assert "ignored 4 hidden entities (invisible, or on layers that are off or frozen)" \
+        in result.healed
+
+
 def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     def draw(msp):
         msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)
@@ -204,7 +276,7 @@ def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     assert any("$INSUNITS" in note and "mm" in note for note in result.healed)
 
 
-@pytest.mark.parametrize(("code", "mm"), [(1, 25.4), (5, 10.0), (6, 1000.0)])
+@pytest.mark.parametrize(("code", "mm"), [(1, 25.4), (2, 304.8), (5, 10.0), (6, 1000.0)])
 def test_insunits_scale_to_mm(tmp_path, code, mm):
     def draw(msp):
         msp.add_lwpolyline([(0, 0), (1, 0), (1, 2), (0, 2)], close=True)
@@ -279,7 +351,7 @@ def _open_polylines(msp):
     (_open_polylines, 4, "4 open ends remain"),
     (lambda msp: msp.add_lwpolyline([(0, 0), (10, 0), (5, 0)], close=True), 4,
      "encloses no area"),
-    (lambda msp: msp.add_circle((0, 0), 1), 2, "$INSUNITS = 2 (Feet)"),
+    (lambda msp: msp.add_circle((0, 0), 1), 3, "$INSUNITS = 3 (Miles)"),
     (lambda msp: msp.add_text("only a label"), 4, "no outline entities"),
     (lambda msp: None, 4, "no outline entities"),
 ])
@@ -302,8 +374,8 @@ def test_open_ends_are_named_where_they_are(tmp_path):
     with pytest.raises(InputError) as info:
         read_dxf(dxf_file(tmp_path, draw))
     assert "2 open ends remain" in info.value.problem
-    assert "at (0, -10) 10 mm from the next end, (40, -10) 40 mm from the next end" \
-        in info.value.problem
+    assert ("at (0, -10) 40 mm from the next loose end, (40, -10) 40 mm from the next "
+            "loose end") in info.value.problem
 
 
 @pytest.mark.parametrize(("content", "problem"), [
@@ -359,6 +431,20 @@ def test_svg_circle_ids_and_image_ignored(tmp_path):
     assert ellipse.name is None and ellipse.circle is None and ellipse.smooth.all()
     assert area(ellipse) == pytest.approx(math.pi * 32, rel=REL)
     assert result.healed == ("ignored 1 images, 1 texts",)
+
+
+def test_svg_hidden_shapes_are_not_parts(tmp_path):
+    """``visibility: hidden`` (in a style, an attribute or a CSS class) draws nothing, as
+    ``display: none`` does: no part, and the note counts it."""
+    body = ('<style>.ghost { visibility: hidden; }</style>'
+            '<rect id="seen" x="0" y="0" width="20" height="10"/>'
+            '<rect x="30" y="0" width="10" height="10" class="ghost"/>'
+            '<rect x="50" y="0" width="10" height="10" style="visibility:hidden"/>'
+            '<rect x="70" y="0" width="10" height="10" visibility="collapse"/>'
+            '<rect x="90" y="0" width="10" height="10" style="display:none"/>')
+    result = read_svg(svg_file(tmp_path, body), chord_error=FINE)
+    assert [o.name for o in result.outlines] == ["seen"]
+    assert result.healed == ("ignored 3 hidden shapes",)
 
 
 def test_svg_path_with_arcs_and_a_hole(tmp_path):

@@ -3,9 +3,9 @@
 Contract: the modelspace, seen from above (+z; z is dropped), becomes one
 :class:`~sgmo.inputs.outline.Outline` per closed loop that is not inside another loop, with
 the loops directly inside it as holes (even-odd nesting: a loop inside a hole is a part
-again). Coordinates are converted to mm by ``$INSUNITS`` (inch, mm, cm, m; unset or 0 is
-read as mm and said so in ``healed``). Curves are sampled so that the true curve is within
-the chord error (mm) of each chord.
+again). Coordinates are converted to mm by ``$INSUNITS`` (inch, foot, mm, cm, m; unset,
+0 or no HEADER is read as mm and said so in ``healed``). Curves are sampled so that the
+true curve is within the chord error (mm) of each chord.
 
 Outline entities: LINE, ARC, CIRCLE, ELLIPSE, SPLINE, LWPOLYLINE and 2D/3D POLYLINE (with
 bulges), also inside block references (INSERT, exploded). Open LINE/ARC/SPLINE/polyline
@@ -20,6 +20,7 @@ area or crossing themselves or each other.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter
 from collections.abc import Iterable, Iterator
@@ -28,7 +29,14 @@ from pathlib import Path
 import ezdxf
 import numpy as np
 from ezdxf.entities import DXFGraphic
-from ezdxf.math import OCS, BSpline, Vec3, bulge_center, fit_points_to_cad_cv
+from ezdxf.math import (
+    OCS,
+    BSpline,
+    Vec3,
+    bulge_center,
+    closed_uniform_bspline,
+    fit_points_to_cad_cv,
+)
 from ezdxf.units import unit_name
 
 from ..errors import InputError
@@ -45,7 +53,7 @@ from .rings import (
 __all__ = ["read_dxf"]
 
 #: ``$INSUNITS`` codes accepted, and the size of one drawing unit in mm.
-INSUNITS_TO_MM = {1: 25.4, 4: 1.0, 5: 10.0, 6: 1000.0}
+INSUNITS_TO_MM = {1: 25.4, 2: 304.8, 4: 1.0, 5: 10.0, 6: 1000.0}
 
 #: An OCS whose normal has a z component within this of +-1 is parallel to XY. ezdxf
 #: normalises extrusion vectors, so only round-off (~1e-16) separates them from (0, 0, 1).
@@ -79,16 +87,23 @@ def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     check_chord_error(chord_error)
     source = str(path)
     doc = _open(path)
-    scale, healed = _unit_scale(doc, source=source)
+    scale, healed = _unit_scale(doc, declared=b"$INSUNITS" in path.read_bytes(),
+                                source=source)
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
-    for entity in _flatten(doc.modelspace()):
+    hidden = _Hidden(doc)
+    for entity in _flatten(doc.modelspace(), hidden):
+        if hidden(entity):
+            continue
         piece = _piece(entity, chord_error=chord_error / scale, source=source)
         if piece is None:
             ignored[entity.dxftype()] += 1
         else:
             pieces.append(_scaled(piece, scale))
     healed += ignored_note(ignored)
+    if hidden.count:
+        healed.append(f"ignored {hidden.count} hidden entities (invisible, or on layers "
+                      "that are off or frozen)")
     if not pieces:
         what = f" (only {', '.join(sorted(ignored))})" if ignored else ""
         raise InputError(f"no outline entities in the modelspace{what}", source=source)
@@ -115,19 +130,40 @@ def _open(path: Path) -> ezdxf.document.Drawing:
         raise InputError(f"broken DXF structure ({exc})", source=source) from None
 
 
-def _unit_scale(doc: ezdxf.document.Drawing, *, source: str) -> tuple[float, list[str]]:
-    """mm per drawing unit, and a note when the drawing gives no unit."""
-    code = int(doc.header.get("$INSUNITS", 0))
+def _unit_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str
+                ) -> tuple[float, list[str]]:
+    """mm per drawing unit, and a note when the drawing gives no unit. ``declared``: the
+    file itself names ``$INSUNITS``; a file with no HEADER gets ezdxf's own default
+    header, whose ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
+    code = int(doc.header.get("$INSUNITS", 0)) if declared else 0
     if code == 0:
         return 1.0, ["no drawing units ($INSUNITS): read as mm"]
     if code not in INSUNITS_TO_MM:
         raise InputError(f"unsupported drawing units $INSUNITS = {code} ({unit_name(code)}); "
-                         "use mm, cm, m or inches", source=source)
+                         "use mm, cm, m, inches or feet", source=source)
     return INSUNITS_TO_MM[code], []
 
 
-def _flatten(entities: Iterable[DXFGraphic]) -> Iterator[DXFGraphic]:
-    """The entities with block references (INSERT, MINSERT) replaced by their content.
+class _Hidden:
+    """Whether an entity is one a CAD program does not show: flagged invisible, or on a
+    layer that is off or frozen (a construction layer, an old revision). ``count`` says
+    how many were asked about and hidden."""
+
+    def __init__(self, doc: ezdxf.document.Drawing):
+        self.off = {layer.dxf.name.casefold() for layer in doc.layers
+                    if layer.is_off() or layer.is_frozen()}
+        self.count = 0
+
+    def __call__(self, entity: DXFGraphic) -> bool:
+        hidden = bool(entity.dxf.get("invisible", 0)) or \
+            entity.dxf.get("layer", "0").casefold() in self.off
+        self.count += hidden
+        return hidden
+
+
+def _flatten(entities: Iterable[DXFGraphic], hidden: _Hidden) -> Iterator[DXFGraphic]:
+    """The entities with block references (INSERT, MINSERT) replaced by their content,
+    but for references that are ``hidden`` (their content with them).
 
     Only INSERT is exploded: a DIMENSION or LEADER also has virtual LINEs, which are
     annotation, not outline.
@@ -136,9 +172,11 @@ def _flatten(entities: Iterable[DXFGraphic]) -> Iterator[DXFGraphic]:
         if entity.dxftype() != "INSERT":
             yield entity
             continue
+        if hidden(entity):
+            continue
         inserts = entity.multi_insert() if entity.mcount > 1 else [entity]
         for insert in inserts:
-            yield from _flatten(insert.virtual_entities())
+            yield from _flatten(insert.virtual_entities(), hidden)
 
 
 def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | None:
@@ -152,7 +190,7 @@ def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | No
     if kind == "ELLIPSE":
         return _ellipse(entity, chord_error=chord_error)
     if kind == "SPLINE":
-        pts = _xy(_spline(entity, source=source).flattening(chord_error, SPLINE_MIN_SEGMENTS))
+        pts = _xy(_spline_points(_spline(entity, source=source), chord_error))
         return Piece(pts, np.ones(len(pts) - 1, dtype=bool))
     if kind == "LWPOLYLINE":
         xyb = np.array(list(entity.get_points("xyb")), dtype=float).reshape(-1, 3)
@@ -171,9 +209,10 @@ def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | No
 
 def _spline(entity: DXFGraphic, *, source: str) -> BSpline:
     """The SPLINE's curve, as CAD programs draw it. A closed one given by fit points
-    closes through its first fit point. One with fewer control points than its degree
-    needs (3 for a cubic, which some exporters write for a short arc) is read at the
-    highest degree its control points allow; with fewer than two it is no curve.
+    closes through its first fit point; a closed one whose knots do not fit its control
+    points is the closed uniform spline on them. One with fewer control points than its
+    degree needs (3 for a cubic, which some exporters write for a short arc) is read at
+    the highest degree its control points allow; with fewer than two it is no curve.
 
     Raises
     ------
@@ -189,15 +228,55 @@ def _spline(entity: DXFGraphic, *, source: str) -> BSpline:
         return fit_points_to_cad_cv([*fit, fit[0]], tangents=[seam, seam])
     try:
         return entity.construction_tool()
-    except ezdxf.DXFValueError:
+    except ValueError:  # ezdxf's DXFValueError too: too few control points, or knots
         points = list(entity.control_points)
         if len(points) < 2:
             raise InputError(f"a SPLINE with {len(points)} control points and "
                              f"{len(entity.fit_points)} fit points is no curve",
                              source=source) from None
+        order = min(entity.dxf.degree + 1, len(points))
+        if entity.closed and len(points) > order:
+            # knots that do not fit the control points (a periodic spline's, written one
+            # short or long): the closed uniform spline on them, wrapped once
+            wrap = order - 1
+            if all(Vec3(a).isclose(Vec3(b)) for a, b in zip(points[:wrap], points[-wrap:],
+                                                             strict=True)):
+                points = points[:-wrap]
+            return closed_uniform_bspline(points, order=order)
         weights = list(entity.weights)
-        return BSpline(points, order=len(points),
+        return BSpline(points, order=order,
                        weights=weights if len(weights) == len(points) else None)
+
+
+def _spline_points(curve: BSpline, chord_error: float) -> list[Vec3]:
+    """Points along ``curve`` within ``chord_error`` of it, over its valid range: for a
+    periodic (unclamped) knot vector the span from knot ``degree`` to knot ``count``,
+    where the curve is defined (ezdxf samples the whole vector, whose ends lie off the
+    curve: a closed periodic spline from LibreCAD came out open)."""
+    if curve.is_clamped:
+        return list(curve.flattening(chord_error, SPLINE_MIN_SEGMENTS))
+    knots = curve.knots()
+    edges = sorted(set(knots[curve.degree:curve.count + 1]))
+    out = [curve.point(edges[0])]
+    for t0, t1 in itertools.pairwise(edges):
+        out += _refined(curve, t0, t1, out[-1], curve.point(t1), chord_error, depth=0)
+    return out
+
+
+def _refined(curve: BSpline, t0: float, t1: float, p0: Vec3, p1: Vec3, chord_error: float,
+             *, depth: int) -> list[Vec3]:
+    """Points after ``p0`` up to ``p1`` on ``curve`` between parameters ``t0`` and ``t1``,
+    halved until the curve's middle is within ``chord_error`` of each chord (at least
+    :data:`SPLINE_MIN_SEGMENTS` chords a knot span, at most 2**12)."""
+    tm = 0.5 * (t0 + t1)
+    pm = curve.point(tm)
+    chord = p1 - p0
+    off = (pm - p0).cross(chord).magnitude / chord.magnitude if chord.magnitude else \
+        (pm - p0).magnitude
+    if depth >= 12 or (2 ** depth >= SPLINE_MIN_SEGMENTS and off <= chord_error):
+        return [p1]
+    return (_refined(curve, t0, tm, p0, pm, chord_error, depth=depth + 1)
+            + _refined(curve, tm, t1, pm, p1, chord_error, depth=depth + 1))
 
 
 def _xy(points: Iterable[Vec3]) -> np.ndarray:

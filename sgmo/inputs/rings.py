@@ -227,7 +227,8 @@ class _Chains:
     gaps: np.ndarray
     open_ends: int
     #: ``(k, 2)`` the ends that found no mate, and each one's distance to the nearest
-    #: other end (mm): where a user looks to close the outline
+    #: other of them (mm): where a user looks to close the outline (or, for a stray
+    #: line, its length)
     loose: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     nearest: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -258,7 +259,7 @@ def _join(pieces: list[Piece], *, tol: float) -> _Chains:
             common_circle([p.circle for p in parts]),
             parts[0].name if all(p.name == parts[0].name for p in parts) else None))
     alone = np.flatnonzero(mate < 0)
-    nearest = (cKDTree(ends).query(ends[alone], k=2)[0][:, 1] if len(ends) > 1 and len(alone)
+    nearest = (cKDTree(ends[alone]).query(ends[alone], k=2)[0][:, 1] if len(alone) > 1
                else np.full(len(alone), np.inf))
     return _Chains(rings, np.array(gaps), open_ends=len(alone), loose=ends[alone],
                    nearest=nearest)
@@ -329,10 +330,10 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
 
 def _where(chains: _Chains, *, shown: int = 3) -> str:
     """Where the first ``shown`` loose ends are, and how far each is from the nearest other
-    end: a gap to close, or a stray line to delete."""
-    spots = [f"({x:.6g}, {y:.6g}) {gap:.2g} mm from the next end" if np.isfinite(gap) else
-             f"({x:.6g}, {y:.6g})" for (x, y), gap in zip(chains.loose[:shown],
-                                                          chains.nearest[:shown], strict=True)]
+    loose end: a gap to close, or a stray line to delete."""
+    spots = [f"({x:.6g}, {y:.6g})" + (f" {gap:.2g} mm from the next loose end"
+                                      if np.isfinite(gap) else "")
+             for (x, y), gap in zip(chains.loose[:shown], chains.nearest[:shown], strict=True)]
     more = "" if chains.open_ends <= shown else f" and {chains.open_ends - shown} more"
     return "at " + ", ".join(spots) + more
 

@@ -81,6 +81,10 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
         kind = next((name for cls, name in IGNORED.items() if isinstance(element, cls)), None)
         if kind:
             ignored[kind] += 1
+        elif isinstance(element, se.Shape) and element.values.get("visibility") in (
+                "hidden", "collapse"):
+            # drawn nowhere, as display: none (which svgelements leaves out itself)
+            ignored["hidden shapes"] += 1
         elif isinstance(element, se.Shape):
             pieces.extend(_pieces(element, error_px=error_px, height_px=float(svg.height)))
     healed = ignored_note(ignored)
