@@ -529,6 +529,10 @@ def test_shared_two_parts_svg():
      "</svg>", "crosses itself"),
     ('<svg xmlns="http://www.w3.org/2000/svg"><rect width="10" height="10"/>'
      '<rect x="5" y="5" width="10" height="10"/></svg>', "outlines 1 and 2 cross"),
+    # svgelements places a symbol's content unscaled: a wrong size, said, not made
+    ('<svg xmlns="http://www.w3.org/2000/svg"><defs><symbol id="s" viewBox="0 0 10 10" '
+     'width="20" height="20"><rect width="10" height="5"/></symbol></defs>'
+     '<use href="#s" x="5" y="5"/></svg>', "a <use> of <symbol id='s'> with a viewBox"),
 ])
 def test_bad_svg_files(tmp_path, content, problem):
     path = tmp_path / "bad.svg"

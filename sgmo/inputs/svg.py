@@ -103,11 +103,35 @@ def _parse(path: Path) -> se.SVG:
         if root.tag.rpartition("}")[2] != "svg":
             raise InputError(f"not an SVG file (its root element is <{root.tag}>)",
                              source=source)
+        _check_symbols(source)
         return se.SVG.parse(source, reify=True, ppi=se.DEFAULT_PPI)
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     except ElementTree.ParseError as exc:
         raise InputError(f"not an SVG file (XML error: {exc})", source=source) from None
+
+
+def _check_symbols(source: str) -> None:
+    """Refuse a ``<use>`` of a ``<symbol>`` with a ``viewBox``: svgelements places the
+    symbol's content unscaled, so its parts would come out the wrong size, silently (a
+    20 mm symbol drawn in a 10-unit box read as 10 mm).
+
+    Raises
+    ------
+    InputError
+        Naming the symbol."""
+    tree = ElementTree.parse(source)
+    boxed = {el.get("id") for el in tree.iter() if el.tag.rpartition("}")[2] == "symbol"
+             and el.get("viewBox") is not None}
+    for el in tree.iter():
+        if el.tag.rpartition("}")[2] != "use":
+            continue
+        ref = next((v for k, v in el.attrib.items() if k.rpartition("}")[2] == "href"), "")
+        if ref.removeprefix("#") in boxed:
+            raise InputError(f"a <use> of <symbol id={ref.removeprefix('#')!r}> with a "
+                             "viewBox, which this reader would place unscaled; unlink the "
+                             "symbol in the editor (Inkscape: Edit > Clone > Unlink Clone)",
+                             source=source)
 
 
 def _pieces(shape: se.Shape, *, error_px: float, height_px: float) -> list[Piece]:
