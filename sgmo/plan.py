@@ -269,8 +269,12 @@ class Plan:
     @property
     def held(self) -> bool:
         """Immobilised (the whole-set test) and every contact keeps its place within the
-        play (slip margin above the corner allowance): what exit code 0 promises."""
-        return self.immobilized and self.slip_margin > self.corner_allowance
+        play (slip margin above the corner allowance), with no part that no pin can hold
+        (:attr:`unheld`): what exit code 0 promises. Where nothing holds, the paper's
+        Algorithm 3 points stand in to show why; they may immobilise the set where no pin
+        fits (on a 2 mm end cap), and that is no grip."""
+        return (not self.unheld and self.immobilized
+                and self.slip_margin > self.corner_allowance)
 
     @property
     def max_point(self) -> float:

@@ -172,6 +172,24 @@ def test_a_set_that_cannot_be_held_exits_3_with_files(tmp_path):
     assert "NOT IMMOBILISED" in (out / "report.svg").read_text()
 
 
+def test_a_part_no_pin_holds_is_not_held_though_the_papers_points_hold_it(tmp_path):
+    """A thin C (R 20 mm, 2 mm wall, 300 degrees): no pin fits its 2 mm end caps, so no
+    choice of pins stops its turn, and plan.json names it; the paper's Algorithm 3,
+    drawn to show why, puts points on the end caps that do immobilise it, and the plan
+    said held, exit 0, with 5.9 m of play (found by fuzzing). Not held: exit 3."""
+    a = np.radians(np.linspace(30, 330, 61))
+    outer = np.column_stack([20 * np.cos(a), 20 * np.sin(a)])
+    inner = np.column_stack([18 * np.cos(a), 18 * np.sin(a)])[::-1]
+    c = {"id": "c", "vertices": np.vstack([outer, inner]).round(4).tolist()}
+    (tmp_path / "c.json").write_text(json.dumps({"objects": [c]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "c.json"), "--out", str(out), "--quiet", "--max-play",
+                 "inf"]) == EXIT_NOT_IMMOBILIZED
+    plan = json.loads((out / "plan.json").read_text())
+    assert not plan["held"] and "c" in plan["unheld_parts"]
+    assert plan["not_held_because"].startswith("c: ")
+
+
 def _obj(pid="a", vertices=((0, 0), (30, 0), (15, 26))):
     return {"id": pid, "vertices": [list(v) for v in vertices]}
 
