@@ -248,9 +248,9 @@ def _free_motion(a: np.ndarray, rank: int) -> np.ndarray:
 def weakest_motion(a: np.ndarray) -> np.ndarray:
     """``(N, 3)`` the twist the rows of ``a`` resist least (its smallest singular
     vector), turned the way they allow more and scaled to a largest entry of 1: the
-    motion of a grip that holds on round-off only, such as a part turning about a round
-    hole whose pins push through its centre, with one pin whose lever arm is the noise
-    of a mesh's float32 vertices."""
+    motion of a grip that holds on round-off only, such as a box turning about the round
+    hole in its middle, whose pins there push through its centre, with one outer pin whose
+    lever arm is the finger LP's round-off of its place."""
     t = np.linalg.svd(a)[2][-1]
     t = t if (a @ t).sum() >= 0 else -t
     return (t / float(np.abs(t).max())).reshape(-1, 3)
