@@ -266,6 +266,27 @@ def test_hidden_entities_are_not_parts(tmp_path):
         in result.healed
 
 
+def test_a_drawing_of_filled_regions_only_is_read_from_their_boundaries(tmp_path):
+    """HATCH entities alone (a sign or laser-cutting export): each boundary an outline, an
+    inner one a hole, an arc edge sampled (it was refused: 'only HATCH'); beside outline
+    entities a HATCH stays ignored (the nesting test above)."""
+    def draw(msp):
+        frame = msp.add_hatch()
+        frame.paths.add_polyline_path([(0, 0), (30, 0), (30, 30), (0, 30)], is_closed=True)
+        frame.paths.add_polyline_path([(10, 10), (20, 10), (20, 20), (10, 20)],
+                                      is_closed=True)
+        tab = msp.add_hatch()
+        edges = tab.paths.add_edge_path()
+        edges.add_line((40, 0), (60, 0))
+        edges.add_arc((50, 0), radius=10, start_angle=0, end_angle=180)
+
+    result = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE)
+    frame, tab = sorted(result.outlines, key=lambda o: o.exterior[:, 0].min())
+    assert area(frame) == pytest.approx(800.0) and len(frame.holes) == 1
+    assert area(tab) == pytest.approx(50 * math.pi, rel=REL)
+    assert any("boundaries of 2 HATCH" in note for note in result.healed)
+
+
 def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     def draw(msp):
         msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)

@@ -10,8 +10,9 @@ true curve is within the chord error (mm) of each chord.
 Outline entities: LINE, ARC, CIRCLE, ELLIPSE, SPLINE, LWPOLYLINE and 2D/3D POLYLINE (with
 bulges), also inside block references (INSERT, exploded). Open LINE/ARC/SPLINE/polyline
 chains are joined end to end where their ends meet within
-:data:`~sgmo.inputs.rings.JOIN_TOL_MM`. Other entities (TEXT, DIMENSION, HATCH, POINT,
-meshes, ...) are ignored and counted in ``healed``.
+:data:`~sgmo.inputs.rings.JOIN_TOL_MM`. A drawing of filled regions only has its HATCH
+boundaries read as the outlines. Other entities (TEXT, DIMENSION, HATCH beside outlines,
+POINT, meshes, ...) are ignored and counted in ``healed``.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
 unsupported units, arcs outside planes parallel to XY, open chains, and outlines without
@@ -27,6 +28,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import ezdxf
+import ezdxf.path
 import numpy as np
 from ezdxf.entities import DXFGraphic
 from ezdxf.math import (
@@ -92,14 +94,25 @@ def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
     hidden = _Hidden(doc)
+    hatches: list[DXFGraphic] = []
     for entity in _flatten(doc.modelspace(), hidden):
         if hidden(entity):
             continue
         piece = _piece(entity, chord_error=chord_error / scale, source=source)
         if piece is None:
             ignored[entity.dxftype()] += 1
+            if entity.dxftype() == "HATCH":
+                hatches.append(entity)
         else:
             pieces.append(_scaled(piece, scale))
+    if not pieces and hatches:
+        # filled regions only (a laser-cutting or a sign export): their boundaries are the
+        # outlines a CAD program shows
+        pieces = [_scaled(piece, scale) for hatch in hatches
+                  for piece in _hatch_pieces(hatch, chord_error=chord_error / scale)]
+        del ignored["HATCH"]
+        healed.append(f"read the boundaries of {len(hatches)} HATCH entities as outlines "
+                      "(the drawing has no other outline entities)")
     healed += ignored_note(ignored)
     if hidden.count:
         healed.append(f"ignored {hidden.count} hidden entities (invisible, or on layers "
@@ -277,6 +290,17 @@ def _refined(curve: BSpline, t0: float, t1: float, p0: Vec3, p1: Vec3, chord_err
         return [p1]
     return (_refined(curve, t0, tm, p0, pm, chord_error, depth=depth + 1)
             + _refined(curve, tm, t1, pm, p1, chord_error, depth=depth + 1))
+
+
+def _hatch_pieces(hatch: DXFGraphic, *, chord_error: float) -> list[Piece]:
+    """A HATCH's boundary paths as closed pieces (WCS, sampled to ``chord_error``)."""
+    out = []
+    for boundary in ezdxf.path.from_hatch(hatch):
+        pts = _xy(boundary.flattening(chord_error, segments=SPLINE_MIN_SEGMENTS))
+        if len(pts) > 3:
+            pts[-1] = pts[0]
+            out.append(Piece(pts, np.zeros(len(pts) - 1, dtype=bool)))
+    return out
 
 
 def _xy(points: Iterable[Vec3]) -> np.ndarray:
