@@ -45,6 +45,12 @@ class ImmobilityResult:
     margin: float
     free_motion: np.ndarray | None
 
+    @property
+    def holds(self) -> bool:
+        """Immobilised with a margin of at least :data:`~sgmo.tolerance.HOLD_MARGIN`
+        (:func:`holds`)."""
+        return self.immobilized and self.margin >= HOLD_MARGIN
+
 
 def matrix_rank(a: np.ndarray) -> int:
     """Numerical rank with the relative threshold :data:`RANK_TOL`."""
@@ -85,8 +91,7 @@ def holds(a: np.ndarray) -> bool:
     """Immobilised with a Stiemke margin of at least :data:`sgmo.tolerance.HOLD_MARGIN`:
     the test for a choice made by dropping or moving pins, which must not rest on
     round-off."""
-    verdict = check_immobility(a)
-    return verdict.immobilized and verdict.margin >= HOLD_MARGIN
+    return check_immobility(a).holds
 
 
 class HoldTest:

@@ -15,7 +15,7 @@ import numpy as np
 from .immobility import check_immobility, holds, weakest_motion
 from .lp import OPTIMAL, LinearProgram
 from .problem import FingerProblem
-from .tolerance import FINGER_BIG_M, HOLD_MARGIN, REGION_WEIGHT
+from .tolerance import FINGER_BIG_M, REGION_WEIGHT
 
 __all__ = ["allowed_interval", "centre_fingers", "place_fingers", "settle"]
 
@@ -66,7 +66,7 @@ def place_fingers(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Gen
                       for j, a, b in zip(chosen, mu1, mu2, strict=True))
         a = p.matrix(picks)
         verdict = check_immobility(a)
-        if verdict.immobilized and verdict.margin >= HOLD_MARGIN:
+        if verdict.holds:
             return picks, []
         # a grip on round-off is none: its motion is the one its rows barely resist
         t = (weakest_motion(a) if verdict.immobilized else verdict.free_motion).ravel()

@@ -98,12 +98,12 @@ def _parse(path: Path) -> se.SVG:
     try:
         if path.stat().st_size == 0:
             raise InputError("the file is empty", source=source)
+        tree = ElementTree.parse(source)
         # The root must be <svg>: svgelements reads any XML and fails obscurely otherwise.
-        _, root = next(ElementTree.iterparse(source, events=("start",)))
-        if root.tag.rpartition("}")[2] != "svg":
-            raise InputError(f"not an SVG file (its root element is <{root.tag}>)",
+        if _name(tree.getroot()) != "svg":
+            raise InputError(f"not an SVG file (its root element is <{tree.getroot().tag}>)",
                              source=source)
-        _check_symbols(source)
+        _check_symbols(tree, source=source)
         return se.SVG.parse(source, reify=True, ppi=se.DEFAULT_PPI)
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
@@ -111,7 +111,12 @@ def _parse(path: Path) -> se.SVG:
         raise InputError(f"not an SVG file (XML error: {exc})", source=source) from None
 
 
-def _check_symbols(source: str) -> None:
+def _name(element: ElementTree.Element) -> str:
+    """An element's tag without its namespace."""
+    return element.tag.rpartition("}")[2]
+
+
+def _check_symbols(tree: ElementTree.ElementTree, *, source: str) -> None:
     """Refuse a ``<use>`` of a ``<symbol>`` with a ``viewBox``: svgelements places the
     symbol's content unscaled, so its parts would come out the wrong size, silently (a
     20 mm symbol drawn in a 10-unit box read as 10 mm).
@@ -120,11 +125,10 @@ def _check_symbols(source: str) -> None:
     ------
     InputError
         Naming the symbol."""
-    tree = ElementTree.parse(source)
-    boxed = {el.get("id") for el in tree.iter() if el.tag.rpartition("}")[2] == "symbol"
-             and el.get("viewBox") is not None}
+    boxed = {el.get("id") for el in tree.iter()
+             if _name(el) == "symbol" and el.get("viewBox") is not None}
     for el in tree.iter():
-        if el.tag.rpartition("}")[2] != "use":
+        if _name(el) != "use":
             continue
         ref = next((v for k, v in el.attrib.items() if k.rpartition("}")[2] == "href"), "")
         if ref.removeprefix("#") in boxed:
