@@ -9,6 +9,7 @@ linearised" and "Fingers along an edge"); :func:`evaluate` solves it
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -22,12 +23,13 @@ from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError, SolverError
 from .fingers import FingerSolution, minimum_fingers
 from .geometry import Polygon, Pose
-from .options import PlanOptions
+from .options import PLACED_PARTS, PLACEMENTS, PlanOptions
 from .problem import FingerProblem
 from .quality import body_qualities
 from .tolerance import Tolerances
 
-__all__ = ["Evaluation", "evaluate", "finger_problem", "moved_holes"]
+__all__ = ["Evaluation", "evaluate", "finger_problem", "moved_holes", "other_placement",
+           "places_again"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +119,9 @@ def _turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,
              *, label: str = "", at_most: int | None = None,
              clock: SafetyClock | None = None, holes: Holes | None = None,
-             jobs: int = 1) -> Evaluation:
+             jobs: int = 1,
+             posed: Callable[[list[Polygon], FingerProblem], None] | None = None
+             ) -> Evaluation:
     """Contacts, candidates and the fewest fingers for one arrangement (``holes``: the
     parts' holes in their own frames, clockwise, moved with them; ``jobs``: processes
     the tightening may use, :func:`sgmo.tighten.tighten`, the same answer for any).
@@ -126,9 +130,14 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
     fewer than its best so far); with none, the evaluation has no solution. The counting
     bound decides that without a MILP where it can. A solver that fails every way it is
     asked costs this arrangement its solution, not the search its run.
+
+    ``posed``, where given, is called with the placed polygons and their finger problem
+    before it is solved (the search starts the greedy's :func:`other_placement` beside).
     """
     polygons = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
     contacts, problem = finger_problem(polygons, tol, options, holes=moved_holes(holes, poses))
+    if posed is not None:
+        posed(polygons, problem)
     solution = None
     if _may_hold(problem, at_most):
         try:
@@ -142,6 +151,31 @@ def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: 
         quality = float(body_qualities(problem.matrix(solution.picks)).min())
     return Evaluation(label, poses, polygons, contacts, problem, solution,
                       footprint(polygons), quality, options.extent)
+
+
+def places_again(problem: FingerProblem, options: PlanOptions,
+                 answer: FingerSolution | None = None) -> bool:
+    """Whether an arrangement kept is tightened from :data:`~sgmo.options.PLACEMENTS`
+    placements (:func:`other_placement`): with a finite play limit, on sets of at most
+    :data:`~sgmo.options.PLACED_PARTS` parts, and, where its first ``answer`` is given,
+    where that is within the limit with more pins than its first-order bound (which no
+    choice within the limit can beat; a looser one has the groups held apart tried
+    instead, :func:`sgmo.planner._fallback_sizes`)."""
+    return math.isfinite(options.max_play) and problem.n_bodies <= PLACED_PARTS and (
+        answer is None or (answer.within and answer.beatable()))
+
+
+def other_placement(problem: FingerProblem, options: PlanOptions, *,
+                    clock: SafetyClock | None, jobs: int) -> FingerSolution | None:
+    """The fewest fingers placed from the other seeds of
+    :data:`~sgmo.options.PLACEMENTS` (the option's seed + 1, ...) and tightened; ``None``
+    where that fails (the first placement's answer stands then)."""
+    try:
+        return minimum_fingers(problem, nodes=options.nodes, seed=options.seed + 1,
+                               **options.limits, clock=clock, jobs=jobs,
+                               placements=PLACEMENTS - 1)
+    except (InfeasibleError, SearchLimitError, SolverError):
+        return None
 
 
 def moved_holes(holes: Holes | None, poses: list[Pose]) -> Holes | None:

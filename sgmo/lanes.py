@@ -16,6 +16,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
+from multiprocessing.connection import Connection
 from typing import TypeVar
 
 from threadpoolctl import threadpool_limits
@@ -23,7 +24,7 @@ from threadpoolctl import threadpool_limits
 from .lp import add_iterations, iterations
 from .search import LANE_STARTS
 
-__all__ = ["LANES", "POOL_VERTICES", "default_jobs", "merge", "run_lanes"]
+__all__ = ["LANES", "POOL_VERTICES", "Beside", "default_jobs", "merge", "run_lanes"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -78,6 +79,66 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
             out.append(result)
             tell(out[-1])
     return out
+
+
+class Beside:
+    """``call()`` started in a forked process beside this one (Linux; elsewhere, and once
+    cancelled, it runs here at :meth:`result`), for work that may turn out not to be
+    needed: :meth:`result` waits for it, :meth:`cancel` stops it; ``nice``: at the
+    lowest priority, so that it takes only a core the others leave idle. Its simplex
+    iterations are not added to this process's (:func:`sgmo.lp.iterations`): work beside
+    the search is not the search's. An exception in ``call`` is raised by
+    :meth:`result`. Use it as a context manager, so that a process not waited for is
+    stopped."""
+
+    def __init__(self, call: Callable[[], R], *, nice: bool = False):
+        self._call, self._process = call, None
+        if sys.platform.startswith("linux"):
+            fork = multiprocessing.get_context("fork")
+            self._pipe, child = fork.Pipe(duplex=False)
+            self._process = fork.Process(target=_send, args=(child, call, nice), daemon=True)
+            self._process.start()
+            child.close()
+
+    def result(self) -> R:
+        if self._process is None:
+            return self._call()
+        try:
+            ok, value = self._pipe.recv()
+        except EOFError:
+            raise ChildProcessError("a process beside the search ended without an "
+                                    f"answer (exit code {self._process.exitcode})") from None
+        finally:
+            self.cancel()
+        if not ok:
+            raise value
+        return value
+
+    def cancel(self) -> None:
+        if self._process is not None:
+            self._process.terminate()
+            self._process.join()
+            self._pipe.close()
+            self._process = None
+
+    def __enter__(self) -> Beside:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cancel()
+
+
+def _send(pipe: Connection, call: Callable[[], R], nice: bool) -> None:
+    """A :class:`Beside` process: ``call()`` on one BLAS thread, sent back."""
+    if nice:
+        os.nice(19)  # the lowest priority: only what the other processes leave idle
+    with threadpool_limits(limits=1, user_api="blas"):
+        try:
+            answer = (True, call())
+        except Exception as err:  # not handled here: the parent raises it
+            answer = (False, err)
+    pipe.send(answer)
+    pipe.close()
 
 
 def _one_thread(job: Callable[[T], R], task: T) -> tuple[R, int]:

@@ -3,12 +3,16 @@
 import json
 import math
 import os
+import time
+from functools import partial
 
 import numpy as np
 import pytest
 
 import sgmo.evaluation as evaluation
-from sgmo.lanes import LANES, merge, run_lanes
+import sgmo.planner as planner
+from sgmo.lanes import LANES, Beside, merge, run_lanes
+from sgmo.lp import iterations
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.search import ArrangementSearch
 from sgmo.sets import builtin_set
@@ -191,3 +195,58 @@ def test_a_held_arrangement_that_fits_the_bed_ranks_before_any_that_does_not():
     assert laid(90.0, 9).key() < laid(120.0, 6).key()  # fits, with more pins
     assert laid(120.0, 6).key() < laid(90.0, None).key()  # held beats fitting, unheld
     assert laid(120.0, 6, extent=None).fits  # no extent: every box fits
+
+
+def _answer() -> int:
+    return 42
+
+
+def _fails() -> int:
+    raise ValueError("in the process beside")
+
+
+def _solves() -> float:
+    from sgmo.lp import LinearProgram
+
+    lp = LinearProgram(np.array([[1.0, 1.0]]), np.array([1.0]), np.array([np.inf]),
+                       np.zeros(2), np.full(2, np.inf))
+    return lp.minimize(np.array([1.0, 2.0])).value
+
+
+def test_beside_gives_its_answer_raises_its_error_and_is_not_counted():
+    with Beside(_answer) as beside:
+        assert beside.result() == 42
+    with Beside(_fails) as beside, pytest.raises(ValueError, match="beside"):
+        beside.result()
+    before = iterations()
+    with Beside(_solves, nice=True) as beside:
+        assert beside.result() == pytest.approx(1.0)
+    assert iterations() == before  # its simplex iterations are not this process's
+
+
+def test_beside_is_stopped_at_its_end_unasked():
+    with Beside(partial(time.sleep, 60)) as beside:
+        process = beside._process
+        assert process.is_alive()
+    assert not process.is_alive()  # stopped, not waited for
+
+
+def test_the_greedys_other_placement_runs_beside_it(monkeypatch):
+    """Three hexagons at 1 mm keep the greedy, and its second placement (8 pins, against 9
+    from the first) wins: with two jobs it ran beside the first placement, so this process
+    never asks for it, and the plan is the one placed in turn with one job."""
+    asked = []
+    real = planner.other_placement
+
+    def counted(*args, **kwargs):
+        asked.append(os.getpid())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "other_placement", counted)
+    s, opts = builtin_set("three-hexagons"), PlanOptions()
+    one = plan_object_set(s, options=opts, jobs=1)
+    assert asked == [os.getpid()]
+    two = plan_object_set(s, options=opts, jobs=2)
+    assert asked == [os.getpid()]  # the second came from the process beside
+    assert len(one.fingers) == 8 and one.tight
+    assert without_timings(one.to_dict()) == without_timings(two.to_dict())
