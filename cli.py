@@ -566,5 +566,25 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILURE
 
 
+def run() -> NoReturn:
+    """The console script: :func:`main`, then out without the interpreter's teardown,
+    which spends a quarter of a second freeing scipy's and trimesh's modules after every
+    file is closed and in place (the pools and processes of the run are shut down
+    inside :func:`main`). The output streams are flushed first. A reader that closes
+    the pipe early (``make-gripper --list-sets | head -3``) ends it quietly, with the
+    shell's code for that (141), as a C tool's SIGPIPE would."""
+    try:
+        code = main()
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:
+        code = _EXIT_PIPE
+    os._exit(code)
+
+
+#: Exit code of a run whose standard output was closed by its reader: 128 + SIGPIPE.
+_EXIT_PIPE = 141
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

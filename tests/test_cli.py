@@ -155,6 +155,20 @@ def test_as_a_subprocess(tmp_path):
     assert (tmp_path / "o" / "plate.stl").exists()
 
 
+def test_a_reader_that_closes_the_pipe_early_ends_the_run_quietly():
+    """``make-gripper --list-sets | head -1``: the reader is gone before the list is
+    written (closed here before the command has even imported its modules): exit 141,
+    as the shell reports a tool that SIGPIPE ended, and no traceback."""
+    exe = shutil.which("make-gripper")
+    cmd = [exe] if exe else [sys.executable, "-m", "cli"]
+    run = subprocess.Popen([*cmd, "--list-sets"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE)
+    run.stdout.close()
+    assert run.wait(timeout=60) == 141
+    assert run.stderr.read() == b""
+    run.stderr.close()
+
+
 def test_list_sets(capsys):
     assert main(["--list-sets"]) == EXIT_OK
     listed = capsys.readouterr().out
