@@ -57,6 +57,9 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
                    ) -> np.ndarray:
     """Drop repeated and collinear consecutive vertices and orient counter-clockwise.
 
+    Every vertex dropped lies within ``distance_tol`` of the outline kept, however finely
+    the ring was sampled (:func:`_straightened`).
+
     Parameters
     ----------
     points : (n, 2) float, mm
@@ -82,22 +85,7 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
         raise InvalidPolygonError("needs at least 3 vertices [x, y]")
     if not np.all(np.isfinite(pts)):
         raise InvalidPolygonError("has a NaN or infinite coordinate")
-    changed = True
-    while changed and len(pts) >= 3:
-        changed = False
-        nxt = np.roll(pts, -1, axis=0)
-        keep = np.linalg.norm(nxt - pts, axis=1) > distance_tol
-        if not keep.all():
-            pts, changed = pts[keep], True
-            continue
-        prv = np.roll(pts, 1, axis=0)
-        nxt = np.roll(pts, -1, axis=0)
-        base = np.linalg.norm(nxt - prv, axis=1)
-        height = np.abs(cross2(pts - prv, nxt - prv)) / np.maximum(base, distance_tol)
-        straight = (height <= distance_tol) & (np.einsum("ij,ij->i", pts - prv, nxt - pts) > 0)
-        if straight.any():
-            pts = np.delete(pts, int(np.flatnonzero(straight)[0]), axis=0)
-            changed = True
+    pts = _straightened(pts, distance_tol)
     if len(pts) < 3:
         raise InvalidPolygonError("has fewer than 3 distinct, non-collinear vertices")
     if simple and not LinearRing(pts).is_simple:
@@ -107,6 +95,67 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
     if abs(area) <= distance_tol * float(np.ptp(pts, axis=0).max()):
         raise InvalidPolygonError("has zero area")
     return pts if area > 0 else pts[::-1].copy()
+
+
+def _straightened(pts: np.ndarray, tol: float) -> np.ndarray:
+    """``(n, 2)`` ring ``pts`` with the vertices within ``tol`` (mm) of the chord that
+    replaces them dropped, every dropped vertex within ``tol`` of the chord kept:
+    Douglas-Peucker (shapely's topology-preserving simplify), then each vertex still
+    within ``tol`` of its neighbours' line where the vertices that chord replaces all
+    are. Dropping vertices one at a time against their current neighbours let the
+    deviations add up: a 20 mm arc sampled at 0.1 mm chords came out as 3.3 mm chords,
+    0.07 mm off it, and a circle of 20000 vertices as nothing at all."""
+    ring = shapely.simplify(LinearRing(pts), tol, preserve_topology=True)
+    kept = np.asarray(ring.coords)[:-1]
+    if len(kept) < 3:
+        return kept
+    at = _positions(kept, pts)
+    # from the first vertex kept of those given, as the ring was given (GEOS may start it
+    # elsewhere): the edges keep their order, and so do the plans made from them
+    first = int(np.argmin(at))
+    kept, at = np.roll(kept, -first, axis=0), np.roll(at, -first)
+    while len(kept) >= 3 and (k := _first_straight(kept, at, pts, tol)) is not None:
+        kept, at = np.delete(kept, k, axis=0), np.delete(at, k)
+    # a vertex within tol of the next is a repeat (Douglas-Peucker keeps one where the
+    # ring turns back on itself there)
+    return kept[np.linalg.norm(np.roll(kept, -1, axis=0) - kept, axis=1) > tol]
+
+
+def _positions(kept: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Index into ``pts`` of each of ``kept``, a subsequence of the ring ``pts`` (copies
+    of its vertices, in its cyclic order from any start)."""
+    n, at = len(pts), []
+    j = int(np.flatnonzero((pts == kept[0]).all(axis=1))[0])
+    for vertex in kept:
+        while not (pts[j % n] == vertex).all():
+            j += 1
+        at.append(j % n)
+    return np.asarray(at)
+
+
+def _first_straight(kept: np.ndarray, at: np.ndarray, pts: np.ndarray, tol: float
+                    ) -> int | None:
+    """The first vertex of ``kept`` (at ``at`` in ``pts``) within ``tol`` of the line
+    through its neighbours, ahead of the one before, whose chord keeps every vertex of
+    ``pts`` it replaces within ``tol``; ``None`` where there is none."""
+    prv, nxt = np.roll(kept, 1, axis=0), np.roll(kept, -1, axis=0)
+    base = np.linalg.norm(nxt - prv, axis=1)
+    height = np.abs(cross2(kept - prv, nxt - prv)) / np.maximum(base, tol)
+    ahead = np.einsum("ij,ij->i", kept - prv, nxt - kept) > 0
+    n, m = len(pts), len(kept)
+    for k in np.flatnonzero((height <= tol) & ahead):
+        first, last = at[k - 1], at[(k + 1) % m]
+        span = pts[np.arange(first, last + (n if last <= first else 0)) % n]
+        if _distances(span, prv[k], nxt[k]).max() <= tol:
+            return int(k)
+    return None
+
+
+def _distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances (mm) of ``(k, 2)`` points from the segment ``a``-``b``."""
+    d = b - a
+    t = np.clip((points - a) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
 
 
 @dataclass(frozen=True, eq=False)

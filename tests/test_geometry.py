@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -68,3 +69,36 @@ def test_rigid_motion_preserves_shape(points, x, y, theta):
     assert np.allclose(q.interior_angles, p.interior_angles)
     assert np.allclose(q.centroid, Pose(x, y, theta).apply(p.centroid[None])[0], atol=1e-9 * 300)
     assert abs(np.sum(np.pi - p.interior_angles) - 2 * np.pi) < 1e-9
+
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(3.0, 200.0), st.floats(0.002, 0.5), st.floats(0.0, 0.8),
+       st.integers(2, 6), st.floats(-500, 500), st.floats(-500, 500))
+def test_every_vertex_dropped_stays_within_the_tolerance(radius, step, bite, decimals, x, y):
+    """A disc, or a crescent (a disc less a bite centred on its rim), sampled at any step,
+    moved and rounded: every vertex dropped lies within the tolerance of the outline kept,
+    however fine the sampling. Dropped one at a time against their current neighbours,
+    they let the deviations add up."""
+    tol = 0.01
+    quarter = max(4, int(np.pi * radius / (2 * step)))
+    shape = shapely.Point(0, 0).buffer(radius, quad_segs=quarter)
+    if bite > 0:
+        shape = shape.difference(shapely.Point(radius, 0).buffer(bite * radius,
+                                                                  quad_segs=quarter))
+    ring = np.round(np.asarray(shape.exterior.coords)[:-1] + np.array([x, y]), decimals)
+    kept = clean_vertices(ring, distance_tol=tol)
+    assert 3 <= len(kept) <= len(ring)
+    off = shapely.distance(shapely.LinearRing(kept), shapely.points(ring))
+    assert off.max() <= tol * (1 + 1e-9)
+
+
+def test_a_fine_arc_keeps_chords_its_tolerance_allows():
+    """A 20 mm circle at 0.1 mm chords keeps chords of at most sqrt(8 R tol), 1.26 mm
+    (they came out 3.3 mm long, 0.07 mm off the arc); one of 20000 vertices is read (it
+    was refused: "fewer than 3 distinct vertices")."""
+    for n in (1257, 20000):
+        t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        kept = clean_vertices(np.c_[20 * np.cos(t), 20 * np.sin(t)], distance_tol=0.01)
+        chords = np.linalg.norm(np.roll(kept, -1, axis=0) - kept, axis=1)
+        assert chords.max() <= np.sqrt(8 * 20 * 0.01) * 1.01

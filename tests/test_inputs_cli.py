@@ -78,6 +78,29 @@ def test_a_box_with_a_round_hole_in_its_middle_is_held(tmp_path):
     assert verdict.immobilized and verdict.sound, verdict.problems
 
 
+def test_a_crescent_sampled_at_a_tenth_of_a_mm_is_held(tmp_path):
+    """A crescent (a 20 mm disc less a 14 mm one 9 mm off its centre) as a JSON polygon of
+    about 1400 vertices, chords of 0.1 mm. Its near-collinear vertices were dropped one
+    at a time against their current neighbours, so the arcs came out as 3.3 mm chords
+    0.07 mm off them, too long for points on a curve and too short for stretches: not
+    held (exit 3, "its edges are too short for the pins"). Now the arcs keep chords
+    within the fit tolerance of every vertex given, and pins hold it on its curves."""
+    import shapely
+
+    crescent = shapely.Point(0, 0).buffer(20, quad_segs=314).difference(
+        shapely.Point(9, 0).buffer(14, quad_segs=220))
+    vertices = np.round(np.asarray(crescent.exterior.coords)[:-1], 4).tolist()
+    (tmp_path / "crescent.json").write_text(json.dumps(
+        {"units": "mm", "objects": [{"id": "crescent", "vertices": vertices}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "crescent.json"), "--out", str(out), "--quiet",
+                 "--max-play", "inf"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["held"] and len(vertices) > 1000
+    verdict = verify_plan(plan)
+    assert verdict.immobilized and verdict.sound, verdict.problems
+
+
 def test_an_unsupported_file_is_one_line_and_touches_nothing(tmp_path, capsys):
     bad = tmp_path / "part.xyz"
     bad.write_text("0 0 0\n")
