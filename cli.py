@@ -431,6 +431,10 @@ def _slip(plan) -> str:
         return "no contact has a corner to slip off"
     if plan.slip_margin > plan.corner_allowance:
         return f"every contact keeps {plan.slip_margin:.2f} mm or more from its corner"
+    if plan.slip_margin < 0:
+        # the margin is the room left to the corner: below 0 the contact slides off it
+        return (f"A CONTACT CAN SLIDE OFF ITS EDGE within that play ({-plan.slip_margin:.2f} "
+                "mm past its corner)")
     return (f"A CONTACT CAN REACH A ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
             f"mm from it)")
 
@@ -440,7 +444,9 @@ def _limit(plan) -> str:
         return ""
     if plan.tight:
         return f" (limit {plan.max_play_limit:g} mm: met)"
-    return f" (HELD, LOOSER THAN --max-play: {plan.max_point:.2f} mm against " \
+    # a plan not held is not "held, looser": its line above says why it is not held
+    held = "HELD, " if plan.held else ""
+    return f" ({held}LOOSER THAN --max-play: {plan.max_point:.2f} mm against " \
            f"{plan.max_play_limit:g} mm)"
 
 

@@ -349,3 +349,20 @@ def test_progress_shows_only_after_a_second_and_says_the_budget_used(capsys):
     progress.done()
     line = capsys.readouterr().err
     assert "3 arrangements scored, best 7 pins, budget 50 % used" in line and line.endswith("\n")
+
+
+def test_the_play_line_of_a_plan_not_held_claims_no_hold_and_no_negative_distance():
+    """A plan not held (its 'held' line says why) was summarised as "HELD, LOOSER THAN
+    --max-play", and a contact that slides off its edge as "-260.93 mm from" its corner."""
+    from types import SimpleNamespace
+
+    import cli
+
+    plan = SimpleNamespace(max_play_limit=1.0, tight=False, held=False, max_point=544.2,
+                           slip_margin=-260.93, corner_allowance=0.4)
+    assert cli._limit(plan) == " (LOOSER THAN --max-play: 544.20 mm against 1 mm)"
+    assert cli._slip(plan) == ("A CONTACT CAN SLIDE OFF ITS EDGE within that play (260.93 mm "
+                               "past its corner)")
+    held = SimpleNamespace(**{**vars(plan), "held": True, "slip_margin": 0.1})
+    assert cli._limit(held).startswith(" (HELD, LOOSER THAN --max-play")
+    assert "(0.10 mm from it)" in cli._slip(held)
