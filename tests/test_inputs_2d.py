@@ -472,7 +472,7 @@ def test_svg_path_with_arcs_and_a_hole(tmp_path):
     r, length = STADIUM_R, STADIUM_L
     d = (f"M 10 10 L {10 + length} 10 A {r} {r} 0 0 1 {10 + length} {10 + 2 * r} "
          f"L 10 {10 + 2 * r} A {r} {r} 0 0 1 10 10 Z "
-         f"M 20 14 h 4 v 4 h -4 Z")
+         f"M 20 14 v 4 h 4 v -4 Z")  # wound against the outline: a hole under nonzero
     (part,) = read_svg(svg_file(tmp_path, f'<path id="slot" d="{d}"/>'), chord_error=FINE
                        ).outlines
     check_outline(part, area_mm2=STADIUM_AREA - 16, perimeter_mm=STADIUM_PERIMETER)
@@ -550,10 +550,10 @@ def test_shared_two_parts_svg():
      "</svg>", "crosses itself"),
     ('<svg xmlns="http://www.w3.org/2000/svg"><rect width="10" height="10"/>'
      '<rect x="5" y="5" width="10" height="10"/></svg>', "outlines 1 and 2 cross"),
-    # svgelements places a symbol's content unscaled: a wrong size, said, not made
-    ('<svg xmlns="http://www.w3.org/2000/svg"><defs><symbol id="s" viewBox="0 0 10 10" '
-     'width="20" height="20"><rect width="10" height="5"/></symbol></defs>'
-     '<use href="#s" x="5" y="5"/></svg>', "a <use> of <symbol id='s'> with a viewBox"),
+    # a symbol's viewBox maps into a box that neither it nor its <use> sizes
+    ('<svg xmlns="http://www.w3.org/2000/svg"><defs><symbol id="s" viewBox="0 0 10 10">'
+     '<rect width="10" height="5"/></symbol></defs>'
+     '<use href="#s" x="5" y="5"/></svg>', "<symbol id='s'> with a viewBox has no width"),
 ])
 def test_bad_svg_files(tmp_path, content, problem):
     path = tmp_path / "bad.svg"

@@ -1,0 +1,259 @@
+"""SVG reader: ``fill-rule`` within one path, and ``<use>`` of a ``<symbol>`` with a viewBox.
+
+Everything is read through the public entry :func:`sgmo.inputs.load_object_set`. The
+drawings are 100 mm square with a 100-unit viewBox, so one user unit is one mm and a point
+``(x, y)`` as drawn lies at ``(x, 100 - y)`` once read (y up).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shapely.geometry import Polygon as ShapelyPolygon
+
+from sgmo.errors import InputError
+from sgmo.inputs import load_object_set
+
+DATA = Path(__file__).parent / "data" / "svg"
+
+#: Straight outlines come back exact up to the 1 px = 1/96 in rounding (5e-7 relative).
+REL = 1e-6
+
+#: 40 mm squares as drawn (y down): ``CW`` runs clockwise on the screen (right, down,
+#: left), ``CCW`` counter-clockwise (down, right, up).
+OUTER = "M 10 10 H 50 V 50 H 10 Z"
+INNER_CCW = "M 20 20 V 30 H 30 V 20 Z"
+INNER_CW = "M 20 20 H 30 V 30 H 20 Z"
+
+
+def svg_file(tmp_path: Path, body: str) -> Path:
+    path = tmp_path / "drawing.svg"
+    path.write_text('<svg xmlns="http://www.w3.org/2000/svg" '
+                    'xmlns:xlink="http://www.w3.org/1999/xlink" width="100mm" height="100mm" '
+                    f'viewBox="0 0 100 100">{body}</svg>')
+    return path
+
+
+def parts(path: Path):
+    return load_object_set([path], chord_error=0.01, up=None).parts
+
+
+def shape(part) -> ShapelyPolygon:
+    return ShapelyPolygon(part.polygon.vertices, part.holes)
+
+
+def summary(path: Path) -> list[tuple[float, int]]:
+    """``(area mm^2, hole count)`` of each part, largest first."""
+    return sorted(((round(shape(p).area, 6), len(p.holes)) for p in parts(path)),
+                  reverse=True)
+
+
+def bounds(part) -> tuple[float, float, float, float]:
+    """``(xmin, ymin, xmax, ymax)`` in mm, y up."""
+    return tuple(float(v) for v in shape(part).bounds)
+
+
+# --- fill-rule -------------------------------------------------------------------------------
+
+def test_nonzero_inner_ring_is_a_hole_only_when_wound_the_other_way(tmp_path):
+    opposite = svg_file(tmp_path, f'<path fill-rule="nonzero" d="{OUTER} {INNER_CCW}"/>')
+    assert summary(opposite) == [(1500.0, 1)]
+    same = svg_file(tmp_path, f'<path fill-rule="nonzero" d="{OUTER} {INNER_CW}"/>')
+    # The inner square is filled over again: the part is the whole outer square.
+    assert summary(same) == [(1600.0, 0)]
+
+
+def test_evenodd_inner_ring_is_a_hole_whichever_way_it_runs(tmp_path):
+    for inner in (INNER_CCW, INNER_CW):
+        path = svg_file(tmp_path, f'<path fill-rule="evenodd" d="{OUTER} {inner}"/>')
+        assert summary(path) == [(1500.0, 1)]
+    # ...which is the fill-rule's doing: without it the same-wound square is filled.
+    path = svg_file(tmp_path, f'<path d="{OUTER} {INNER_CW}"/>')
+    assert summary(path) == [(1600.0, 0)]
+
+
+def test_no_fill_rule_is_nonzero_within_a_path_but_elements_still_nest(tmp_path):
+    assert summary(svg_file(tmp_path, f'<path d="{OUTER} {INNER_CW}"/>')) == [(1600.0, 0)]
+    assert summary(svg_file(tmp_path, f'<path d="{OUTER} {INNER_CCW}"/>')) == [(1500.0, 1)]
+    # Separate elements nest as before, whatever their direction: a rect drawn inside a
+    # path is a hole in it.
+    apart = svg_file(tmp_path, f'<path d="{OUTER}"/><path d="{INNER_CW}"/>'
+                     '<rect x="35" y="35" width="10" height="10"/>')
+    assert summary(apart) == [(1400.0, 2)]
+
+
+@pytest.mark.parametrize("template", [
+    '<g fill-rule="{rule}"><path d="{d}"/></g>',
+    '<g fill-rule="{rule}"><g><path d="{d}"/></g></g>',
+    '<path style="fill:#000;fill-rule:{rule}" d="{d}"/>',
+    '<g style="fill-rule:{rule}"><path d="{d}"/></g>',
+    '<style>.r {{ fill-rule: {rule}; }}</style><path class="r" d="{d}"/>',
+    # the nearer declaration wins
+    '<g fill-rule="{other}"><path fill-rule="{rule}" d="{d}"/></g>',
+    '<path fill-rule="{other}" style="fill-rule:{rule}" d="{d}"/>',
+    '<g style="fill-rule:{other}"><path style="fill-rule:{rule}" d="{d}"/></g>',
+])
+def test_fill_rule_from_ancestors_and_styles(tmp_path, template):
+    # The same-wound inner square tells the rules apart: a hole under evenodd only.
+    for rule, other, expected in (("evenodd", "nonzero", [(1500.0, 1)]),
+                                  ("nonzero", "evenodd", [(1600.0, 0)])):
+        body = template.format(rule=rule, other=other, d=f"{OUTER} {INNER_CW}")
+        assert summary(svg_file(tmp_path, body)) == expected, rule
+
+
+def test_ring_in_hole_in_ring(tmp_path):
+    # 80, 60 and 40 mm squares, centred, alternating directions: rules agree.
+    rings = ("M 10 10 H 90 V 90 H 10 Z", "M 20 20 V 80 H 80 V 20 Z",
+             "M 30 30 H 70 V 70 H 30 Z")
+    for rule in ("nonzero", "evenodd"):
+        path = svg_file(tmp_path, f'<path fill-rule="{rule}" d="{" ".join(rings)}"/>')
+        assert summary(path) == [(2800.0, 1), (1600.0, 0)]  # outer with hole, island
+    # A fourth, 20 mm square wound as the island: under nonzero it is filled, so the
+    # island has no hole; under evenodd it is the island's hole.
+    d = " ".join((*rings, "M 40 40 H 60 V 60 H 40 Z"))
+    assert summary(svg_file(tmp_path, f'<path d="{d}"/>')) == [(2800.0, 1), (1600.0, 0)]
+    evenodd = svg_file(tmp_path, f'<path fill-rule="evenodd" d="{d}"/>')
+    assert summary(evenodd) == [(2800.0, 1), (1200.0, 1)]
+
+
+def nested_squares(directions: list[bool]) -> str:
+    """Concentric squares, 80 mm and 12 mm smaller each, clockwise as drawn where True."""
+    d = []
+    for k, cw in enumerate(directions):
+        lo, hi = 10 + 6 * k, 90 - 6 * k
+        d.append(f"M {lo} {lo} H {hi} V {hi} H {lo} Z" if cw
+                 else f"M {lo} {lo} V {hi} H {hi} V {lo} Z")
+    return " ".join(d)
+
+
+@settings(max_examples=60, deadline=None)
+@given(directions=st.lists(st.booleans(), min_size=1, max_size=6),
+       rule=st.sampled_from([None, "nonzero", "evenodd"]), mirrored=st.booleans())
+def test_nested_squares_fill_as_the_winding_number_says(tmp_path_factory, directions, rule,
+                                                        mirrored):
+    """Against the rule itself: the band inside square ``k`` and outside ``k + 1`` has
+    winding number the sum of the signs of squares ``0..k``; a mirroring transform turns
+    every ring round and changes nothing."""
+    tmp_path = tmp_path_factory.mktemp("nested")
+    winding = np.cumsum([1 if cw else -1 for cw in directions])
+    filled = winding % 2 == 1 if rule == "evenodd" else winding != 0
+    sides = 80.0 - 12.0 * np.arange(len(directions) + 1)
+    sides[-1] = 0.0
+    bands = sides[:-1] ** 2 - sides[1:] ** 2
+    starts = filled & ~np.concatenate([[False], filled[:-1]])  # filled, the band around not
+    holes = ~filled & np.concatenate([[False], filled[:-1]])
+    fill = "" if rule is None else f'fill-rule="{rule}" '
+    mirror = 'transform="matrix(-1 0 0 1 100 0)" ' if mirrored else ""
+    path = svg_file(tmp_path, f'<path {fill}{mirror}d="{nested_squares(directions)}"/>')
+    read = parts(path)
+    assert sum(shape(p).area for p in read) == pytest.approx(bands[filled].sum(), rel=REL)
+    assert len(read) == starts.sum()
+    # the innermost band, when empty, is a hole too
+    assert sum(len(p.holes) for p in read) == holes.sum()
+
+
+def test_shared_windings_file():
+    """An editor-style file without a fill-rule: the washer's hole runs the other way,
+    the plate's inner square the same way (filled)."""
+    read = {p.id: p for p in parts(DATA / "windings.svg")}
+    assert set(read) == {"washer", "plate"}
+    assert len(read["washer"].holes) == 1
+    assert shape(read["washer"]).area == pytest.approx(1500, rel=REL)
+    assert read["plate"].holes == ()
+    assert shape(read["plate"]).area == pytest.approx(1600, rel=REL)
+
+
+# --- <use> of a <symbol> with a viewBox --------------------------------------------------------
+
+def symbol(body: str = '<rect width="10" height="10"/>', attrs: str = "") -> str:
+    return f'<defs><symbol id="sq" viewBox="0 0 10 10" {attrs}>{body}</symbol></defs>'
+
+
+def test_symbol_is_scaled_into_the_use_box(tmp_path):
+    path = svg_file(tmp_path, symbol() + '<use href="#sq" x="30" y="40" width="20" '
+                    'height="20"/>')
+    (part,) = parts(path)
+    assert shape(part).area == pytest.approx(400, rel=REL)
+    assert bounds(part) == pytest.approx((30, 40, 50, 60), rel=REL)  # y 40..60 drawn
+
+
+def test_symbol_stretched_with_preserve_aspect_ratio_none(tmp_path):
+    path = svg_file(tmp_path, symbol(attrs='preserveAspectRatio="none"')
+                    + '<use href="#sq" x="30" y="40" width="40" height="20"/>')
+    (part,) = parts(path)
+    assert shape(part).area == pytest.approx(800, rel=REL)
+    assert bounds(part) == pytest.approx((30, 40, 70, 60), rel=REL)
+
+
+@pytest.mark.parametrize(("aspect", "xmin"), [
+    ("", 40.0), ('preserveAspectRatio="xMidYMid meet"', 40.0),
+    ('preserveAspectRatio="xMinYMid"', 30.0), ('preserveAspectRatio="xMaxYMax meet"', 50.0),
+])
+def test_symbol_meets_its_box(tmp_path, aspect, xmin):
+    """``meet`` (the default) scales the 10-unit box to fit 40 x 20: 20 x 20, aligned."""
+    path = svg_file(tmp_path, symbol(attrs=aspect)
+                    + '<use href="#sq" x="30" y="40" width="40" height="20"/>')
+    (part,) = parts(path)
+    assert shape(part).area == pytest.approx(400, rel=REL)
+    assert bounds(part) == pytest.approx((xmin, 40, xmin + 20, 60), rel=REL)
+
+
+def test_symbol_size_from_the_symbol_and_the_use_transform(tmp_path):
+    # No size on the <use>: the symbol's own width and height (20) give the box; the
+    # use's transform applies after its x/y.
+    body = ('<defs><symbol id="s" viewBox="0 0 10 10" width="20" height="20">'
+            '<rect width="10" height="5"/></symbol></defs>'
+            '<use xlink:href="#s" x="5" y="5" transform="translate(10 20)"/>')
+    (part,) = parts(svg_file(tmp_path, body))
+    assert shape(part).area == pytest.approx(200, rel=REL)
+    assert bounds(part) == pytest.approx((15, 65, 35, 75), rel=REL)  # y 25..35 drawn
+
+
+def test_symbol_content_keeps_fill_rule_and_nested_symbols(tmp_path):
+    # The use's fill-rule reaches the symbol's path; a symbol placed inside another is
+    # scaled by both.
+    body = ('<defs><symbol id="plate" viewBox="0 0 40 40">'
+            f'<path d="{OUTER} {INNER_CW}" transform="translate(-10 -10)"/></symbol>'
+            '<symbol id="pair" viewBox="0 0 4 2"><use href="#dot" width="1" height="1"/>'
+            '<use href="#dot" x="2" width="1" height="1"/></symbol>'
+            '<symbol id="dot" viewBox="-1 -1 2 2"><circle r="1"/></symbol></defs>'
+            '<use href="#plate" fill-rule="evenodd" x="0" y="0" width="20" height="20"/>'
+            '<use href="#pair" x="30" y="0" width="40" height="20"/>')
+    read = sorted(parts(svg_file(tmp_path, body)), key=lambda p: bounds(p)[0])
+    plate, left, right = read
+    assert shape(plate).area == pytest.approx(375, rel=REL) and len(plate.holes) == 1
+    # r = 5 at (35, 5) and (55, 5) as drawn, to the chord error
+    assert bounds(left) == pytest.approx((30, 90, 40, 100), abs=0.02)
+    assert bounds(right) == pytest.approx((50, 90, 60, 100), abs=0.02)
+
+
+def test_shared_symbols_file():
+    read = sorted(parts(DATA / "symbols.svg"), key=lambda p: (bounds(p)[0], bounds(p)[1]))
+    # drawn y 5..35, 5..15 and 25..35 of a 50 mm page
+    assert np.array([bounds(p) for p in read]) == pytest.approx(
+        np.array([(5, 15, 35, 45), (45, 35, 85, 45), (50, 15, 60, 25)]), rel=REL)
+
+
+@pytest.mark.parametrize(("body", "problem"), [
+    (symbol() + '<use href="#sq" x="5" y="5"/>',
+     r"<symbol id='sq'> with a viewBox has no width or height"),
+    (symbol() + '<use href="#sq" width="20"/>',
+     r"<symbol id='sq'> with a viewBox has no width or height"),
+    (symbol() + '<use href="#sq" width="50%" height="20"/>', r"<symbol id='sq'>.*50%"),
+    (symbol(attrs='preserveAspectRatio="xMidYMid slice"')
+     + '<use href="#sq" width="40" height="20"/>', r"<symbol id='sq'>.*slice"),
+    (symbol(attrs='preserveAspectRatio="middle"') + '<use href="#sq" width="4" height="2"/>',
+     r"<symbol id='sq'>.*preserveAspectRatio 'middle'"),
+    ('<defs><symbol id="sq" viewBox="0 0 10"><rect width="10" height="10"/></symbol></defs>'
+     '<use href="#sq" width="20" height="20"/>', r"<symbol id='sq'>.*viewBox '0 0 10'"),
+    (symbol('<use href="#sq" width="5" height="5"/>')
+     + '<use href="#sq" width="20" height="20"/>', r"<symbol id='sq'>.*itself"),
+])
+def test_symbols_that_cannot_be_placed_are_refused(tmp_path, body, problem):
+    with pytest.raises(InputError, match=problem) as info:
+        parts(svg_file(tmp_path, body))
+    assert "\n" not in str(info.value)
