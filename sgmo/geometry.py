@@ -7,6 +7,7 @@ or collinear consecutive vertices. Edge ``k`` runs from vertex ``k`` to vertex `
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -58,7 +59,8 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
     """Drop repeated and collinear consecutive vertices and orient counter-clockwise.
 
     Every vertex dropped lies within ``distance_tol`` of the outline kept, however finely
-    the ring was sampled (:func:`_straightened`).
+    the ring was sampled (:func:`_straightened`); a repeat merged into the next vertex
+    (:func:`_without_repeats`, rings sampled finer than ``distance_tol``) within twice it.
 
     Parameters
     ----------
@@ -85,7 +87,7 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
         raise InvalidPolygonError("needs at least 3 vertices [x, y]")
     if not np.all(np.isfinite(pts)):
         raise InvalidPolygonError("has a NaN or infinite coordinate")
-    pts = _straightened(pts, distance_tol)
+    pts = _straightened(_without_repeats(pts, distance_tol), distance_tol)
     if len(pts) < 3:
         raise InvalidPolygonError("has fewer than 3 distinct, non-collinear vertices")
     if simple and not LinearRing(pts).is_simple:
@@ -95,6 +97,19 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
     if abs(area) <= distance_tol * float(np.ptp(pts, axis=0).max()):
         raise InvalidPolygonError("has zero area")
     return pts if area > 0 else pts[::-1].copy()
+
+
+def _without_repeats(pts: np.ndarray, tol: float) -> np.ndarray:
+    """``(n, 2)`` ring ``pts`` less each vertex within ``tol`` (mm) of the next one kept,
+    walking back from the last (whose next is the first, always kept): of a pair that
+    close the later stays, as merging always kept it, and a run of vertices closer than
+    ``tol`` apart (a curve sampled finer than that) keeps one every ``tol``, not none."""
+    kept, (x, y) = [], pts[0]
+    for k in range(len(pts) - 1, 0, -1):
+        if math.hypot(pts[k, 0] - x, pts[k, 1] - y) > tol:
+            kept.append(k)
+            x, y = pts[k]
+    return pts[[0, *reversed(kept)]]
 
 
 def _straightened(pts: np.ndarray, tol: float) -> np.ndarray:

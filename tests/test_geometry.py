@@ -77,9 +77,9 @@ def test_rigid_motion_preserves_shape(points, x, y, theta):
        st.integers(2, 6), st.floats(-500, 500), st.floats(-500, 500))
 def test_every_vertex_dropped_stays_within_the_tolerance(radius, step, bite, decimals, x, y):
     """A disc, or a crescent (a disc less a bite centred on its rim), sampled at any step,
-    moved and rounded: every vertex dropped lies within the tolerance of the outline kept,
-    however fine the sampling. Dropped one at a time against their current neighbours,
-    they let the deviations add up."""
+    moved and rounded: every vertex dropped lies within the tolerance of the outline kept
+    (twice it where the sampling is finer than it), however fine the sampling. Dropped
+    one at a time against their current neighbours, they let the deviations add up."""
     tol = 0.01
     quarter = max(4, int(np.pi * radius / (2 * step)))
     shape = shapely.Point(0, 0).buffer(radius, quad_segs=quarter)
@@ -90,7 +90,10 @@ def test_every_vertex_dropped_stays_within_the_tolerance(radius, step, bite, dec
     kept = clean_vertices(ring, distance_tol=tol)
     assert 3 <= len(kept) <= len(ring)
     off = shapely.distance(shapely.LinearRing(kept), shapely.points(ring))
-    assert off.max() <= tol * (1 + 1e-9)
+    # with no two vertices closer than the tolerance, every vertex dropped is within it
+    # of a chord; repeats merge first, each within it of the vertex it merged into
+    spacing = np.linalg.norm(np.roll(ring, -1, axis=0) - ring, axis=1).min()
+    assert off.max() <= (1 if spacing > tol else 2) * tol * (1 + 1e-9)
 
 
 def test_a_fine_arc_keeps_chords_its_tolerance_allows():
