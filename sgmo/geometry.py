@@ -19,7 +19,8 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .errors import InvalidPolygonError
 from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL
 
-__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "clean_vertices", "cross2", "rotation"]
+__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "clean_vertices", "cross2", "rotation",
+           "segment_distances"]
 
 
 #: Fewest vertices of an outline read as a circle (a hexadecagon turns 22.5 degrees a
@@ -161,16 +162,19 @@ def _first_straight(kept: np.ndarray, at: np.ndarray, pts: np.ndarray, tol: floa
     for k in np.flatnonzero((height <= tol) & ahead):
         first, last = at[k - 1], at[(k + 1) % m]
         span = pts[np.arange(first, last + (n if last <= first else 0)) % n]
-        if _distances(span, prv[k], nxt[k]).max() <= tol:
+        if segment_distances(span, prv[k], nxt[k]).max() <= tol:
             return int(k)
     return None
 
 
-def _distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distances (mm) of ``(k, 2)`` points from the segment ``a``-``b``."""
+def segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances (mm) of ``(k, 2)`` points from the segment ``a``-``b`` (``(2,)`` ends), or
+    each from its own segment (``(k, 2)`` ends); a segment of no length is its point."""
     d = b - a
-    t = np.clip((points - a) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
-    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
+    length2 = np.einsum("...i,...i->...", d, d)
+    t = np.clip(np.einsum("...i,...i->...", points - a, d)
+                / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[..., None] * d), axis=-1)
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,7 +29,7 @@ from shapely.geometry import LinearRing
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from ..errors import InputError
-from ..geometry import cross2
+from ..geometry import cross2, segment_distances
 from ..tolerance import REL_DISTANCE_TOL
 from .outline import Outline
 
@@ -189,20 +189,12 @@ def sample_curve(point_at: Callable[[np.ndarray], np.ndarray], *, chord_error: f
         span = np.diff(ts)
         worst = np.zeros(len(span))
         for f in (0.25, 0.5, 0.75):
-            worst = np.maximum(worst, _distance_to_segment(point_at(ts[:-1] + f * span), a, b))
+            worst = np.maximum(worst, segment_distances(point_at(ts[:-1] + f * span), a, b))
         miss = worst > chord_error
         if not miss.any():
             return pts
         ts = np.sort(np.concatenate([ts, ts[:-1][miss] + 0.5 * span[miss]]))
     return point_at(ts)
-
-
-def _distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise distance of points ``p`` to segments ``a``-``b``."""
-    d = b - a
-    length2 = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(length2 > 0, length2, 1.0), 0, 1)
-    return np.linalg.norm(p - (a + t[:, None] * d), axis=1)
 
 
 def common_circle(circles: Sequence[tuple[float, float, float] | None]
