@@ -89,7 +89,7 @@ def mixed() -> None:
     data = json.loads(path.read_text())
     print()
     print(f"{'parts':>5s} {'fingers':>7s} {'held':>5s} {'plan s':>7s} {'vs N^2':>7s} "
-          f"{'work units':>10s}")
+          f"{'work units':>10s} {'greedy s':>8s}")
     base = None
     for n in (10, 20, 30, 50):
         subset = parse_object_set({**data, "objects": data["objects"][:n]}, source=f"{n}")
@@ -97,8 +97,11 @@ def mixed() -> None:
         plan = plan_object_set(subset, options=PlanOptions(extent=(227.6, 187.6)))
         dt = time.perf_counter() - t
         base = base or dt / n**2
+        parts = [p.polygon for p in subset.parts]
+        _, greedy = _timed(lambda parts=parts, subset=subset: arrange(
+            parts, subset.tol, extent=(227.6, 187.6)))
         print(f"{n:5d} {len(plan.fingers):7d} {'yes' if plan.held else 'NO':>5s} {dt:7.2f} "
-              f"{dt / n**2 / base:7.2f} {plan.search.spent:10d}")
+              f"{dt / n**2 / base:7.2f} {plan.search.spent:10d} {greedy:8.2f}")
 
 
 if __name__ == "__main__":

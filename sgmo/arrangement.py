@@ -208,26 +208,11 @@ def placements(part: Polygon, placed: list[Polygon], tol: Tolerances, *,
     found: list[Placement] = []
     for tier in _tiers(part, outline, tol):
         room = None if limit is None else limit - (0 if every_move else len(found))
-        found += _keep_clear(part, placed, outline, _within(tier, part, outline, extent),
-                             tol, room, compact)
+        found += _keep_clear(part, placed, outline, tier, tol, room, compact=compact,
+                             extent=extent)
         if limit is not None and len(found) >= limit and not every_move:
             break
     return found
-
-
-def _within(tier: list[tuple[Pose, str, float, float]], part: Polygon, outline: Polygon,
-            extent: tuple[float, float] | None) -> list[tuple[Pose, str, float, float]]:
-    """The candidates of ``tier`` that keep the set's bounding box within ``extent``."""
-    if extent is None or not tier:
-        return tier
-    lo, hi = outline.vertices.min(axis=0), outline.vertices.max(axis=0)
-    keep = []
-    for cand in tier:
-        moved = cand[0].apply(part.vertices)
-        size = np.maximum(hi, moved.max(axis=0)) - np.minimum(lo, moved.min(axis=0))
-        if size[0] <= extent[0] and size[1] <= extent[1]:
-            keep.append(cand)
-    return keep
 
 
 def _tiers(part: Polygon, outline: Polygon, tol: Tolerances
@@ -378,22 +363,24 @@ def _at_midpoint(rp: Polygon, re: int, cp: Polygon, ce: int) -> Pose:
 
 
 def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: list,
-                tol: Tolerances, limit: int | None, compact: bool) -> list[Placement]:
+                tol: Tolerances, limit: int | None, *, compact: bool,
+                extent: tuple[float, float] | None) -> list[Placement]:
     """The best ``limit`` placements that overlap no placed part, touch the others along an
-    edge (the set stays one connected region) and repeat no earlier one. Keys are cheap,
-    overlap tests are not: test in key order and stop at ``limit``. Overlap is measured
-    against each exact part, not the closed union."""
+    edge (the set stays one connected region), keep the set's bounding box within
+    ``extent`` (if given) and repeat no earlier one. Keys are cheap and made for all the
+    candidates at once, overlap tests are not: test in key order and stop at ``limit``.
+    Overlap is measured against each exact part, not the closed union."""
     if not found:
         return []
-    scale, fit = tol.distance, tol.fit
-    poses = [f[0] for f in found]
-    theta = np.array([q.theta for q in poses])
-    c, s = np.cos(theta), np.sin(theta)
-    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (k, 2, 2)
-    shift = np.array([[q.x, q.y] for q in poses])
-    stack = np.einsum("kij,nj->kni", rot, part.vertices) + shift[:, None, :]
+    stack = _moved(part.vertices, [f[0] for f in found])
+    if extent is not None:
+        inside = _within(stack, outline, extent)
+        found = [f for f, k in zip(found, inside, strict=True) if k]
+        stack = stack[inside]
+        if not found:
+            return []
     # the same point set is the same placement, whichever vertex comes first
-    grid = np.round(stack / (100 * scale))
+    grid = np.round(stack / (100 * tol.distance))
     canonical = np.sort(grid[..., 0] + 1j * grid[..., 1], axis=1)
     _, first = np.unique(canonical, axis=0, return_index=True)
     first = np.sort(first)
@@ -402,33 +389,128 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
     room = max(1, _KEYING_WORK // (len(part) * len(outline)))
     if len(first) > room:
         first = first[np.linspace(0, len(first) - 1, room).round().astype(int)]
-    shared = shared_length(stack[first], outline, tol)
-    near = np.linalg.norm(stack[first][:, :, None, :] - outline.vertices, axis=-1)
-    flush = (near.min(axis=2) <= fit).sum(axis=1)
-    centre = outline.vertices.mean(axis=0)
-    ranked = []
-    for j, f in enumerate(first):
-        if shared[j] > fit:
-            pose, move, slack, alpha = found[f]
-            steps = _length_step(np.array([shared[j]]), tol)[0]
-            reach = float(np.linalg.norm(stack[f].mean(axis=0) - centre)) if compact else 0.0
-            rank = (_MOVE_RANK[move], int(_angle_step(alpha)),
-                    int(_angle_step(slack)) if np.isfinite(slack) else 0, -int(steps),
-                    int(flush[j]), int(_length_step(np.array([reach]), tol)[0]))
-            ranked.append(Placement(pose, Polygon(stack[f]), move, slack, rank))
-    ranked.sort(key=lambda c: c.key)
+    keys, first = _keys(stack[first], first, found, outline, tol, compact=compact)
+    return _first_clear(part, placed, found, stack, first, keys, tol, limit)
+
+
+def _first_clear(part: Polygon, placed: list[Polygon], found: list, stack: np.ndarray,
+                 first: np.ndarray, keys: np.ndarray, tol: Tolerances, limit: int | None
+                 ) -> list[Placement]:
+    """The candidates ``found[first]`` (outlines ``stack[first]``, keys the columns of
+    ``keys``) that overlap no part of ``placed``, in key order, at most ``limit``."""
     tree = shapely.STRtree([p.shape for p in placed])
     shapes = tree.geometries
+    inner, clear = _deep_points(part, tol)
     out = []
-    for cand in ranked:
-        shape = ShapelyPolygon(cand.polygon.vertices)
+    # np.lexsort is stable and takes its last key first: the order of sorting the tuples
+    order = np.lexsort(keys[::-1])
+    for at, j in enumerate(order):
+        if at % _WINDOW == 0:
+            window = first[order[at:at + _WINDOW]]
+            sure = _surely_overlapping(_moved(inner, [found[k][0] for k in window]), clear,
+                                       tree, tol)
+        f = first[j]
+        if sure[at % _WINDOW]:
+            continue
+        shape = ShapelyPolygon(stack[f])
         near = tree.query(shape)
         if near.size and _overlaps(shapely.intersection(shapes[near], shape), tol):
             continue
-        out.append(cand)
+        pose, move, slack, _ = found[f]
+        out.append(Placement(pose, Polygon(stack[f]), move, slack,
+                             tuple(int(k) for k in keys[:, j])))
         if limit is not None and len(out) >= limit:
             break
     return out
+
+
+def _moved(points: np.ndarray, poses: list[Pose]) -> np.ndarray:
+    """``(k, n, 2)``: the ``(n, 2)`` points (mm) moved by each of ``poses``."""
+    theta = np.array([q.theta for q in poses])
+    c, s = np.cos(theta), np.sin(theta)
+    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (k, 2, 2)
+    shift = np.array([[q.x, q.y] for q in poses])
+    return np.einsum("kij,nj->kni", rot, points) + shift[:, None, :]
+
+
+def _within(stack: np.ndarray, outline: Polygon, extent: tuple[float, float]) -> np.ndarray:
+    """``(k,)`` bool: which outlines of ``stack`` keep the set's bounding box within
+    ``extent`` (width, height; mm)."""
+    lo, hi = outline.vertices.min(axis=0), outline.vertices.max(axis=0)
+    size = np.maximum(hi, stack.max(axis=1)) - np.minimum(lo, stack.min(axis=1))
+    return (size[:, 0] <= extent[0]) & (size[:, 1] <= extent[1])
+
+
+def _keys(moved: np.ndarray, first: np.ndarray, found: list, outline: Polygon,
+          tol: Tolerances, *, compact: bool) -> tuple[np.ndarray, np.ndarray]:
+    """:attr:`Placement.key` of the candidates ``found[first]`` (outlines ``moved``) that
+    share an edge with ``outline``, as the columns of a ``(6, k)`` int array, and
+    those candidates' indices in ``found``."""
+    shared = shared_length(moved, outline, tol)
+    touch = shared > tol.fit
+    moved, first, shared = moved[touch], first[touch], shared[touch]
+    ov = outline.vertices
+    near = np.sqrt((moved[:, :, 0, None] - ov[:, 0]) ** 2 +
+                   (moved[:, :, 1, None] - ov[:, 1]) ** 2)
+    flush = (near.min(axis=2) <= tol.fit).sum(axis=1)
+    chosen = [found[f] for f in first]
+    slack = np.array([c[2] for c in chosen], dtype=float)
+    finite = np.isfinite(slack)
+    reach = (np.linalg.norm(moved.mean(axis=1) - ov.mean(axis=0), axis=1) if compact
+             else np.zeros(len(first)))
+    keys = np.array([[_MOVE_RANK[c[1]] for c in chosen],
+                     _angle_step(np.array([c[3] for c in chosen], dtype=float)),
+                     np.where(finite, _angle_step(np.where(finite, slack, 0.0)), 0),
+                     -_length_step(shared, tol), flush, _length_step(reach, tol)],
+                    dtype=np.int64).reshape(6, -1)
+    return keys, first
+
+
+def _deep_points(part: Polygon, tol: Tolerances) -> tuple[np.ndarray, np.ndarray]:
+    """Points well inside ``part`` (its own frame, ``(p, 2)``, mm) and their clearance
+    ``(p,)``: the disc of that radius about each lies in the part's outline. Taken on
+    the way from each vertex to a point inside, where a part pushed into another shows
+    its overlap first."""
+    shape = part.shape
+    middle = np.asarray(shape.representative_point().coords)[0]
+    ways = middle + np.multiply.outer(1.0 - _DEPTHS, part.vertices - middle).reshape(-1, 2)
+    points = np.vstack([middle, ways])
+    clear = shapely.distance(shapely.points(points), shape.exterior)
+    keep = shapely.contains_xy(shape, points[:, 0], points[:, 1]) & (clear > _deep(tol))
+    return points[keep], clear[keep]
+
+
+def _surely_overlapping(points: np.ndarray, clear: np.ndarray, tree: shapely.STRtree,
+                        tol: Tolerances) -> np.ndarray:
+    """``(k,)`` bool: which of ``k`` candidates, given by their :func:`_deep_points`
+    moved (``(k, p, 2)``), surely overlap a part of ``tree``: a disc wider than the fit
+    lies in both (deep point inside the part, far from its outline and holes), so that
+    the intersection survives :func:`_overlaps`'s inward offset. False says nothing: the
+    exact test decides. A cheap test of most candidates, which mostly do overlap."""
+    k, p = points.shape[:2]
+    sure = np.zeros(k, dtype=bool)
+    if p == 0:
+        return sure
+    flat = shapely.points(points.reshape(-1, 2))
+    at, inside = tree.query(flat, predicate="within")
+    depth = shapely.distance(flat[at], shapely.boundary(tree.geometries[inside]))
+    deep = np.minimum(depth, clear[at % p]) > _deep(tol)
+    sure[at[deep] // p] = True
+    return sure
+
+
+def _deep(tol: Tolerances) -> float:
+    """A disc wider than this (radius, mm) in an intersection makes it an overlap by
+    :func:`_overlaps` with room to spare: twice the half fit it offsets by, and an area
+    above the touching area."""
+    return max(tol.fit, math.sqrt(tol.area / math.pi))
+
+
+#: Fractions of the way from each vertex to the middle where :func:`_deep_points` looks.
+_DEPTHS = np.array([0.15, 0.4, 0.7])
+
+#: Candidates tested at once by :func:`_surely_overlapping`: most calls stop within 50.
+_WINDOW = 32
 
 
 def _overlaps(regions: np.ndarray, tol: Tolerances) -> bool:

@@ -161,10 +161,13 @@ def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
     # both ends within eps of the line already bound the angle; this only keeps short
     # edges at a clear slant out
     anti = (dp @ dq.T) < -np.cos(_FLUSH_ANGLE)
-    rel0 = vertices[..., :, None, :] - q.vertices
-    rel1 = ends[..., :, None, :] - q.vertices
-    across = np.maximum(np.abs(cross2(dq, rel0)), np.abs(cross2(dq, rel1)))
-    t0, t1 = (rel0 * dq).sum(axis=-1), (rel1 * dq).sum(axis=-1)
+    # each ``(..., n, m)`` from x and y apart: the arithmetic of cross2 and of a dot
+    # product over (..., n, m, 2) arrays, without making them
+    qx, qy, ux, uy = q.vertices[:, 0], q.vertices[:, 1], dq[:, 0], dq[:, 1]
+    x0, y0 = vertices[..., :, 0, None] - qx, vertices[..., :, 1, None] - qy
+    x1, y1 = ends[..., :, 0, None] - qx, ends[..., :, 1, None] - qy
+    across = np.maximum(np.abs(ux * y0 - uy * x0), np.abs(ux * y1 - uy * x1))
+    t0, t1 = x0 * ux + y0 * uy, x1 * ux + y1 * uy
     lo = np.maximum(0.0, np.minimum(t0, t1))
     hi = np.minimum(q.edge_lengths, np.maximum(t0, t1))
     flush = anti & (across <= eps)

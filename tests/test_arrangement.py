@@ -5,13 +5,23 @@ import math
 import networkx as nx
 import numpy as np
 import pytest
+import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sgmo.arrangement import TIP_OVERLAP, TIP_TO_TIP, arrange, placements
+from sgmo.arrangement import (
+    TIP_OVERLAP,
+    TIP_TO_TIP,
+    _deep_points,
+    _moved,
+    _overlaps,
+    _surely_overlapping,
+    arrange,
+    placements,
+)
 from sgmo.contacts import contact_graph, find_contacts, shared_length
 from sgmo.evaluation import evaluate
-from sgmo.geometry import rotation
+from sgmo.geometry import Pose, rotation
 from sgmo.objectset import ObjectSet
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.sets import builtin_set, builtin_set_names
@@ -94,6 +104,43 @@ def test_every_move_places_without_overlap_and_touching(object_set):
         assert cand.polygon.shape.intersection(parts[0].shape).area <= tol.area
         assert shared_length(cand.polygon, parts[0], tol) > tol.distance
         assert cand.polygon.area == pytest.approx(parts[1].area)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(object_sets(), st.floats(-60.0, 60.0), st.floats(-60.0, 60.0), st.floats(-math.pi, math.pi))
+def test_a_candidate_surely_overlapping_does_overlap(object_set, x, y, theta):
+    """The cheap test that skips most overlap tests is sound: a part it calls surely
+    overlapping, anywhere it is put, the exact test calls overlapping too; and it is not
+    idle: a part laid over itself is caught."""
+    parts = [p.polygon for p in object_set.parts]
+    tol = object_set.tol
+    placed = [p.moved(Pose(70.0 * k, 0.0)) for k, p in enumerate(parts[1:])]
+    tree = shapely.STRtree([p.shape for p in placed])
+    inner, clear = _deep_points(parts[0], tol)
+    for pose in (Pose(x, y, theta), Pose(x + 70.0, y, -theta)):
+        sure = _surely_overlapping(_moved(inner, [pose]), clear, tree, tol)[0]
+        shape = parts[0].moved(pose).shape
+        exact = _overlaps(shapely.intersection(tree.geometries, shape), tol)
+        assert exact or not sure
+    assert len(inner) and _surely_overlapping(_moved(inner, [Pose()]), clear,
+                                              shapely.STRtree([parts[0].shape]), tol)[0]
+
+
+@pytest.mark.parametrize(("push", "sure", "exact"), [
+    (0.5, False, False), (0.99, False, False), (3.0, False, True), (300.0, True, True)])
+def test_a_square_pushed_into_another_surely_overlaps_only_when_deep(push, sure, exact):
+    """``push`` in fits: a square pushed less than the fit into another is a fit, a few
+    fits an overlap the exact test finds, 3 mm one the cheap test is sure of."""
+    s = ObjectSet.from_vertices("two", {"a": np.array([[0, 0], [20, 0], [20, 20], [0, 20]]),
+                                        "b": np.array([[0, 0], [20, 0], [20, 20], [0, 20]])})
+    tol = s.tol
+    a, b = (p.polygon for p in s.parts)
+    pose = Pose(20.0 - push * tol.fit, 3.0)
+    inner, clear = _deep_points(b, tol)
+    found = _surely_overlapping(_moved(inner, [pose]), clear, shapely.STRtree([a.shape]), tol)
+    assert found[0] == sure
+    assert _overlaps(shapely.intersection(np.array([a.shape]), b.moved(pose).shape),
+                     tol) == exact
 
 
 def test_tip_to_tip_overlaps_a_tenth_of_the_edge():
