@@ -39,7 +39,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .contacts import shared_length
 from .effort import SafetyClock
 from .errors import InfeasibleError, InvalidPolygonError, SearchLimitError
-from .geometry import Polygon, Pose, clean_vertices
+from .geometry import Polygon, Pose, clean_vertices, norm2
 from .tolerance import FIT_ANGLE, Tolerances
 
 __all__ = [
@@ -103,7 +103,8 @@ class Placement:
 
 
 def _direction(v: np.ndarray) -> float:
-    return float(np.arctan2(v[1], v[0]))
+    # the C library's, not numpy's (the rule in sgmo.geometry)
+    return math.atan2(float(v[1]), float(v[0]))
 
 
 def _pose_mapping(point: np.ndarray, angle_from: float, target: np.ndarray, angle_to: float
@@ -111,10 +112,10 @@ def _pose_mapping(point: np.ndarray, angle_from: float, target: np.ndarray, angl
     """The rigid motion taking ``point`` to ``target`` and direction ``angle_from`` to
     ``angle_to``."""
     theta = angle_to - angle_from
-    c, s = np.cos(theta), np.sin(theta)
-    moved = np.array([c * point[0] - s * point[1], s * point[0] + c * point[1]])
-    shift = target - moved
-    return Pose(float(shift[0]), float(shift[1]), float(np.mod(theta + np.pi, 2 * np.pi) - np.pi))
+    c, s = math.cos(theta), math.sin(theta)
+    px, py = float(point[0]), float(point[1])
+    return Pose(float(target[0]) - (c * px - s * py), float(target[1]) - (s * px + c * py),
+                float(np.mod(theta + np.pi, 2 * np.pi) - np.pi))
 
 
 def boundary(placed: list[Polygon], tol: Tolerances) -> Polygon:
@@ -279,11 +280,11 @@ def _tip_to_tip(part: Polygon, period: int, outline: Polygon) -> Iterator[Pose]:
     n, m = len(pv), len(ov)
     for g in range(m):
         g0, g1 = ov[g], ov[(g + 1) % m]
-        glen = float(np.linalg.norm(g1 - g0))
+        glen = float(norm2(g1 - g0))
         u = (g1 - g0) / glen
         for k in range(period):
             f0, f1 = pv[k], pv[(k + 1) % n]
-            flen = float(np.linalg.norm(f1 - f0))
+            flen = float(norm2(f1 - f0))
             reach = flen - TIP_OVERLAP * min(flen, glen)  # how far it runs past the end
             yield _pose_mapping(f1, _direction(f0 - f1), g0 - reach * u, _direction(g1 - g0))
             yield _pose_mapping(f0, _direction(f1 - f0), g1 + reach * u, _direction(g0 - g1))
@@ -426,11 +427,11 @@ def _first_clear(part: Polygon, placed: list[Polygon], found: list, stack: np.nd
 
 def _moved(points: np.ndarray, poses: list[Pose]) -> np.ndarray:
     """``(k, n, 2)``: the ``(n, 2)`` points (mm) moved by each of ``poses``."""
-    theta = np.array([q.theta for q in poses])
-    c, s = np.cos(theta), np.sin(theta)
-    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (k, 2, 2)
-    shift = np.array([[q.x, q.y] for q in poses])
-    return np.einsum("kij,nj->kni", rot, points) + shift[:, None, :]
+    # Pose.apply's arithmetic, so that a placement's outline is the part moved, bit for bit
+    c, s, x, y = (np.array(v)[:, None] for v in zip(*(
+        (math.cos(q.theta), math.sin(q.theta), q.x, q.y) for q in poses), strict=True))
+    px, py = points[:, 0], points[:, 1]
+    return np.stack([c * px - s * py + x, s * px + c * py + y], axis=-1)
 
 
 def _within(stack: np.ndarray, outline: Polygon, extent: tuple[float, float]) -> np.ndarray:

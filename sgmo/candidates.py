@@ -31,7 +31,7 @@ from functools import cache, cached_property
 import numpy as np
 import shapely
 
-from .geometry import Polygon, cross2
+from .geometry import Polygon, atan2, cross2, dot2, norm2
 from .tolerance import ANGLE_TOL, Tolerances
 
 __all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments", "round_centre"]
@@ -86,7 +86,7 @@ class Segment:
             return np.array([self.normal[1], -self.normal[0]]), np.inf
         s, _ = self.at(u)
         along = (self.p1 - self.p0) / (self.s1 - self.s0)  # the whole edge, vertex to vertex
-        length = float(np.linalg.norm(along))
+        length = float(norm2(along))
         if s < 0.5:
             return -along / length, s * length
         return along / length, (1.0 - s) * length
@@ -202,14 +202,14 @@ class _Ring:
         if self.centre is None:
             return self.normals[e]
         out = 0.5 * (self.vertices[e] + self.ends[e]) - self.centre
-        return out / np.linalg.norm(out)
+        return out / norm2(out)
 
     @cached_property
     def turns(self) -> np.ndarray:
         """How far the ring turns at each vertex, radians in (-pi, pi)."""
         out = self.ends - self.vertices
         incoming = np.roll(out, 1, axis=0)
-        return np.arctan2(cross2(incoming, out), np.einsum("ij,ij->i", incoming, out))
+        return atan2(cross2(incoming, out), dot2(incoming, out))
 
 
 def _material(polygons: list[Polygon], holes: Holes | None) -> shapely.Geometry:

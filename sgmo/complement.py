@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .fingers import FingerProblem
+from .geometry import matvec
 from .immobility import check_immobility
 from .lp import OPTIMAL, LinearProgram
 from .quality import inscribed_radius
@@ -86,4 +87,4 @@ def _best(wrenches: np.ndarray, rows: np.ndarray, free: list[int]) -> int:
     pool = completing or free
     mean = wrenches.mean(axis=0)
     return max(pool, key=lambda j: (max(inscribed_radius(np.vstack([wrenches, rows[j]])), 0.0),
-                                    -float(rows[j] @ mean)))
+                                    -float(matvec(rows[j], mean))))

@@ -19,13 +19,14 @@ Convex vertex on convex vertex is unstable (paper, III-D) and gives no contact.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from itertools import combinations
 
 import networkx as nx
 import numpy as np
 
-from .geometry import Polygon, cross2
+from .geometry import Polygon, cross2, dot2
 from .tolerance import Tolerances
 
 __all__ = [
@@ -143,7 +144,7 @@ def _overlap_room(p: Polygon, ep: int, q: Polygon, eq: int) -> tuple[float, floa
     """Slides of ``p``'s edge ``ep`` along ``q``'s edge ``eq`` (forward, back) that keep
     the two overlapping: ``p``'s edge runs backward from ``t1`` to ``t0`` along ``eq``."""
     u = q.edge_vectors[eq] / q.edge_lengths[eq]
-    t = (np.array(p.edge(ep)) - q.vertices[eq]) @ u
+    t = dot2(np.array(p.edge(ep)) - q.vertices[eq], u)
     t0, t1 = float(t.min()), float(t.max())
     return float(q.edge_lengths[eq]) - t0, t1
 
@@ -160,7 +161,7 @@ def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
     dp = d / np.linalg.norm(d, axis=-1, keepdims=True)
     # both ends within eps of the line already bound the angle; this only keeps short
     # edges at a clear slant out
-    anti = (dp @ dq.T) < -np.cos(_FLUSH_ANGLE)
+    anti = dp[..., 0, None] * dq[:, 0] + dp[..., 1, None] * dq[:, 1] < -math.cos(_FLUSH_ANGLE)
     # each ``(..., n, m)`` from x and y apart: the arithmetic of cross2 and of a dot
     # product over (..., n, m, 2) arrays, without making them
     qx, qy, ux, uy = q.vertices[:, 0], q.vertices[:, 1], dq[:, 0], dq[:, 1]

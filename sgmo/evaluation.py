@@ -22,7 +22,7 @@ from .contacts import Contact, contact_graph, find_contacts
 from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError, SolverError
 from .fingers import FingerSolution, minimum_fingers
-from .geometry import Polygon, Pose
+from .geometry import Polygon, Pose, norm2
 from .options import PLACED_PARTS, PLACEMENTS, PlanOptions
 from .problem import FingerProblem
 from .quality import body_qualities
@@ -112,7 +112,7 @@ def _turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -
     if not outline.is_round(fit):
         return False
     centres = [round_centre(ring, fit) for ring in holes]
-    return all(c is not None and np.linalg.norm(c - outline.centroid) <= 2 * fit
+    return all(c is not None and norm2(c - outline.centroid) <= 2 * fit
                for c in centres)
 
 

@@ -3,6 +3,16 @@
 Conventions: vertices are ``(n, 2)`` float arrays in mm, counter-clockwise, with no repeated
 or collinear consecutive vertices. Edge ``k`` runs from vertex ``k`` to vertex ``k + 1``
 (cyclically). Inward normals point into the polygon. Angles are radians.
+
+Arithmetic a plan depends on is done the same on every machine: elementwise numpy (each
+operation rounded once, as IEEE 754 says) and the C library's functions of :mod:`math`,
+never a BLAS product (``@``, ``dot``, the norm of a flat vector: the kernel, chosen by
+the processor, fuses and orders its sums its own way) nor numpy's SIMD transcendentals
+(``np.arctan2`` picks an AVX-512 version here that differs in the last bit in 8 % of
+values). The last bits decide where the simplex goes, so how much work a search counts,
+so which arrangement it keeps: with them the same set gave 12 pins on one processor and
+13 on another. Use :func:`dot2`, :func:`norm2`, :func:`matvec`, :func:`atan2` and
+:meth:`Pose.apply`.
 """
 
 from __future__ import annotations
@@ -19,8 +29,8 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .errors import InvalidPolygonError
 from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL
 
-__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "clean_vertices", "cross2", "rotation",
-           "segment_distances"]
+__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "atan2", "clean_vertices", "cross2", "dot2",
+           "matvec", "norm2", "rotation", "segment_distances"]
 
 
 #: Fewest vertices of an outline read as a circle (a hexadecagon turns 22.5 degrees a
@@ -33,9 +43,35 @@ def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def dot2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dot product of 2-vectors (broadcasts over leading axes), elementwise."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
+def matvec(a, x: np.ndarray) -> np.ndarray:
+    """``a @ x`` for ``(..., m, k)`` matrices and a ``(k,)`` vector: products summed by
+    numpy's own (pairwise) order, not a BLAS kernel's."""
+    return (np.asarray(a, dtype=float) * np.asarray(x, dtype=float)).sum(axis=-1)
+
+
+def norm2(v: np.ndarray) -> np.ndarray:
+    """Length of 2-vectors (broadcasts over leading axes): a 0-d array for one vector."""
+    return np.sqrt(dot2(v, v))
+
+
+def atan2(y, x) -> np.ndarray:
+    """Elementwise ``atan2(y, x)``, radians, by the C library (:func:`math.atan2`); a
+    float array of the broadcast shape."""
+    return np.asarray(_ATAN2(y, x), dtype=float)
+
+
+_ATAN2 = np.frompyfunc(math.atan2, 2, 1)
+
+
 def rotation(theta: float) -> np.ndarray:
     """The ``(2, 2)`` counter-clockwise rotation by ``theta`` radians."""
-    c, s = np.cos(theta), np.sin(theta)
+    c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s], [s, c]])
 
 
@@ -52,7 +88,10 @@ class Pose:
 
     def apply(self, points: np.ndarray) -> np.ndarray:
         """Move ``(n, 2)`` points (mm) by this pose."""
-        return points @ rotation(self.theta).T + np.array([self.x, self.y])
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        p = np.asarray(points, dtype=float)
+        return np.stack([c * p[..., 0] - s * p[..., 1] + self.x,
+                         s * p[..., 0] + c * p[..., 1] + self.y], axis=-1)
 
 
 def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = True
@@ -214,7 +253,7 @@ class Polygon:
         """``(n,)`` interior angle at each vertex, radians in (0, 2*pi)."""
         incoming = np.roll(self.edge_vectors, 1, axis=0)
         outgoing = self.edge_vectors
-        turn = np.arctan2(cross2(incoming, outgoing), np.einsum("ij,ij->i", incoming, outgoing))
+        turn = atan2(cross2(incoming, outgoing), dot2(incoming, outgoing))
         return np.pi - turn
 
     @cached_property

@@ -13,6 +13,7 @@ import numpy as np
 import scipy.linalg
 
 from .errors import SolverError
+from .geometry import matvec
 from .lp import OPTIMAL, LinearProgram
 from .tolerance import HOLD_MARGIN, LP_TOL, RANK_TOL
 
@@ -257,5 +258,5 @@ def weakest_motion(a: np.ndarray) -> np.ndarray:
     hole in its middle, whose pins there push through its centre, with one outer pin whose
     lever arm is the finger LP's round-off of its place."""
     t = np.linalg.svd(a)[2][-1]
-    t = t if (a @ t).sum() >= 0 else -t
+    t = t if matvec(a, t).sum() >= 0 else -t
     return (t / float(np.abs(t).max())).reshape(-1, 3)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix, vstack
 
+from .geometry import matvec
 from .lp import LinearProgram, LPResult
 from .problem import FingerProblem, own_rows
 from .tolerance import FINGER_BIG_M, LP_TOL
@@ -152,10 +153,10 @@ class FingerMilp:
         row being linear along it. Valid for every placement, so it cuts no true answer.
         Returns the stretches that can resist it (``None``: no cut, the motion breaks an
         inter-object row)."""
-        if np.any(self.problem.internal @ motion < -LP_TOL):
+        if np.any(matvec(self.problem.internal, motion) < -LP_TOL):
             return None
-        blocking = np.minimum(self.problem.ends[:, 0] @ motion,
-                              self.problem.ends[:, 1] @ motion) < -LP_TOL
+        blocking = np.minimum(matvec(self.problem.ends[:, 0], motion),
+                              matvec(self.problem.ends[:, 1], motion)) < -LP_TOL
         self._add(self._z(blocking.astype(float)), 1.0, np.inf)
         return blocking
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from .geometry import matvec
 from .immobility import check_immobility, holds, weakest_motion
 from .lp import OPTIMAL, LinearProgram
 from .problem import FingerProblem
@@ -60,7 +61,7 @@ def place_fingers(problem: FingerProblem, chosen: np.ndarray, rng: np.random.Gen
             if res.status != OPTIMAL:
                 return None, motions
             points.append(res.x)
-        x = rng.dirichlet(np.ones(len(points))) @ np.array(points)
+        x = matvec(np.array(points).T, rng.dirichlet(np.ones(len(points))))
         mu1, mu2 = x[m:m + k], x[m + k:]
         picks = tuple((int(j), 0.0 if p.is_notch(j) else float(b / (a + b)))
                       for j, a, b in zip(chosen, mu1, mu2, strict=True))

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from .geometry import Pose
+
 __all__ = [
     "PLAN_FORMAT",
     "PLAN_VERSION",
@@ -56,9 +58,8 @@ class PlacedObject:
     @property
     def holes(self) -> list[np.ndarray]:
         """The holes at the planned pose, ``(k, 2)`` mm in the plate frame."""
-        c, s = math.cos(self.theta), math.sin(self.theta)
-        turn = np.array([[c, -s], [s, c]])
-        return [np.asarray(h) @ turn.T + [self.x, self.y] for h in self.input_holes]
+        pose = Pose(self.x, self.y, self.theta)
+        return [pose.apply(h) for h in self.input_holes]
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "vertices": _pts(self.vertices),
@@ -162,9 +163,8 @@ class Reach:
         """``(k, 2)`` mm: ``points`` of the part moved rigidly by this motion magnified
         ``scale`` times (turned by ``scale * turn`` about :attr:`point`, which moves by
         ``scale * motion``): what a drawing shows."""
-        c, s = math.cos(scale * self.turn), math.sin(scale * self.turn)
-        rel = np.asarray(points, dtype=float) - self.point
-        return rel @ np.array([[c, s], [-s, c]]) + self.point + scale * np.asarray(self.motion)
+        turned = Pose(theta=scale * self.turn).apply(np.asarray(points, dtype=float) - self.point)
+        return turned + self.point + scale * np.asarray(self.motion)
 
     def to_dict(self) -> dict[str, Any]:
         return {"worst_point_mm": list(self.point), "worst_motion_mm": list(self.motion),

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SolverError
+from .geometry import matvec
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
 from .problem import FingerProblem
 from .quality import play_lp
@@ -140,7 +141,7 @@ class PlayCache:
             new = sorted(chosen - cert.picks)
             rows = added[cert.picks] = np.vstack(
                 [self.pick_rows(pick) for pick in new]) if new else np.zeros((0, len(cert.t)))
-        if np.any(rows @ cert.t < -self.clearance - LP_TOL):
+        if np.any(matvec(rows, cert.t) < -self.clearance - LP_TOL):
             return None
         self.reused += 1
         return cert.value

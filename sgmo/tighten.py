@@ -25,6 +25,7 @@ from functools import partial
 import numpy as np
 from scipy.sparse import coo_matrix, vstack
 
+from .geometry import matvec, norm2
 from .immobility import HoldTest
 from .lanes import run_lanes
 from .lp import LinearProgram
@@ -99,7 +100,7 @@ def play_positions(problem: FingerProblem, *, keep: float) -> list[tuple[int, fl
         if seg.s1 == seg.s0:
             out.append((k, 0.0))
             continue
-        edge = float(np.linalg.norm(seg.p1 - seg.p0)) / (seg.s1 - seg.s0)
+        edge = float(norm2(seg.p1 - seg.p0)) / (seg.s1 - seg.s0)
         lo, hi = max(seg.s0, 1.0001 * keep / edge), min(seg.s1, 1.0 - 1.0001 * keep / edge)
         if lo <= hi:
             out += [(k, (lo + f * (hi - lo) - seg.s0) / (seg.s1 - seg.s0)) for f in _GRID]
@@ -409,7 +410,7 @@ def deepest_cuts(problem: FingerProblem, picks: Picks, query: np.ndarray,
                  gaps=problem.gaps)
     if t is None:
         return []
-    depth = np.array([np.inf if option in picks else float((problem.rows((option,)) @ t).min())
+    depth = np.array([np.inf if option in picks else float(matvec(problem.rows((option,)), t).min())
                       for option in options])
     return [int(j) for j in np.argsort(depth, kind="stable")[:count]
             if depth[j] < -clearance]

@@ -7,6 +7,7 @@ tests). Angles and LP quantities are dimensionless and therefore absolute.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,7 +105,8 @@ class Tolerances:
     def for_polygons(cls, polygons: list[np.ndarray], *, fit: float = DEFAULT_FIT_MM
                      ) -> Tolerances:
         """Tolerances for polygons given as ``(n, 2)`` vertex arrays in mm."""
-        diameters = [float(np.linalg.norm(np.ptp(p, axis=0))) for p in polygons]
+        # not np.linalg.norm: a flat vector's is a BLAS product (see sgmo.geometry)
+        diameters = [math.hypot(*np.ptp(p, axis=0)) for p in polygons]
         size = float(sum(diameters))
         return cls(length=max(diameters), size=size, fit=max(fit, REL_DISTANCE_TOL * size))
 

@@ -361,7 +361,7 @@ def _polyline(xyb: np.ndarray, *, closed: bool, ocs: OCS, elevation: float,
             seg, circle = np.array([p, q]), None
         else:
             center = np.array(bulge_center(p, q, bulge))
-            radius = float(np.linalg.norm(p - center))
+            radius = math.hypot(*(p - center))
             start = math.atan2(p[1] - center[1], p[0] - center[0])
             seg = arc_points(center, radius, start, 4.0 * math.atan(bulge),
                              chord_error=chord_error)

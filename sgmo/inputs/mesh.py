@@ -49,7 +49,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.geometry.polygon import orient
 
 from ..errors import InputError
-from ..geometry import cross2
+from ..geometry import atan2, cross2, dot2, matvec
 from .outline import Outline, ReadResult
 
 __all__ = [
@@ -239,10 +239,11 @@ def _is_flat(body: trimesh.Trimesh) -> bool:
 def _outline(body: trimesh.Trimesh, *, name: str | None, up: str | None, chord_error: float,
              healed: list[str], source: str) -> Outline:
     """Lay one body flat and take its outline from above."""
-    size = float(np.linalg.norm(np.ptp(body.vertices, axis=0)))
+    size = math.hypot(*np.ptp(body.vertices, axis=0))
     rotation = _UP_ROTATIONS[up] if up else _lay_flat_rotation(body, size=size,
                                                                flat=chord_error)
-    vertices = body.vertices @ rotation.T
+    # rotation @ each vertex, summed elementwise (not BLAS's kernel: sgmo.geometry)
+    vertices = (np.asarray(body.vertices)[:, None, :] * rotation).sum(axis=-1)
     vertices[:, 2] -= vertices[:, 2].min()
     height = float(vertices[:, 2].max())
 
@@ -275,7 +276,7 @@ def _lay_flat_rotation(body: trimesh.Trimesh, *, size: float, flat: float) -> np
     for normal, hull_area in _hull_planes(hull):
         if hull_area < best_contact * (1.0 - REL_ROUNDOFF):
             break
-        heights = vertices @ normal
+        heights = matvec(vertices, normal)
         on_plane = heights >= heights.max() - on_plane_tol
         contact = float(face_areas[on_plane[faces].all(axis=1)].sum())
         # areas within round-off are a tie, which goes to the plane most like the file's bottom
@@ -349,7 +350,7 @@ def fit_circle(ring: np.ndarray, *, chord_error: float) -> tuple[float, float, f
     r = math.sqrt(c + cx * cx + cy * cy)
     if np.abs(np.hypot(x - cx, y - cy) - r).max() > chord_error:
         return None
-    angles = np.unwrap(np.arctan2(y - cy, x - cx))
+    angles = np.unwrap(atan2(y - cy, x - cx))
     steps = np.diff(np.append(angles, angles[0] + 2 * np.pi))
     if not np.allclose(steps, 2 * np.pi / n, rtol=_CIRCLE_SPACING_SPREAD, atol=0.0):
         return None
@@ -362,7 +363,7 @@ def _smooth_edges(ring: np.ndarray) -> np.ndarray:
     lengths = np.linalg.norm(edges, axis=1)
     before = np.roll(edges, 1, axis=0)
     # turn[k]: the direction change at vertex k, from edge k - 1 to edge k
-    turn = np.abs(np.arctan2(cross2(before, edges), np.einsum("ij,ij->i", before, edges)))
+    turn = np.abs(atan2(cross2(before, edges), dot2(before, edges)))
     soft = turn < SOFT_TURN
     shorter_neighbour = np.minimum(np.roll(lengths, 1), np.roll(lengths, -1))
     return soft & np.roll(soft, -1) & (lengths <= CHORD_LENGTH_RATIO * shorter_neighbour)

@@ -29,7 +29,7 @@ from shapely.geometry import LinearRing
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from ..errors import InputError
-from ..geometry import cross2, segment_distances
+from ..geometry import cross2, norm2, segment_distances
 from ..tolerance import REL_DISTANCE_TOL
 from .outline import Outline
 
@@ -243,7 +243,7 @@ def _join(pieces: list[Piece], *, tol: float) -> _Chains:
         if chain is None:
             continue
         used[[k >> 1 for k in chain]] = True
-        gaps.extend(float(np.linalg.norm(ends[k ^ 1] - ends[mate[k ^ 1]])) for k in chain)
+        gaps.extend(float(norm2(ends[k ^ 1] - ends[mate[k ^ 1]])) for k in chain)
         parts = [pieces[k >> 1] if k % 2 == 0 else pieces[k >> 1].reversed() for k in chain]
         rings.append(_Ring(
             np.concatenate([p.points[:-1] for p in parts]),
@@ -333,7 +333,7 @@ def _where(chains: _Chains, *, shown: int = 3) -> str:
 def _extent(pieces: list[Piece]) -> float:
     """Bounding-box diagonal of all pieces, mm."""
     pts = np.concatenate([p.points for p in pieces])
-    return float(np.linalg.norm(np.ptp(pts, axis=0)))
+    return math.hypot(*np.ptp(pts, axis=0))
 
 
 def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, ...]:
