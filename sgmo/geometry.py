@@ -160,6 +160,8 @@ def _straightened(pts: np.ndarray, tol: float) -> np.ndarray:
     are. Dropping vertices one at a time against their current neighbours let the
     deviations add up: a 20 mm arc sampled at 0.1 mm chords came out as 3.3 mm chords,
     0.07 mm off it, and a circle of 20000 vertices as nothing at all."""
+    if len(pts) < 3:  # the repeats merged into fewer than a ring: the caller says so
+        return pts
     ring = shapely.simplify(LinearRing(pts), tol, preserve_topology=True)
     kept = np.asarray(ring.coords)[:-1]
     if len(kept) < 3:

@@ -12,6 +12,7 @@ import trimesh
 from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import read_back, write_3mf, write_stl
 from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
+from sgmo.objectset import ObjectSet
 
 from . import slicer
 from .slicer import needs_slicer
@@ -164,3 +165,20 @@ def test_fixture_benchmark_plan_still_builds():
     spec.loader.exec_module(module)
     plan = module._grid_plan(rows=1, cols=2, pins=4)
     assert len(plan.fingers) == 4 and len(plan.objects) == 2
+
+
+@pytest.mark.parametrize(("height", "engrave", "marked"), [
+    (0.3, True, False), (0.79, True, False), (0.8, True, True), (10.0, False, False)])
+def test_a_part_gets_its_id_only_where_it_is_thick_enough_and_engraving_is_on(
+        height, engrave, marked):
+    """An id cut 0.4 mm deep into a 0.3 mm part cut it into four bodies (exit 1); a part
+    thinner than twice the depth stays unmarked, as every part does with --no-engrave."""
+    from sgmo.planner import PlanOptions, plan_object_set
+
+    square = [[0, 0], [30, 0], [30, 30], [0, 30]]
+    s = ObjectSet.from_vertices("thin", {"a": np.array(square)}, height=height)
+    plan = plan_object_set(s, options=PlanOptions(max_play=math.inf))
+    part = build_fixture(plan, options=FixtureOptions(engrave=engrave)).parts["a"]
+    assert part.is_watertight and len(part.split(only_watertight=False)) == 1
+    assert (part.volume < 900.0 * height - 1e-6) == marked
+    assert part.volume == pytest.approx(900.0 * height, rel=0.05)

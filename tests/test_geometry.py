@@ -105,3 +105,13 @@ def test_a_fine_arc_keeps_chords_its_tolerance_allows():
         kept = clean_vertices(np.c_[20 * np.cos(t), 20 * np.sin(t)], distance_tol=0.01)
         chords = np.linalg.norm(np.roll(kept, -1, axis=0) - kept, axis=1)
         assert chords.max() <= np.sqrt(8 * 20 * 0.01) * 1.01
+
+
+@pytest.mark.parametrize("tol", [50.0, 1e3])
+def test_a_tolerance_wider_than_the_outline_is_an_invalid_polygon(tol):
+    """A fit tolerance wider than the part merges its vertices into fewer than a ring:
+    the polygon's own error (exit 2 at the CLI), never shapely's ValueError (exit 1 at
+    50 mm and more: the repeats left two vertices, which no ring takes)."""
+    with pytest.raises(InvalidPolygonError, match="fewer than 3"):
+        clean_vertices(np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 40.0], [0.0, 40.0]]),
+                       distance_tol=tol)
