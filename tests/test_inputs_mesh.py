@@ -107,6 +107,60 @@ def test_two_bodies_are_two_parts(tmp_path):
     assert sorted(area_and_perimeter(o.exterior)[0] for o in outlines) == pytest.approx([100, 600])
 
 
+def inside_out(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """``mesh`` with every face turned inward: a void's shell, or an inside-out export."""
+    mesh.invert()
+    return mesh
+
+
+@pytest.mark.parametrize("voids", [
+    [box((20.0, 20.0, 6.0))],
+    [box((10.0, 8.0, 4.0)).apply_translation((9.0, -10.0, 1.0))],
+    [box((10.0, 10.0, 6.0)).apply_translation((x, 0.0, 0.0)) for x in (-10.0, 10.0)],
+], ids=["centred", "off-centre", "two"])
+def test_a_void_is_part_of_its_body(tmp_path, voids):
+    """A box with closed voids inside, their faces pointing into them as a hollow solid's
+    do: one part, the outer box seen from above, nothing flipped (they were split off,
+    turned outward and planned as parts of their own)."""
+    hollow = trimesh.util.concatenate([box((40.0, 40.0, 10.0)), *map(inside_out, voids)])
+    result = read_mesh(write(hollow, tmp_path / "hollow.stl"))
+    (outline,) = result.outlines
+    assert area_and_perimeter(outline.exterior) == pytest.approx((1600.0, 160.0))
+    assert outline.holes == () and outline.height == pytest.approx(10.0)
+    assert len(outline.solid[1]) == 12 * (1 + len(voids)) and result.healed == ()
+    assert_conventions(outline)
+
+
+@pytest.mark.parametrize("inner_inside_out", [False, True])
+def test_a_body_in_a_void_is_a_part_of_its_own(tmp_path, inner_inside_out):
+    """A box in the void of a hollow box, beside another box: three parts; an inside-out
+    inner box is turned (it is no void: it lies in one, not in a solid)."""
+    inner = box((10.0, 10.0, 4.0))
+    mesh = trimesh.util.concatenate([
+        box((40.0, 40.0, 10.0)), inside_out(box((30.0, 30.0, 8.0))),
+        inside_out(inner) if inner_inside_out else inner,
+        box((20.0, 10.0, 10.0)).apply_translation((60.0, 0.0, 0.0))])
+    result = read_mesh(write(mesh, tmp_path / "nested.stl"))
+    areas = [area_and_perimeter(o.exterior)[0] for o in result.outlines]
+    assert areas == pytest.approx([1600.0, 100.0, 200.0])
+    assert result.healed == (("flipped 12 inward-facing faces",) if inner_inside_out else ())
+
+
+@pytest.mark.parametrize(("shells", "area", "flipped"), [
+    ([box()], 600.0, 12),
+    ([box((40.0, 40.0, 10.0)), inside_out(box((20.0, 20.0, 6.0)))], 1600.0, 24),
+], ids=["box", "hollow box"])
+def test_an_inside_out_mesh_is_turned(tmp_path, shells, area, flipped):
+    """Every face pointing into the material (an export that turned the mesh over): healed
+    by turning it, a hollow one as one part, its void turned with it."""
+    mesh = inside_out(trimesh.util.concatenate(shells))
+    result = read_mesh(write(mesh, tmp_path / "inside-out.stl"))
+    (outline,) = result.outlines
+    assert area_and_perimeter(outline.exterior)[0] == pytest.approx(area)
+    assert result.healed == (f"flipped {flipped} inward-facing faces",)
+    assert_conventions(outline)
+
+
 def test_open_box_is_healed(tmp_path):
     mesh = box()
     mesh.update_faces(np.arange(2, 12))  # one side (two triangles) removed

@@ -2,7 +2,11 @@
 
 Contract
 --------
-Every connected body of the file is one part. A part is laid on its largest resting face:
+Every body of the file is one part. A body is a connected shell with the voids it encloses:
+a closed shell inside another and wound the other way (a hollow solid's void faces point into
+the void: negative volume inside positive) is a void of the innermost shell around it, kept
+in ``solid`` and unseen from above; a shell in a void, a shell beside another or one wound
+the same way is a body of its own. A part is laid on its largest resting face:
 coplanar faces are grouped by plane, and of the planes that support the convex hull (the part
 can stand on them) the one touched by the largest mesh area wins; ``up='x'|'y'|'z'`` instead
 turns that axis of the file upwards. The part is then moved so that it rests on z = 0.
@@ -78,6 +82,10 @@ REL_ROUNDOFF = 1e-6
 #: splits a flat face into triangles whose normals differ by round-off (~1e-6 rad for thin
 #: float32 triangles); a designed draft angle is above 0.1 degree (1.7e-3 rad).
 _PLANE_ANGLE = 1e-4
+
+#: A point is inside a closed shell that winds around it more often than this (the winding
+#: number is 0 outside and +-1 inside; round-off moves it by far less).
+_INSIDE = 0.5
 
 #: The outline turning less than this (rad) at a vertex is no designed corner. 30 degrees is
 #: the usual CAD "auto smooth" angle: a 12-gon turns by 30 degrees, a tessellated curve less.
@@ -193,7 +201,8 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
 
 def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
           ) -> list[trimesh.Trimesh]:
-    """Repair ``mesh`` in place as a CAD import would and split it into connected bodies."""
+    """Repair ``mesh`` in place as a CAD import would and split it into bodies (:func:`_bodies`):
+    an inside-out body is turned over, a void stays wound inward."""
     n_vertices = len(mesh.vertices)
     mesh.merge_vertices(merge_tex=True, merge_norm=True)
     if report_merges and len(mesh.vertices) < n_vertices:
@@ -205,20 +214,84 @@ def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
             mesh.update_faces(keep)
     mesh.remove_unreferenced_vertices()
 
-    winding = mesh.faces.copy()
-    trimesh.repair.fix_normals(mesh, multibody=True)
-    flipped = int((winding != mesh.faces).any(axis=1).sum())
-    if flipped:
-        healed.append(f"flipped {flipped} inward-facing faces")
-
     n_faces = len(mesh.faces)
+    winding = mesh.faces.copy()
+    trimesh.repair.fix_winding(mesh)  # consistent within each shell; turns no shell over
+    filled: list[str] = []
     if not mesh.is_watertight:
         watertight = trimesh.repair.fill_holes(mesh)
         if len(mesh.faces) > n_faces:
-            healed.append(f"filled holes in the surface with {len(mesh.faces) - n_faces} faces")
+            filled.append(f"filled holes in the surface with {len(mesh.faces) - n_faces} faces")
         if not watertight:
-            healed.append("the surface stays open: outline taken from its silhouette")
-    return mesh.split(only_watertight=False)
+            filled.append("the surface stays open: outline taken from its silhouette")
+
+    bodies = _bodies(mesh)
+    inverted = np.zeros(len(mesh.faces), dtype=bool)
+    for faces, inside_out in bodies:
+        inverted[faces] = inside_out
+    if inverted.any():
+        mesh.faces = np.where(inverted[:, None], mesh.faces[:, ::-1], mesh.faces)
+    # a void's inward faces are right, so not counted; faces filled in are new, so not either
+    flipped = int((winding != mesh.faces[:n_faces]).any(axis=1).sum())
+    if flipped:
+        healed.append(f"flipped {flipped} inward-facing faces")
+    healed.extend(filled)
+    if not bodies:
+        return []
+    return mesh.submesh([faces for faces, _ in bodies], append=False, only_watertight=False)
+
+
+def _bodies(mesh: trimesh.Trimesh) -> list[tuple[np.ndarray, bool]]:
+    """The face indices of each body, in file order, and whether the body is inside out.
+
+    The shells are the connected components of consistently wound faces. A closed shell is a
+    void of the innermost closed shell enclosing it (:func:`_winding_number` of one of its
+    vertices) when that shell is no void itself and their volumes have opposite signs; every
+    other shell is a body. A body whose closed outer shell has negative volume is inside out,
+    its voids with it (they then have positive volume).
+    """
+    shells = trimesh.graph.connected_components(mesh.face_adjacency,
+                                                nodes=np.arange(len(mesh.faces)), min_len=1)
+    triangles = [mesh.triangles[faces] for faces in shells]
+    face_edges = mesh.edges.reshape((-1, 6))
+    closed = [all(trimesh.graph.is_watertight(face_edges[faces].reshape((-1, 2))))
+              for faces in shells]
+    volume = [float(_triple(*t.transpose(1, 0, 2)).sum()) / 6.0 for t in triangles]
+    low = [t.min(axis=(0, 1)) for t in triangles]
+    high = [t.max(axis=(0, 1)) for t in triangles]
+    # only a shell whose bounding box holds another's can enclose it: no winding number else
+    enclosers = [[j for j in range(len(shells)) if j != i and closed[i] and closed[j]
+                  and np.all(low[j] <= low[i]) and np.all(high[i] <= high[j])
+                  and abs(_winding_number(triangles[j], triangles[i][0, 0])) > _INSIDE]
+                 for i in range(len(shells))]
+    outer = list(range(len(shells)))  # the outer shell of each shell's body
+    for i in sorted(range(len(shells)), key=lambda i: len(enclosers[i])):  # outside in
+        if enclosers[i]:
+            around = min(enclosers[i], key=lambda j: abs(volume[j]))
+            if outer[around] == around and volume[i] * volume[around] < 0:
+                outer[i] = around
+    return [(np.sort(np.concatenate([shells[j] for j in range(len(shells)) if outer[j] == i])),
+             closed[i] and volume[i] < 0) for i in range(len(shells)) if outer[i] == i]
+
+
+def _triple(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``a . (b x c)`` of ``(n, 3)`` rows, elementwise (:mod:`sgmo.geometry`)."""
+    return (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
+            + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2])
+            + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]))
+
+
+def _winding_number(triangles: np.ndarray, point: np.ndarray) -> float:
+    """How often the closed surface of ``(n, 3, 3)`` ``triangles`` winds around ``point``.
+
+    The triangles' solid angles seen from the point (Van Oosterom and Strackee) over 4 pi:
+    1 inside a shell with outward normals, -1 inside one wound inward, 0 outside.
+    """
+    a, b, c = (triangles[:, k] - point for k in range(3))
+    la, lb, lc = (np.sqrt((v * v).sum(axis=1)) for v in (a, b, c))
+    den = (la * lb * lc + (a * b).sum(axis=1) * lc + (a * c).sum(axis=1) * lb
+           + (b * c).sum(axis=1) * la)
+    return float(2.0 * atan2(_triple(a, b, c), den).sum() / (4.0 * math.pi))
 
 
 def _unique_mask(mesh: trimesh.Trimesh) -> np.ndarray:
