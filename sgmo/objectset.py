@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import unicodedata
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -171,6 +172,7 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name.strip():
         raise InputError("'name' must be a non-empty string", source=source)
+    _check_text(name, what="'name'", source=source)
     set_height = _length(data.get("height", DEFAULT_HEIGHT_MM / scale), scale, "height",
                          source=source, object_id=None)
     objects = data.get("objects")
@@ -185,6 +187,7 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
                                                   source=source)
         if pid in outlines:
             raise InputError("duplicate id", source=source, object_id=pid)
+        _check_text(pid, what="id", source=source, object_id=pid)
         outlines[pid], heights[pid], holes[pid] = verts, height, inner
         solids[pid] = obj.get(SOLID_KEY)
     parsed = ObjectSet.from_vertices(name, outlines)
@@ -244,6 +247,29 @@ def _pinch(exterior: np.ndarray, holes: list[np.ndarray], within: float
             near = shapely.ops.nearest_points(rings[i], rings[j])[0]
             return float(near.x), float(near.y)
     return None
+
+
+def _check_text(text: str, *, what: str, source: str, object_id: str | None = None) -> None:
+    """Refuse a name with a control character (Unicode category Cc: NUL, tab, newline,
+    escape, DEL, ...) or a lone surrogate (Cs, which no UTF-8 file holds). An id is
+    engraved on its part and written into the 3MF, whose XML holds no NUL or other C0
+    control, a set's name names its output folder, and a tab or newline would break
+    either's one-line name in the report and the summary. Every reader's ids pass here;
+    other characters (``部品``, accents, ``/``) are kept: a file name is made safe where
+    it is written.
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` and the first such character, by its code point.
+    """
+    bad = next((k for k, c in enumerate(text) if unicodedata.category(c) in ("Cc", "Cs")),
+               None)
+    if bad is not None:
+        raise InputError(f"{what} has a control character (U+{ord(text[bad]):04X}) at "
+                         f"position {bad + 1}: a name is one printable line, engraved on "
+                         "its part and written to the 3MF", source=source,
+                         object_id=object_id)
 
 
 def _parse_object(

@@ -384,6 +384,20 @@ def test_bad_dxf_drawings(tmp_path, draw, units, problem):
     assert "\n" not in str(info.value)
 
 
+def test_a_loop_drawn_twice_is_named_not_an_empty_set(tmp_path):
+    """Two identical closed LWPOLYLINEs nest even-odd as each other's hole and leave no
+    part: said in the drawing's terms (it was "'objects' must be a non-empty list", a
+    JSON key)."""
+    def draw(msp):
+        for _ in range(2):
+            msp.add_lwpolyline([(0, 0), (40, 0), (40, 10), (0, 10)], close=True)
+
+    with pytest.raises(InputError) as info:
+        read_dxf(dxf_file(tmp_path, draw))
+    assert info.value.problem.startswith("no part left: outlines 1 and 2 coincide")
+    assert "\n" not in str(info.value)
+
+
 def test_open_ends_are_named_where_they_are(tmp_path):
     """A stray LINE beside a closed part: refused, as a broken outline would be (a part
     with a gap must not vanish from the plan), with the loose ends and how far each is

@@ -10,6 +10,7 @@ import pytest
 import trimesh
 
 from cli import EXIT_OK, EXIT_USAGE, build_parser, load_input, main
+from sgmo.inputs import load_object_set
 
 from .verify import verify_plan
 
@@ -108,6 +109,50 @@ def test_an_unsupported_file_is_one_line_and_touches_nothing(tmp_path, capsys):
     assert main([str(bad), "--out", str(out)]) == EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unsupported format" in err[0] and not out.exists()
+
+
+@pytest.mark.parametrize("tail", ["-1", "abc", "", "2.5", "\u00b2"])
+def test_a_count_that_is_no_whole_number_is_named(tail, tmp_path, capsys):
+    """``nut.stl:-1`` and ``nut.stl:abc`` said "no such file" of a file that is there (and
+    ``:\u00b2``, a digit to str.isdigit, crashed in int()): the count is named, as for
+    ``:0``."""
+    spec = f"{CAD / 'nut.stl'}:{tail}"
+    out = tmp_path / "o"
+    assert main([spec, "--out", str(out)]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and not out.exists()
+    assert err[0].endswith(f"{spec}: the count after ':' must be a whole number, 1 or more, "
+                           f"not {tail!r}")
+
+
+def test_a_file_name_with_a_colon_is_a_file_like_any_other(tmp_path):
+    """``v2:nut.stl`` is a file even where ``v2`` is one too, and takes a count."""
+    (tmp_path / "v2").write_text("not the part")
+    shutil.copy(CAD / "nut.stl", tmp_path / "v2:nut.stl")
+    for spec, ids in ((tmp_path / "v2:nut.stl", ["v2:nut"]),
+                      (f"{tmp_path / 'v2:nut.stl'}:2", ["v2:nut-1", "v2:nut-2"])):
+        assert [p.id for p in load_object_set([spec]).parts] == ids
+
+
+@pytest.mark.parametrize(("entry", "problem"), [
+    ({"id": "x", "file": "other.json"},
+     "object 'x': 'file' 'other.json' names a JSON file: a set's 'file' must be a DXF, SVG or "
+     "mesh file, not another JSON set"),
+    ({"id": "d", "file": str(CAD / "disc.dxf"), "vertices": [[0, 0], [1, 0], [0, 1]]},
+     "object 'd': gives both 'file' and 'vertices'"),
+    ({"id": "d", "file": str(CAD / "disc.dxf"), "holes": []},
+     "object 'd': gives both 'file' and 'holes'"),
+], ids=["json-in-json", "file-and-vertices", "file-and-holes"])
+def test_a_set_object_naming_a_file_is_checked(entry, problem, tmp_path, capsys):
+    """A set's ``file`` naming another set said "unsupported format '.json' (use JSON
+    ...)"; ``vertices`` or ``holes`` beside a ``file`` were silently dropped."""
+    (tmp_path / "other.json").write_text(json.dumps({"objects": [
+        {"id": "a", "vertices": [[0, 0], [20, 0], [0, 20]]}]}))
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [entry]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and problem in err[0] and not out.exists()
 
 
 def test_a_disc_alone_is_held_by_three_pins_up_to_its_rotation(tmp_path):

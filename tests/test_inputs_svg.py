@@ -257,3 +257,28 @@ def test_symbols_that_cannot_be_placed_are_refused(tmp_path, body, problem):
     with pytest.raises(InputError, match=problem) as info:
         parts(svg_file(tmp_path, body))
     assert "\n" not in str(info.value)
+
+
+# --- what no part can be made of -------------------------------------------------------------
+
+@pytest.mark.parametrize("body", [
+    f'<path d="{OUTER}"/><path d="{OUTER}"/>',  # two shapes, one on the other
+    f'<path d="{OUTER} {OUTER}"/>',  # a path's subpath repeated, nonzero
+    f'<path fill-rule="evenodd" d="{OUTER} {OUTER}"/>',
+], ids=["two-shapes", "nonzero-subpaths", "evenodd-subpaths"])
+def test_shapes_drawn_twice_are_named_not_an_empty_set(tmp_path, body):
+    """Outlines that coincide nest even-odd as each other's hole, and nothing is left:
+    said in the drawing's terms (it was "'objects' must be a non-empty list", a JSON key)."""
+    with pytest.raises(InputError, match=r"no part left: outlines 1 and \d coincide") as info:
+        parts(svg_file(tmp_path, body))
+    assert "'objects'" not in str(info.value) and "\n" not in str(info.value)
+
+
+def test_an_element_id_with_a_control_character_is_refused(tmp_path):
+    """An id is written into the 3MF's XML and engraved: a tab in it (``&#9;``) is refused
+    as a JSON id's is, and an id of other characters, with a '/', is kept."""
+    body = '<rect id="a&#9;b" width="20" height="20"/>'
+    with pytest.raises(InputError, match=r"object 'a\\tb': id has a control character"):
+        parts(svg_file(tmp_path, body))
+    body = '<rect id="部品/é" width="20" height="20"/>'
+    assert [p.id for p in parts(svg_file(tmp_path, body))] == ["部品/é"]

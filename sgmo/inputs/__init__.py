@@ -105,13 +105,24 @@ def _reader(suffix: str) -> Callable[..., ReadResult]:
 
 
 def _spec(spec: str) -> tuple[Path, int]:
-    """``FILE[:COUNT]`` as a path and a count (a colon in a Windows drive stays put)."""
+    """``FILE[:COUNT]`` as a path and a count (a colon in a Windows drive stays put).
+
+    Raises
+    ------
+    InputError
+        A count below 1, or a count that is no whole number after a ``FILE`` that exists
+        (``box.stl:-1``, ``box.stl:abc``) where ``spec`` itself names no file (a name
+        with a colon in it is a file like any other).
+    """
     head, sep, tail = spec.rpartition(":")
-    if sep and tail.isdigit() and head:
+    if sep and tail.isdecimal() and head:
         count = int(tail)
         if count < 1:
             raise InputError("the count after ':' must be 1 or more", source=spec)
         return Path(head), count
+    if sep and head and Path(head).is_file() and not Path(spec).exists():
+        raise InputError(f"the count after ':' must be a whole number, 1 or more, not "
+                         f"{tail!r}", source=spec)
     return Path(spec), 1
 
 
@@ -148,11 +159,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
         if not (isinstance(obj, dict) and "file" in obj):
             expanded.append(obj)
             continue
-        file, count = obj.get("file"), obj.get("count", 1)
-        if not isinstance(file, str) or not isinstance(count, int) or count < 1:
-            raise InputError("'file' must be a path and 'count' a whole number from 1",
-                             source=str(path), object_id=str(obj.get("id")))
-        target = path.parent / file
+        target, count = _file_entry(obj, path)
         result = read_file(target, chord_error=chord_error, up=up)
         healed += [f"{target.name}: {h}" for h in result.healed]
         entries = _entries(result.outlines, str(obj.get("id") or target.stem), count,
@@ -167,3 +174,32 @@ def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
                               default_name=path.stem)
     return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
                      healed=tuple(healed))
+
+
+def _file_entry(obj: dict[str, Any], path: Path) -> tuple[Path, int]:
+    """The CAD file (relative to the set ``path``) and the count a set's object names.
+
+    Raises
+    ------
+    InputError
+        Naming the object: a ``file`` that is no path or a ``count`` no whole number from
+        1; ``vertices`` or ``holes`` beside the ``file`` (which gives both); a ``file``
+        that is itself a JSON set.
+    """
+    label = str(obj.get("id"))
+    file, count = obj.get("file"), obj.get("count", 1)
+    if not isinstance(file, str) or not isinstance(count, int) or count < 1:
+        raise InputError("'file' must be a path and 'count' a whole number from 1",
+                         source=str(path), object_id=label)
+    beside = [key for key in ("vertices", "holes") if key in obj]
+    if beside:
+        keys = " and ".join(repr(key) for key in beside)
+        raise InputError(f"gives both 'file' and {keys}: the file gives the outline and its "
+                         f"holes; keep 'file' or {keys}, not both", source=str(path),
+                         object_id=label)
+    target = path.parent / file
+    if target.suffix.lower() == ".json":
+        raise InputError(f"'file' {file!r} names a JSON file: a set's 'file' must be a DXF, "
+                         "SVG or mesh file, not another JSON set", source=str(path),
+                         object_id=label)
+    return target, count

@@ -15,8 +15,8 @@ boundaries read as the outlines. Other entities (TEXT, DIMENSION, HATCH beside o
 POINT, meshes, ...) are ignored and counted in ``healed``.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
-unsupported units, arcs outside planes parallel to XY, open chains, and outlines without
-area or crossing themselves or each other.
+unsupported units, arcs outside planes parallel to XY, open chains, outlines without
+area or crossing themselves or each other, and loops that coincide so that no part is left.
 """
 
 from __future__ import annotations

@@ -293,7 +293,8 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
     ------
     InputError
         No closed outline, open chains (with ``"error"``), an outline with zero area or
-        crossing itself or another outline.
+        crossing itself or another outline, or none left by the nesting (outlines that
+        coincide cancel).
     """
     if not pieces:
         raise InputError("no closed outline found", source=source)
@@ -357,6 +358,8 @@ def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, .
         elif not (shapes[a].contains(shapes[b]) or shapes[a].touches(shapes[b])):
             raise InputError(f"outlines {min(a, b) + 1} and {max(a, b) + 1} cross",
                              source=source)
+    if all(len(around) % 2 for around in inside):
+        raise InputError(_cancelled(inside), source=source)
     holes: list[list[_Ring]] = [[] for _ in rings]
     for k, around in enumerate(inside):
         if len(around) % 2:
@@ -364,6 +367,16 @@ def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, .
             holes[parent].append(rings[k].oriented(ccw=False))
     return tuple(_outline(rings[k].oriented(ccw=True), holes[k])
                  for k in range(len(rings)) if len(inside[k]) % 2 == 0)
+
+
+def _cancelled(inside: list[list[int]]) -> str:
+    """Why even-odd nesting left no exterior (every ring inside an odd number of others):
+    only rings that coincide contain each other, so the outermost are drawn an even
+    number of times over, and each copy is a hole of another. The problem names a pair."""
+    a, b = next((k, j) for k, around in enumerate(inside) for j in around if k in inside[j])
+    return (f"no part left: outlines {min(a, b) + 1} and {max(a, b) + 1} coincide (one "
+            "shape drawn twice) and, nested even-odd, each is a hole of the other; delete "
+            "one of them")
 
 
 def _outline(exterior: _Ring, holes: list[_Ring]) -> Outline:

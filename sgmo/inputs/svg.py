@@ -28,9 +28,9 @@ whose radii the transforms leave equal.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-SVG file,
 a file without a closed outline, outlines without area or crossing themselves or each
-other, and a symbol that cannot be placed so (no size, a size in ``%`` or font units, a
-``slice`` that would crop it, a malformed ``viewBox`` or ``preserveAspectRatio``, a symbol
-that uses itself).
+other or coinciding so that no part is left, and a symbol that cannot be placed so (no
+size, a size in ``%`` or font units, a ``slice`` that would crop it, a malformed
+``viewBox`` or ``preserveAspectRatio``, a symbol that uses itself).
 """
 from __future__ import annotations
 
