@@ -239,6 +239,26 @@ def fixture_options(args: argparse.Namespace) -> FixtureOptions:
                           mount=args.mount, bed=args.bed, engrave=not args.no_engrave)
 
 
+def _check_room(objects: ObjectSet, args: argparse.Namespace) -> None:
+    """Refuse at once a set whose outlines alone cover more than the bed leaves for the
+    parts (:func:`plan_options`' extent), before any planning: 100 boxes of 30 x 20 mm
+    planned for 46 s to be refused by the plate, 1000 for longer than anyone waits.
+
+    Raises
+    ------
+    FixtureError
+        Naming the area and the bed.
+    """
+    width, depth = (max(side, 0.0) for side in plan_options(args).extent)
+    area = sum(p.polygon.area for p in objects.parts)
+    if area > width * depth:
+        raise FixtureError(
+            f"{_count_of(len(objects.parts), 'part')} covering {area:.0f} mm2: the plate "
+            f"does not fit "
+            f"the {args.bed[0]:g} x {args.bed[1]:g} mm bed (--bed), which leaves "
+            f"{width:.0f} x {depth:.0f} mm for parts; plan fewer parts at a time")
+
+
 def _check_out(out: Path, sources: list[str]) -> None:
     """Refuse an output folder whose replacing would lose what is not ours: a file, a
     folder holding an input, or a non-empty folder that no run wrote (``--out .`` or
@@ -476,15 +496,15 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
     play = plan.max_play
     s = plan.search
     lines = [
-        f"set           {plan.name}: {n} parts",
+        f"set           {plan.name}: {_count_of(n, 'part')}",
         *([f"read          {'; '.join(healed)}"] if healed else []),
         f"fingers       {len(plan.fingers)} ({plan.notch_pins} in notches; "
         f"lower bound {plan.lower_bound}, "
         f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
         f"{_paper(plan)})",
         _verdict(plan),
-        *([f"reinforced    {plan.reinforced} pins added to the fewest that hold, so that "
-           "every contact keeps its place"
+        *([f"reinforced    {_count_of(plan.reinforced, 'pin')} added to the fewest that "
+           "hold, so that every contact keeps its place"
            + ("" if math.isinf(plan.max_play_limit) else
               f" and no point moves more than {plan.max_play_limit:g} mm")]
           if plan.reinforced else []),
@@ -511,6 +531,11 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
         "report.pdf, preview.png)",
     ]
     return "\n".join(lines)
+
+
+def _count_of(n: int, noun: str) -> str:
+    """``1 part``, ``2 parts``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _coarse_note(plan) -> list[str]:
@@ -554,6 +579,7 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     try:
         objects = load_input(args.input, args)
+        _check_room(objects, args)
         out = args.out if args.out is not None else Path("out") / objects.name
         _check_out(out, args.input)
         return _write_all(objects, args, out, say)

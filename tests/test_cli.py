@@ -220,6 +220,20 @@ BAD = {
     "zero-area": (json.dumps({"objects": [_obj("flat", ((0, 0), (10, 0), (20, 0)))]}),
                   "'flat'"),
     "duplicate-ids": (json.dumps({"objects": [_obj(), _obj()]}), "duplicate id"),
+    # the 3MF's XML holds no NUL (it was exit 1 there); a tab breaks a one-line name
+    "nul-in-id": (json.dumps({"objects": [_obj("a\u0000b")]}),
+                  "object 'a\\x00b': id has a control character (U+0000)"),
+    "tab-in-id": (json.dumps({"objects": [_obj("a\tb")]}), "control character (U+0009)"),
+    # a lone surrogate: the report's fonts raised on it (exit 1); no UTF-8 file holds it
+    "surrogate-in-id": ('{"objects": [{"id": "a\\ud800b", "vertices": [[0, 0], [30, 0], '
+                        '[15, 26]]}]}', "(U+D800)"),
+    # the set's name names the output folder: "embedded null byte" (exit 1)
+    "nul-in-name": (json.dumps({"name": "a\u0000b", "objects": [_obj()]}),
+                    "'name' has a control character"),
+    # 100 parts of 40 x 40 mm on a 250 x 210 mm bed: refused before planning them
+    "more-than-the-bed": (json.dumps({"objects": [
+        _obj(f"p{k}", ((0, 0), (40, 0), (40, 40), (0, 40))) for k in range(100)]}),
+        "100 parts covering 160000 mm2: the plate does not fit"),
     "empty": (json.dumps({"objects": []}), "non-empty"),
     "huge": (json.dumps({"objects": [_obj(vertices=((0, 0), (2e4, 0), (0, 10)))]}), "10 m"),
     "units": (json.dumps({"units": "furlong", "objects": [_obj()]}), "units"),

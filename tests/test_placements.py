@@ -37,12 +37,12 @@ def six_of_ten():
     return finger_problem([parts[i].moved(poses[i]) for i in groups[0]], tol, OPTIONS)[1]
 
 
-def test_two_placements_keep_the_better_one_with_any_jobs(six_of_ten):
-    """At 1 mm the pins placed from seed 0 tighten to 11, from seed 1 to 10; two
-    placements give the 10, within the limit by the exact LPs. In a pool of two, with
-    another problem beside it (minimum_fingers_each, as sgmo.groups asks), each gets the
-    answer it gets alone."""
-    problem = six_of_ten
+def test_two_placements_keep_the_better_one_with_any_jobs():
+    """Six squares' greedy arrangement at 1 mm: the pins placed from seed 0 tighten to
+    14, from seed 1 to 10; two placements give the 10, within the limit by the exact LPs.
+    In a pool of two, with another problem beside it (minimum_fingers_each, as
+    sgmo.groups asks), each gets the answer it gets alone."""
+    problem = _greedy("6-squares", PlanOptions()).problem
     kw = {**LIMITS, "nodes": OPTIONS.nodes, "max_play": 1.0, "seed": 0, "quick": True}
     first = fingers.minimum_fingers(problem, **kw)
     both = fingers.minimum_fingers(problem, placements=2, **kw)
