@@ -384,17 +384,20 @@ def test_bad_dxf_drawings(tmp_path, draw, units, problem):
     assert "\n" not in str(info.value)
 
 
-def test_a_loop_drawn_twice_is_named_not_an_empty_set(tmp_path):
+@pytest.mark.parametrize("beside", [False, True])
+def test_a_loop_drawn_twice_is_named_not_an_empty_set(tmp_path, beside):
     """Two identical closed LWPOLYLINEs nest even-odd as each other's hole and leave no
     part: said in the drawing's terms (it was "'objects' must be a non-empty list", a
-    JSON key)."""
+    JSON key); beside a third shape the pair vanished without a word."""
     def draw(msp):
         for _ in range(2):
             msp.add_lwpolyline([(0, 0), (40, 0), (40, 10), (0, 10)], close=True)
+        if beside:
+            msp.add_lwpolyline([(60, 0), (90, 0), (90, 30)], close=True)
 
     with pytest.raises(InputError) as info:
         read_dxf(dxf_file(tmp_path, draw))
-    assert info.value.problem.startswith("no part left: outlines 1 and 2 coincide")
+    assert info.value.problem.startswith("outlines 1 and 2 coincide")
     assert "\n" not in str(info.value)
 
 

@@ -155,6 +155,17 @@ def test_a_set_object_naming_a_file_is_checked(entry, problem, tmp_path, capsys)
     assert len(err) == 1 and problem in err[0] and not out.exists()
 
 
+def test_a_json_set_beside_cad_files_is_refused_in_its_own_words(tmp_path, capsys):
+    """``make-gripper set.json part.dxf`` said "unsupported format '.json' (use JSON ...)"."""
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [
+        {"id": "a", "vertices": [[0, 0], [20, 0], [0, 20]]}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "set.json"), str(CAD / "disc.dxf"), "--out", str(out),
+                 "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a JSON set is read alone" in err[0] and not out.exists()
+
+
 def test_a_disc_alone_is_held_by_three_pins_up_to_its_rotation(tmp_path):
     """A CIRCLE entity: no straight edge at all; three pins on the curve hold it, its
     rotation (which moves no material) left out, and plan.json says so."""

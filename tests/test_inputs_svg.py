@@ -269,7 +269,7 @@ def test_symbols_that_cannot_be_placed_are_refused(tmp_path, body, problem):
 def test_shapes_drawn_twice_are_named_not_an_empty_set(tmp_path, body):
     """Outlines that coincide nest even-odd as each other's hole, and nothing is left:
     said in the drawing's terms (it was "'objects' must be a non-empty list", a JSON key)."""
-    with pytest.raises(InputError, match=r"no part left: outlines 1 and \d coincide") as info:
+    with pytest.raises(InputError, match=r"outlines 1 and \d coincide") as info:
         parts(svg_file(tmp_path, body))
     assert "'objects'" not in str(info.value) and "\n" not in str(info.value)
 

@@ -60,6 +60,9 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
     objects, healed = [], []
     for spec in sources:
         path, count = _spec(spec)
+        if path.suffix.lower() == ".json":
+            raise InputError("a JSON set is read alone: name the other files in its "
+                             "objects' 'file' entries, or give only CAD files", source=spec)
         result = read_file(path, chord_error=chord_error, up=up)
         healed += [f"{path.name}: {h}" for h in result.healed]
         objects += _entries(result.outlines, path.stem, count, scale=1.0)

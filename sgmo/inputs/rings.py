@@ -293,8 +293,8 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
     ------
     InputError
         No closed outline, open chains (with ``"error"``), an outline with zero area or
-        crossing itself or another outline, or none left by the nesting (outlines that
-        coincide cancel).
+        crossing itself or another outline, or two that coincide (nested even-odd, they
+        would cancel).
     """
     if not pieces:
         raise InputError("no closed outline found", source=source)
@@ -358,7 +358,8 @@ def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, .
         elif not (shapes[a].contains(shapes[b]) or shapes[a].touches(shapes[b])):
             raise InputError(f"outlines {min(a, b) + 1} and {max(a, b) + 1} cross",
                              source=source)
-    if all(len(around) % 2 for around in inside):
+    if any(k in inside[j] for k, around in enumerate(inside) for j in around):
+        # beside other shapes the pair would vanish without a word (each the other's hole)
         raise InputError(_cancelled(inside), source=source)
     holes: list[list[_Ring]] = [[] for _ in rings]
     for k, around in enumerate(inside):
@@ -370,13 +371,12 @@ def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, .
 
 
 def _cancelled(inside: list[list[int]]) -> str:
-    """Why even-odd nesting left no exterior (every ring inside an odd number of others):
-    only rings that coincide contain each other, so the outermost are drawn an even
-    number of times over, and each copy is a hole of another. The problem names a pair."""
+    """Why rings that contain each other (they coincide) are refused: nested even-odd,
+    each copy is a hole of the other and the shape vanishes. The problem names a pair."""
     a, b = next((k, j) for k, around in enumerate(inside) for j in around if k in inside[j])
-    return (f"no part left: outlines {min(a, b) + 1} and {max(a, b) + 1} coincide (one "
-            "shape drawn twice) and, nested even-odd, each is a hole of the other; delete "
-            "one of them")
+    return (f"outlines {min(a, b) + 1} and {max(a, b) + 1} coincide (one shape drawn "
+            "twice) and, nested even-odd, each is a hole of the other: the part would "
+            "vanish; delete one of them")
 
 
 def _outline(exterior: _Ring, holes: list[_Ring]) -> Outline:
