@@ -237,7 +237,7 @@ def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
         return found.picks, _loose(problem, found, clearance=clearance, corner=corner,
                                    max_play=max_play)
     return found.picks, tightest(problem, found, clearance=clearance, corner=corner,
-                                 max_play=max_play, at_most=at_most, jobs=jobs)
+                                 max_play=max_play, at_most=at_most, jobs=jobs, clock=clock)
 
 
 def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int | None,
@@ -266,13 +266,14 @@ def _held_fingers(problem: FingerProblem, *, nodes: int, seed: int, at_most: int
 
 def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
              corner: float, max_play: float, at_most: int | None = None,
-             jobs: int = 1) -> FingerSolution:
+             jobs: int = 1, clock: SafetyClock | None = None) -> FingerSolution:
     """``held`` (immobilising, every contact in place) tightened to the finite
     ``max_play`` (mm; :func:`sgmo.tighten.tighten`, then on small sets the exact play
     MILP, :func:`_fewer_within`), with at most ``at_most`` pins; where that falls short,
     the tightest choice that still keeps every contact in place, marked as not within the
     limit (``held`` itself where the added pins do not help). ``jobs``: processes the
-    tightening may use, with the same answer for any number.
+    tightening may use, with the same answer for any number; ``clock``: the safety cap,
+    which stops the tightening where it is.
 
     Raises
     ------
@@ -282,7 +283,7 @@ def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
     picks, excess, added = tighten(problem, held.picks, clearance=clearance, corner=corner,
                                    max_play=max_play,
                                    most=_TIGHTEN_PINS * problem.n_bodies + _TIGHTEN_EXTRA,
-                                   jobs=jobs)
+                                   jobs=jobs, clock=clock)
     fits = at_most is None or len(picks) <= at_most
     if excess > 0:
         found = FingerSolution(picks, held.proven and not added, held.lower_bound, excess,

@@ -250,7 +250,7 @@ def _held_apart(parts: list[Polygon], holes: Holes, tol: Tolerances, options: Pl
         return None
     some = [parts[k] for k in keep]
     best, stats = _search(some, [holes[k] for k in keep], tol, options, clock, None, jobs)
-    found = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
+    found = _as_tight(best.problem, _proved(best, options, clock, jobs), options, clock, jobs)
     if found is None:
         return None
     groups = [keep, *([k] for k in unheld)]
@@ -423,7 +423,8 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
     holes = [p.holes for p in object_set.parts]
     tol = Tolerances.for_polygons([p.vertices for p in parts], fit=options.fit)
     best, stats = _search(parts, holes, tol, options, clock, progress, jobs)
-    solution = _as_tight(best.problem, _proved(best, options, clock, jobs), options, jobs)
+    solution = _as_tight(best.problem, _proved(best, options, clock, jobs), options, clock,
+                         jobs)
     unheld = {} if solution is not None else unheld_reasons(object_set, parts, holes, tol,
                                                             options, clock)
     ids = [p.id for p in object_set.parts]
@@ -433,6 +434,8 @@ def _plan(object_set: ObjectSet, options: PlanOptions,
         best, again = rest
         solution = best.solution
         stats = _both(stats, again, best.label)
+    if clock.expired():  # some phase may have stopped on it, here or in a worker
+        stats = replace(stats, time_capped=True)
     return assemble(object_set, parts, best, solution, options, tol, stats, unheld,
                     time.monotonic() - clock.start)
 
@@ -476,7 +479,7 @@ def _proved(best: Evaluation, options: PlanOptions, clock: SafetyClock, jobs: in
 
 
 def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: PlanOptions,
-              jobs: int) -> FingerSolution | None:
+              clock: SafetyClock, jobs: int) -> FingerSolution | None:
     """``found`` tightened as far as it goes where it is looser than the play limit: the
     search scores such arrangements untightened where no choice meets the limit
     (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it.
@@ -487,7 +490,7 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
     try:
         if not out_of_reach(problem, found.picks, **limits):
             return found
-        tight = tightest(problem, found, **limits, jobs=jobs)
+        tight = tightest(problem, found, **limits, jobs=jobs, clock=clock)
     except SolverError:
         return found
     return tight if tight.rank() <= found.rank() else found

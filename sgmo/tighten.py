@@ -25,6 +25,7 @@ from functools import partial
 import numpy as np
 from scipy.sparse import coo_matrix, vstack
 
+from .effort import SafetyClock
 from .geometry import matvec, norm2
 from .immobility import HoldTest
 from .lanes import run_lanes
@@ -129,7 +130,8 @@ def out_of_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corn
 
 
 def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
-            max_play: float, most: int, jobs: int = 1) -> tuple[Picks, float, int]:
+            max_play: float, most: int, jobs: int = 1, clock: SafetyClock | None = None
+            ) -> tuple[Picks, float, int]:
     """Add pins to the immobilising ``picks`` until every margin of
     :meth:`FingerProblem.excess` is above 0 (every contact keeps more than ``corner`` mm
     from its edge's end and no point moves more than ``max_play`` mm within the play of
@@ -158,14 +160,17 @@ def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: f
     :data:`sgmo.tolerance.HOLD_MARGIN` (:func:`sgmo.immobility.holds`).
 
     The runs from the starts are independent (:func:`_runs`): with ``jobs`` > 1 they go
-    to that many forked processes, and any ``jobs`` gives the same answer.
+    to that many forked processes, and any ``jobs`` gives the same answer. Once the
+    safety ``clock`` has run out, each phase stops where it is (the picks stay
+    immobilising) and the caller's clock says so.
 
     Raises
     ------
     SolverError
         When HiGHS fails on a bounded LP.
     """
-    gauge, options = _gauged(problem, clearance=clearance, corner=corner, max_play=max_play)
+    gauge, options = _gauged(problem, clearance=clearance, corner=corner, max_play=max_play,
+                             clock=clock)
     picks = tuple(picks)
     budget = len(picks) + most
     first, _ = gauge(picks, full=True)
@@ -218,14 +223,14 @@ def exchange(problem: FingerProblem, picks: Picks, *, clearance: float, corner: 
     return _exchange(gauge, picks, margin, options)[0] if margin > 0 else picks
 
 
-def _gauged(problem: FingerProblem, *, clearance: float, corner: float, max_play: float
-            ) -> tuple[_Gauge, list[tuple[int, float]]]:
+def _gauged(problem: FingerProblem, *, clearance: float, corner: float, max_play: float,
+            clock: SafetyClock | None = None) -> tuple[_Gauge, list[tuple[int, float]]]:
     """A gauge of the limits and the pin positions offered (:func:`play_positions`),
     whose pins on stretches it need not watch for slipping."""
     options = play_positions(problem, keep=max_play + corner)
     free = frozenset(o for o in options if not problem.is_notch(o[0]))
     return _Gauge(problem, clearance=clearance, corner=corner, max_play=max_play,
-                  free=free), options
+                  free=free, clock=clock), options
 
 
 def _exchanged_each(problem: FingerProblem) -> bool:
@@ -255,7 +260,8 @@ def _tightened(gauge: _Gauge, picks: Picks, known: dict, options: list[tuple[int
     gauge.restart(known)
     margin, query = gauge(picks, full=True)
     stalled, best = 0, margin
-    while margin <= 0 and query is not None and len(picks) < budget and stalled < _STALL:
+    while (margin <= 0 and query is not None and len(picks) < budget and stalled < _STALL
+           and not gauge.stopped()):
         step = _addition(gauge, picks, query, options, later=later)
         if step is None:
             break
@@ -265,7 +271,7 @@ def _tightened(gauge: _Gauge, picks: Picks, known: dict, options: list[tuple[int
         picks, margin = _deletion(gauge, picks, margin)
         for _ in range(_PASSES if gauge.problem.n_bodies <= _RELOCATE_PARTS else 0):
             moved, margin = _relocation(gauge, picks, margin, options)
-            if moved == picks:
+            if moved == picks or gauge.stopped():
                 break
             picks, margin = _deletion(gauge, moved, margin)
     if swap and margin > 0:
@@ -277,7 +283,7 @@ def _batches(gauge: _Gauge, picks: Picks, options: list[tuple[int, float]], budg
              batch_from: float) -> Picks:
     """:func:`tighten`'s first phase: a pin for every part that moves too far, at once."""
     best, stalled = -math.inf, 0
-    while stalled < _STALL:
+    while stalled < _STALL and not gauge.stopped():
         margins, queries = gauge.last
         worst = gauge.worst_per_body(margins)
         if len(worst) <= batch_from:
@@ -309,8 +315,9 @@ class _Gauge:
     """
 
     def __init__(self, problem: FingerProblem, *, clearance: float, corner: float,
-                 max_play: float, free: frozenset[tuple[int, float]] = frozenset()):
-        self.problem, self.clearance = problem, clearance
+                 max_play: float, free: frozenset[tuple[int, float]] = frozenset(),
+                 clock: SafetyClock | None = None):
+        self.problem, self.clearance, self.clock = problem, clearance, clock
         self.corner, self.max_play, self.free = corner, max_play, free
         self.watched: np.ndarray | None = None  # over the limits shared by every choice
         self.on: np.ndarray | None = None  # (shared limits, N): the parts each one moves
@@ -318,6 +325,10 @@ class _Gauge:
         self.cache = PlayCache(problem, clearance=clearance)
         self.hold = HoldTest(problem.internal, self.cache.pick_rows)
         self.held: frozenset[tuple[int, float]] | None = None  # the last full call's, held
+
+    def stopped(self) -> bool:
+        """Whether the safety clock (if any) has run out: every phase then stops."""
+        return self.clock is not None and self.clock.expired()
 
     def __call__(self, picks: Picks, *, full: bool = False, bodies: set[int] | None = None,
                  floor: float = -math.inf) -> tuple[float, np.ndarray | None]:
@@ -443,6 +454,8 @@ def _relocation(gauge: _Gauge, picks: Picks, margin: float,
     leaves the largest least margin, where that beats the current one by :data:`_RISE`:
     slack for :func:`_deletion` to use."""
     for i, (k, u) in enumerate(picks):
+        if gauge.stopped():
+            break
         best = None
         for option in options:
             if option[0] != k or option == (k, u) or option in picks:
@@ -468,7 +481,7 @@ def _exchange(gauge: _Gauge, picks: Picks, margin: float,
     for c in gauge.problem.contacts:
         near.setdefault(c.a, {c.a}).add(c.b)
         near.setdefault(c.b, {c.b}).add(c.a)
-    while (swapped := _swap(gauge, picks, options, near)) is not None:
+    while not gauge.stopped() and (swapped := _swap(gauge, picks, options, near)) is not None:
         picks, margin = _deletion(gauge, *swapped)
     return picks, margin
 
@@ -514,7 +527,7 @@ def _deletion(gauge: _Gauge, picks: Picks, margin: float) -> tuple[Picks, float]
                    key=lambda x: (-_level(x[0]), x[1]))
     gone: set[int] = set()
     for watched, i in order:
-        if watched <= 0 or len(gone) + 1 >= len(picks):
+        if watched <= 0 or len(gone) + 1 >= len(picks) or gauge.stopped():
             break
         trial = tuple(p for j, p in enumerate(picks) if j != i and j not in gone)
         full, _ = gauge(trial, full=True, floor=0.0)

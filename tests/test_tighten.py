@@ -140,3 +140,18 @@ def test_each_run_is_exchanged_on_a_set_placed_once(monkeypatch):
     gauge, options = sgmo.tighten._gauged(problem, clearance=CLEARANCE, corner=CORNER,
                                           max_play=LIMIT)
     assert len(sgmo.tighten._exchange(gauge, best, margin, options)[0]) == 17
+
+
+def test_a_clock_run_out_stops_the_tightening_where_it_is():
+    """The safety cap reaches into the tightening (200 squares with --time-cap 20 ran
+    past 140 s there, and the plan said it was not capped): with the clock out, no pin
+    is added or dropped and the clock says it fired; without it, pins are added."""
+    from sgmo.effort import SafetyClock
+
+    ev = _greedy("3-squares", PlanOptions(max_play=math.inf))
+    held = ev.solution.picks
+    limits = {"clearance": 0.2, "corner": 0.4, "max_play": 1.0, "most": 20}
+    clock = SafetyClock(0.0)
+    picks, _, added = tighten(ev.problem, held, **limits, clock=clock)
+    assert (picks, added) == (tuple(held), 0) and clock.hit
+    assert tighten(ev.problem, held, **limits)[2] > 0
