@@ -69,6 +69,17 @@ def _positive(text: str) -> float:
     return value
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (0 < value <= _MOST_SECONDS):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be a time in seconds, above 0 and at most {_MOST_SECONDS:g}")
+    return value
+
+
 def _non_negative(text: str) -> float:
     value = _positive(text) if text.strip() not in ("0", "0.0") else 0.0
     return value
@@ -78,14 +89,24 @@ def _play_limit(text: str) -> float:
     return math.inf if text.strip().lower() in ("inf", "none") else _positive(text)
 
 
-def _count(text: str) -> int:
+def _count(text: str, *, least: int = 1, most: int = 999_999) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 0 < value < 1_000_000:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number from 1 up")
+    if not least <= value <= most:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be a whole number from {least} to {most}")
     return value
+
+
+def _seed(text: str) -> int:
+    # numpy's generators take seeds from 0 (a negative one raised inside the planner)
+    return _count(text, least=0, most=2**32 - 1)
+
+
+#: Largest --time-cap, s (a day): a safety stop, not a schedule.
+_MOST_SECONDS = 86_400.0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -154,10 +175,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "timed, so the "
                         "plan is the same on any machine and under any load (default: "
                         f"{PlanOptions().budget})")
-    p.add_argument("--time-cap", type=_positive, default=PlanOptions().time_cap, metavar="S",
+    p.add_argument("--time-cap", type=_seconds, default=PlanOptions().time_cap, metavar="S",
                    help="safety stop in seconds: planning still running then ends, and "
                         f"plan.json says so (default: {PlanOptions().time_cap:g})")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the arrangement search (default: 0)")
     p.add_argument("--jobs", type=_count, default=None, metavar="N",
                    help=f"processes for the search's {LANES} lanes and the tightening's "

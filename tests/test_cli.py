@@ -309,15 +309,20 @@ def test_a_folder_holding_an_input_or_foreign_files_is_refused_and_kept(tmp_path
     assert (empty / "plan.json").exists()
 
 
-@pytest.mark.parametrize("argv", [["--bed", "huge"], ["--pin-diameter", "0"],
-                                  ["--height", "nan"], ["--clearance", "-0.1"],
-                                  ["--no-such-option"]])
-def test_bad_option_is_one_line_exit_2(argv, capsys):
+@pytest.mark.parametrize(("argv", "said"), [
+    (["--bed", "huge"], "WxH"), (["--pin-diameter", "0"], "positive size in mm"),
+    (["--height", "nan"], "positive size"), (["--clearance", "-0.1"], "size"),
+    (["--no-such-option"], "unrecognized"),
+    # a negative seed raised inside numpy (exit 1); the limits are said as they are
+    (["--seed", "-1"], "from 0 to"), (["--budget", "1000000"], "from 1 to 999999"),
+    (["--time-cap", "0"], "a time in seconds")])
+def test_bad_option_is_one_line_exit_2(argv, said, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(argv)
     assert exit_info.value.code == EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and argv[0] in err[0] and err[0].startswith("make-gripper: error:")
+    assert said in err[0]
 
 
 def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):

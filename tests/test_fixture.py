@@ -139,6 +139,17 @@ def test_plate_larger_than_bed_is_refused_naming_the_largest_part(default_plan):
     assert sizes[named] == max(sizes.values())
 
 
+def test_a_plate_a_little_too_big_is_not_said_to_be_the_size_of_the_bed(default_plan,
+                                                                        default_fixture):
+    """The plate's size to 0.1 mm: a 97.4 x 80.9 mm plate on a 97 x 81 mm bed was "97 x
+    81 mm and does not fit the 97 x 81 mm bed"."""
+    x0, y0, x1, y1 = default_fixture.outline.bounds
+    bed = (math.floor(x1 - x0), math.ceil(y1 - y0))
+    with pytest.raises(FixtureError) as info:
+        build_fixture(default_plan, options=FixtureOptions(bed=bed))
+    assert f"the plate is {x1 - x0:.1f} x {y1 - y0:.1f} mm" in str(info.value)
+
+
 @needs_slicer
 def test_real_slicer_accepts_the_plate(default_fixture, tmp_path):
     stl = write_stl(default_fixture.plate, tmp_path / "plate.stl")

@@ -254,3 +254,25 @@ def test_an_open_scan_comes_out_as_the_prism_of_its_outline(tmp_path):
     assert 0.95 < written.volume / (np.pi * 10.0**2 * 5.0) < 1.0
     verdict = verify_plan(json.loads((out / "plan.json").read_text()))
     assert verdict.immobilized and verdict.sound, verdict.problems
+
+
+MF = Path(__file__).parent / "data" / "3mf"
+
+
+@pytest.mark.parametrize(("sources", "ids"), [
+    (["xform.3mf"], ["xform-1", "xform-2", "xform-3"]),  # one object, three build items
+    (["inch.3mf", "cm.3mf"], ["inch", "cm"]),  # each file's one object is "1"
+])
+def test_3mf_objects_are_named_by_their_file_not_their_resource_number(sources, ids):
+    """A 3MF numbers its objects ("1", "2", ...): copies of one in the build, or two files
+    given together, were refused as "object '1': duplicate id"."""
+    assert [p.id for p in load_object_set([str(MF / s) for s in sources]).parts] == ids
+
+
+def test_a_set_names_the_copies_of_a_3mf_by_its_own_id(tmp_path):
+    """``{"id": "box", "file": ..., "count": 2}`` gave "1-1" and "1-2"."""
+    shutil.copy(MF / "cm.3mf", tmp_path)
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [
+        {"id": "box", "file": "cm.3mf", "count": 2}]}))
+    assert [p.id for p in load_object_set([str(tmp_path / "set.json")]).parts] == \
+        ["box-1", "box-2"]

@@ -132,10 +132,13 @@ def _spec(spec: str) -> tuple[Path, int]:
 def _entries(outlines: tuple[Outline, ...], stem: str, count: int, *, scale: float
              ) -> list[dict[str, Any]]:
     """JSON object entries (in a unit ``scale`` mm long) for ``count`` copies of every
-    outline of one file."""
+    outline of one file, named by the outline's own name, else by ``stem``. A name that
+    is a bare number is a file's resource number, not a name (a 3MF's objects are "1",
+    "2", ...: three copies of one in its build, or two files, clashed as "duplicate id")."""
     out = []
     for k, outline in enumerate(outlines):
-        base = outline.name or (stem if len(outlines) == 1 else f"{stem}-{k + 1}")
+        own = outline.name if outline.name and not outline.name.isdecimal() else None
+        base = own or (stem if len(outlines) == 1 else f"{stem}-{k + 1}")
         for copy in range(count):
             entry: dict[str, Any] = {
                 "id": base if count == 1 else f"{base}-{copy + 1}",
