@@ -59,21 +59,22 @@ def _bed(text: str) -> tuple[float, float]:
     return w, h
 
 
-def _positive(text: str) -> float:
+def _number(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _positive(text: str) -> float:
+    value = _number(text)
     if not (0 < value < 10_000):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive size in mm")
     return value
 
 
 def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    value = _number(text)
     if not (0 < value <= _MOST_SECONDS):
         raise argparse.ArgumentTypeError(
             f"{text!r} must be a time in seconds, above 0 and at most {_MOST_SECONDS:g}")
