@@ -193,3 +193,17 @@ def test_a_part_gets_its_id_only_where_it_is_thick_enough_and_engraving_is_on(
     assert part.is_watertight and len(part.split(only_watertight=False)) == 1
     assert (part.volume < 900.0 * height - 1e-6) == marked
     assert part.volume == pytest.approx(900.0 * height, rel=0.05)
+
+
+def test_pins_for_a_part_thinner_than_their_chamfer_build_the_plate_predicted():
+    """A 3 mm L 0.25 mm thick: its pins' 0.6 mm chamfer reached into the plate, and the
+    plate's volume was not the one predicted ("plate: volume 1398.5 mm^3, expected
+    1412.4", exit 1). The chamfer now takes at most half the pin's height."""
+    from sgmo.planner import PlanOptions, plan_object_set
+
+    ell = [[1.5, 0.5], [-0.5, 0.5], [-0.5, 2.5], [-1.5, 2.5], [-1.5, -0.5], [1.5, -0.5]]
+    s = ObjectSet.from_vertices("thin-l", {"L": np.array(ell)}, height=0.25)
+    plan = plan_object_set(s, options=PlanOptions(max_play=math.inf))
+    assert plan.fingers
+    fixture = build_fixture(plan)
+    assert fixture.plate.is_watertight
