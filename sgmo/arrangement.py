@@ -39,7 +39,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .contacts import shared_length
 from .effort import SafetyClock
 from .errors import InfeasibleError, InvalidPolygonError, SearchLimitError
-from .geometry import Polygon, Pose, clean_vertices, norm2
+from .geometry import Polygon, Pose, apply_each, clean_vertices, norm2
 from .tolerance import FIT_ANGLE, Tolerances
 
 __all__ = [
@@ -373,7 +373,7 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
     Overlap is measured against each exact part, not the closed union."""
     if not found:
         return []
-    stack = _moved(part.vertices, [f[0] for f in found])
+    stack = apply_each([f[0] for f in found], part.vertices)
     if extent is not None:
         inside = _within(stack, outline, extent)
         found = [f for f, k in zip(found, inside, strict=True) if k]
@@ -408,8 +408,8 @@ def _first_clear(part: Polygon, placed: list[Polygon], found: list, stack: np.nd
     for at, j in enumerate(order):
         if at % _WINDOW == 0:
             window = first[order[at:at + _WINDOW]]
-            sure = _surely_overlapping(_moved(inner, [found[k][0] for k in window]), clear,
-                                       tree, tol)
+            sure = _surely_overlapping(apply_each([found[k][0] for k in window], inner),
+                                       clear, tree, tol)
         f = first[j]
         if sure[at % _WINDOW]:
             continue
@@ -423,15 +423,6 @@ def _first_clear(part: Polygon, placed: list[Polygon], found: list, stack: np.nd
         if limit is not None and len(out) >= limit:
             break
     return out
-
-
-def _moved(points: np.ndarray, poses: list[Pose]) -> np.ndarray:
-    """``(k, n, 2)``: the ``(n, 2)`` points (mm) moved by each of ``poses``."""
-    # Pose.apply's arithmetic, so that a placement's outline is the part moved, bit for bit
-    c, s, x, y = (np.array(v)[:, None] for v in zip(*(
-        (math.cos(q.theta), math.sin(q.theta), q.x, q.y) for q in poses), strict=True))
-    px, py = points[:, 0], points[:, 1]
-    return np.stack([c * px - s * py + x, s * px + c * py + y], axis=-1)
 
 
 def _within(stack: np.ndarray, outline: Polygon, extent: tuple[float, float]) -> np.ndarray:

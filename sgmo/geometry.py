@@ -29,8 +29,8 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from .errors import InvalidPolygonError
 from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL
 
-__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "atan2", "clean_vertices", "cross2", "dot2",
-           "matvec", "norm2", "rotation", "segment_distances"]
+__all__ = ["ROUND_VERTICES", "Polygon", "Pose", "apply_each", "atan2", "clean_vertices",
+           "cross2", "dot2", "matvec", "norm2", "rotation", "segment_distances"]
 
 
 #: Fewest vertices of an outline read as a circle (a hexadecagon turns 22.5 degrees a
@@ -88,10 +88,23 @@ class Pose:
 
     def apply(self, points: np.ndarray) -> np.ndarray:
         """Move ``(n, 2)`` points (mm) by this pose."""
-        c, s = math.cos(self.theta), math.sin(self.theta)
-        p = np.asarray(points, dtype=float)
-        return np.stack([c * p[..., 0] - s * p[..., 1] + self.x,
-                         s * p[..., 0] + c * p[..., 1] + self.y], axis=-1)
+        return _rigid(np.asarray(points, dtype=float), math.cos(self.theta),
+                      math.sin(self.theta), self.x, self.y)
+
+
+def apply_each(poses: list[Pose], points: np.ndarray) -> np.ndarray:
+    """``(k, n, 2)``: the ``(n, 2)`` points (mm) moved by each of ``poses``, to the bit
+    as :meth:`Pose.apply` moves them (the same arithmetic, on all at once)."""
+    c, s, x, y = (np.array(v)[:, None] for v in zip(*(
+        (math.cos(q.theta), math.sin(q.theta), q.x, q.y) for q in poses), strict=True))
+    return _rigid(np.asarray(points, dtype=float)[None], c, s, x, y)
+
+
+def _rigid(p: np.ndarray, c, s, x, y) -> np.ndarray:
+    """``p`` (``(..., 2)``) turned by the angle of cosine ``c`` and sine ``s`` and moved
+    by ``(x, y)``; ``c, s, x, y`` broadcast over ``p``'s leading axes."""
+    return np.stack([c * p[..., 0] - s * p[..., 1] + x,
+                     s * p[..., 0] + c * p[..., 1] + y], axis=-1)
 
 
 def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = True

@@ -13,7 +13,6 @@ from sgmo.arrangement import (
     TIP_OVERLAP,
     TIP_TO_TIP,
     _deep_points,
-    _moved,
     _overlaps,
     _surely_overlapping,
     arrange,
@@ -21,7 +20,7 @@ from sgmo.arrangement import (
 )
 from sgmo.contacts import contact_graph, find_contacts, shared_length
 from sgmo.evaluation import evaluate
-from sgmo.geometry import Pose, rotation
+from sgmo.geometry import Pose, apply_each, rotation
 from sgmo.objectset import ObjectSet
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.sets import builtin_set, builtin_set_names
@@ -118,11 +117,11 @@ def test_a_candidate_surely_overlapping_does_overlap(object_set, x, y, theta):
     tree = shapely.STRtree([p.shape for p in placed])
     inner, clear = _deep_points(parts[0], tol)
     for pose in (Pose(x, y, theta), Pose(x + 70.0, y, -theta)):
-        sure = _surely_overlapping(_moved(inner, [pose]), clear, tree, tol)[0]
+        sure = _surely_overlapping(apply_each([pose], inner), clear, tree, tol)[0]
         shape = parts[0].moved(pose).shape
         exact = _overlaps(shapely.intersection(tree.geometries, shape), tol)
         assert exact or not sure
-    assert len(inner) and _surely_overlapping(_moved(inner, [Pose()]), clear,
+    assert len(inner) and _surely_overlapping(apply_each([Pose()], inner), clear,
                                               shapely.STRtree([parts[0].shape]), tol)[0]
 
 
@@ -137,7 +136,8 @@ def test_a_square_pushed_into_another_surely_overlaps_only_when_deep(push, sure,
     a, b = (p.polygon for p in s.parts)
     pose = Pose(20.0 - push * tol.fit, 3.0)
     inner, clear = _deep_points(b, tol)
-    found = _surely_overlapping(_moved(inner, [pose]), clear, shapely.STRtree([a.shape]), tol)
+    found = _surely_overlapping(apply_each([pose], inner), clear, shapely.STRtree([a.shape]),
+                                tol)
     assert found[0] == sure
     assert _overlaps(shapely.intersection(np.array([a.shape]), b.moved(pose).shape),
                      tol) == exact
