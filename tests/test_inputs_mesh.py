@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -305,3 +307,20 @@ def test_bad_options_are_refused(tmp_path):
         read_mesh(path, up="w")
     with pytest.raises(InputError, match="chord error"):
         read_mesh(path, chord_error=0.0)
+
+
+def test_3mf_that_builds_nothing_says_so(tmp_path):
+    # the package of a real 3MF with its build items taken out: trimesh fails on it with
+    # KeyError('world'); the message says what the file lacks
+    source = Path(__file__).parent / "data" / "3mf" / "xform.3mf"
+    path = tmp_path / "nothing-built.3mf"
+    with zipfile.ZipFile(source) as given_, zipfile.ZipFile(path, "w") as out:
+        for name in given_.namelist():
+            data = given_.read(name)
+            if name.endswith(".model"):
+                assert b"<item" in data
+                data = re.sub(rb"<item[^>]*/>", b"", data)
+            out.writestr(name, data)
+    with pytest.raises(InputError, match="places no object: its <build> lists no <item>"):
+        read_mesh(path)
+    assert read_mesh(source).outlines  # the file it came from reads

@@ -113,6 +113,9 @@ _UP_ROTATIONS = {
 _READ_ERRORS = (ValueError, LookupError, OSError, struct.error, zipfile.BadZipFile,
                 etree.LxmlError)
 
+#: A parser for the XML parts of a package: no entities expanded, nothing fetched.
+_SAFE_XML = etree.XMLParser(resolve_entities=False, no_network=True)
+
 
 def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -> ReadResult:
     """Read every body of a mesh or STEP file as a part lying flat.
@@ -178,6 +181,10 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
         # 3MF states its unit; STL, OBJ and PLY state none and are taken as mm
         scale = 1.0 if scene.units is None else trimesh.units.unit_conversion(scene.units, "mm")
     except _READ_ERRORS as exc:
+        if path.suffix.lower() == ".3mf" and _places_nothing(path):
+            # trimesh fails on it with KeyError('world'), which names nothing of the file
+            raise InputError("places no object: its <build> lists no <item> (a 3MF prints "
+                             "only what its build lists)", source=source) from exc
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         kind = path.suffix.lstrip(".").upper()
         raise InputError(f"is not a readable {kind} file ({detail})", source=source) from exc
@@ -197,6 +204,20 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
     if not meshes:
         raise InputError("has no triangles (empty or not a mesh file)", source=source)
     return meshes
+
+
+def _places_nothing(path: Path) -> bool:
+    """Whether the 3MF package at ``path`` is readable and no model part of it has a
+    build item (3MF core specification, 3.4: the build says which objects are made)."""
+    try:
+        with zipfile.ZipFile(path) as package:
+            models = [etree.fromstring(package.read(name), _SAFE_XML)
+                      for name in package.namelist()
+                      if name.lower().endswith(".model")]
+    except _READ_ERRORS:
+        return False
+    return bool(models) and not any(
+        model.xpath("./*[local-name()='build']/*[local-name()='item']") for model in models)
 
 
 def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
