@@ -10,7 +10,8 @@ import pytest
 import trimesh
 
 from cli import EXIT_OK, EXIT_USAGE, build_parser, load_input, main
-from sgmo.inputs import load_object_set
+from sgmo.errors import InputError
+from sgmo.inputs import load_object_set, read_file
 
 from .verify import verify_plan
 
@@ -164,6 +165,13 @@ def test_a_json_set_beside_cad_files_is_refused_in_its_own_words(tmp_path, capsy
                  "--quiet"]) == EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "a JSON set is read alone" in err[0] and not out.exists()
+
+
+def test_read_file_of_a_json_set_points_at_load_object_set(tmp_path):
+    """``read_file(set.json)`` said "unsupported format '.json' (use JSON or ...)"."""
+    (tmp_path / "set.json").write_text(json.dumps({"objects": []}))
+    with pytest.raises(InputError, match="is an object-set JSON, which load_object_set reads"):
+        read_file(tmp_path / "set.json")
 
 
 def test_a_disc_alone_is_held_by_three_pins_up_to_its_rotation(tmp_path):

@@ -85,6 +85,9 @@ def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | No
     if not path.is_file():
         raise InputError("no such file", source=str(path))
     suffix = path.suffix.lower()
+    if suffix == ".json":
+        raise InputError("is an object-set JSON, which load_object_set reads; read_file "
+                         f"reads one CAD file ({', '.join(CAD_SUFFIXES)})", source=str(path))
     if suffix not in CAD_SUFFIXES:
         raise InputError(f"unsupported format {path.suffix or '(none)'!r} (use JSON or one of "
                          f"{', '.join(CAD_SUFFIXES)})", source=str(path))
