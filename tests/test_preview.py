@@ -8,6 +8,7 @@ import pytest
 import shapely
 
 from fixtures.preview import (
+    PIN_COLOUR,
     PLATE_COLOUR,
     preview_pixels,
     project,
@@ -44,21 +45,27 @@ def test_corner_is_background(picture):
     assert (image[2, 2] == 255).all() and (image[-3, -3] == 255).all()
 
 
-def _visible_plate_point(plan, fixture) -> np.ndarray:
-    """A point of the plate's top that no part or pin hides, the farthest on screen from
-    every silhouette of a prism standing on the plate (bottom and top footprints
-    projected, their hull: the parts and pins here are convex), so that no edge's
-    antialiasing reaches it."""
+def _silhouettes(plan, fixture) -> list[shapely.Geometry]:
+    """Screen outlines of the prisms standing on the plate, parts then pins: their bottom
+    and top footprints projected, the hull (the parts and pins here are convex)."""
     t = fixture.options.plate_thickness
     prisms = [(shapely.Polygon(o.vertices), o.height) for o in plan.objects]
     prisms += [(shapely.Point(p.center).buffer(p.radius), p.z[1] - t) for p in fixture.pins]
-    hidden = []
+    out = []
     for footprint, height in prisms:
         ring = np.asarray(footprint.exterior.coords)
         both = np.vstack([np.column_stack([ring, np.full(len(ring), z)])
                           for z in (t, t + height)])
-        hidden.append(shapely.MultiPoint(project(both)).convex_hull)
-    hidden = shapely.union_all(hidden).buffer(1.0)
+        out.append(shapely.MultiPoint(project(both)).convex_hull)
+    return out
+
+
+def _visible_plate_point(plan, fixture) -> np.ndarray:
+    """A point of the plate's top that no part or pin hides, the farthest on screen from
+    every silhouette of a prism standing on the plate, so that no edge's antialiasing
+    reaches it."""
+    t = fixture.options.plate_thickness
+    hidden = shapely.union_all(_silhouettes(plan, fixture)).buffer(1.0)
     top = fixture.outline.buffer(-2.0)
     grid = shapely.points(np.stack(np.meshgrid(*[np.linspace(a, b, 80) for a, b in zip(
         top.bounds[:2], top.bounds[2:], strict=True)]), axis=-1).reshape(-1, 2))
@@ -79,6 +86,35 @@ def test_plate_colour_where_the_plate_is(picture, default_plan, default_fixture)
     pixel = np.median(_image(picture[0])[r - 3:r + 4, c - 3:c + 4].reshape(-1, 3), axis=0)
     expected = np.round(255 * np.array(shade(PLATE_COLOUR, np.array([0.0, 0.0, 1.0]))))
     assert np.abs(pixel - expected).max() <= 3, (pixel, expected)
+
+
+def test_pin_colour_on_a_pin_top(picture, default_plan, default_fixture):
+    """The pins are drawn in their colour, lit from above on their tops: at the middle of
+    the top that stands farthest from every part's and every other pin's silhouette."""
+    outlines = _silhouettes(default_plan, default_fixture)
+    parts = len(default_plan.objects)
+    tops = np.array([[*p.center, p.z[1]] for p in default_fixture.pins])
+    screen = project(tops)
+    room = [shapely.distance(shapely.union_all(outlines[:parts + k] + outlines[parts + k + 1:]),
+                             shapely.Point(xy)) for k, xy in enumerate(screen)]
+    k = int(np.argmax(room))
+    assert room[k] > 1.0, "every pin's top is behind a part or another pin"
+    col, row = preview_pixels(default_fixture, default_plan, tops[k], size_px=SIZE)[0]
+    r, c = round(row), round(col)
+    pixel = np.median(_image(picture[0])[r - 2:r + 3, c - 2:c + 3].reshape(-1, 3), axis=0)
+    expected = np.round(255 * np.array(shade(PIN_COLOUR, np.array([0.0, 0.0, 1.0]))))
+    assert np.abs(pixel - expected).max() <= 3, (pixel, expected)
+
+
+def test_png_has_no_metadata(picture):
+    """Only the image's own chunks: no software version or date, which would differ
+    between runs or machines."""
+    data, chunks, at = picture[0].read_bytes(), [], 8
+    while at < len(data):
+        length = int.from_bytes(data[at:at + 4], "big")
+        chunks.append(data[at + 4:at + 8])
+        at += 12 + length
+    assert set(chunks) == {b"IHDR", b"IDAT", b"IEND"}, chunks
 
 
 def test_same_plan_gives_identical_png(picture, default_plan, default_fixture, tmp_path):
