@@ -187,8 +187,8 @@ def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int
                    corner=corner, max_play=max_play, clock=clock, quick=quick)
     tasks = [(i, k) for i, count in enumerate(placements) for k in range(count)]
     if jobs > 1 and len(tasks) > 1:
-        done = run_lanes(partial(_placement_of, problems, partial(
-            each, jobs=max(1, jobs // len(tasks)))), tasks, jobs=jobs)
+        done = run_lanes(partial(_placement_of, problems, each,
+                                 _inner_jobs(problems, tasks, jobs)), tasks, jobs=jobs)
         answers: list[list[_Placed]] = [[] for _ in problems]
         for (i, _), answer in zip(tasks, done, strict=True):
             answers[i].append(answer)
@@ -199,10 +199,23 @@ def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int
             for found in answers]
 
 
+def _inner_jobs(problems: list[FingerProblem], tasks: list[tuple[int, int]], jobs: int
+                ) -> dict[tuple[int, int], int]:
+    """Processes each task's tightening may use: ``jobs`` shared in proportion to the
+    task's parts, rounded up. Equal tasks share the pool's processes and tighten alone
+    (placements of one problem; groups of one size), while a group that outweighs the
+    rest (20 triangles: a group of 6 beside a group of 2) tightens on the cores the small
+    ones leave: 3.5 s alone against 1.0 s on two (its runs, :func:`sgmo.tighten.tighten`).
+    Where the work runs never changes the answers."""
+    total = sum(problems[i].n_bodies for i, _ in tasks)
+    return {(i, k): max(1, math.ceil(jobs * problems[i].n_bodies / total)) for i, k in tasks}
+
+
 def _placement_of(problems: list[FingerProblem], each: Callable[..., _Placed],
-                  task: tuple[int, int]) -> _Placed:
-    """Placement ``task[1]`` of problem ``task[0]`` (a pool's job: picklable)."""
-    return each(problems[task[0]], task[1])
+                  inner: dict[tuple[int, int], int], task: tuple[int, int]) -> _Placed:
+    """Placement ``task[1]`` of problem ``task[0]`` on ``inner[task]`` processes (a pool's
+    job: picklable)."""
+    return each(problems[task[0]], task[1], jobs=inner[task])
 
 
 def _one_by_one(each: Callable[..., _Placed], placements: int) -> list[_Placed]:
