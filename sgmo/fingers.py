@@ -31,7 +31,14 @@ from .milp import FingerMilp
 from .placing import place_fingers, settle
 from .problem import FingerProblem
 from .quality import slides
-from .tighten import deepest_cuts, exchange, fewest_within, out_of_reach, tighten
+from .tighten import (
+    closest_reach,
+    deepest_cuts,
+    exchange,
+    fewest_within,
+    out_of_reach,
+    tighten,
+)
 from .tolerance import LP_TOL
 
 __all__ = ["FingerSolution", "minimum_fingers", "minimum_fingers_each", "reinforce",
@@ -168,11 +175,15 @@ def minimum_fingers(problem: FingerProblem, *, nodes: int, seed: int = 0,
 def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int,
                          at_most: int | None, clearance: float | None, corner: float,
                          max_play: float, clock: SafetyClock | None, quick: bool, jobs: int,
-                         placements: list[int]) -> list[FingerSolution]:
+                         placements: list[int], closest: bool = False
+                         ) -> list[FingerSolution]:
     """:func:`minimum_fingers` of each of ``problems``, problem ``i`` from
     ``placements[i]`` placements (with a finite ``max_play``): with ``jobs`` > 1, every
     placement of every problem at once (:func:`sgmo.lanes.run_lanes`; the groups held
     apart, :mod:`sgmo.groups`, are several problems), the same answers as one by one.
+    ``closest`` (with ``quick``): a problem that no choice brings within ``max_play`` is
+    tightened toward the closest limit in reach (:func:`sgmo.tighten.closest_reach`), not
+    returned as held: small problems (a group's), whose tightening is cheap.
 
     Raises
     ------
@@ -184,7 +195,8 @@ def minimum_fingers_each(problems: list[FingerProblem], *, nodes: int, seed: int
                               clearance=clearance, corner=corner, clock=clock)
                 for problem in problems]
     each = partial(_placement, nodes=nodes, seed=seed, at_most=at_most, clearance=clearance,
-                   corner=corner, max_play=max_play, clock=clock, quick=quick)
+                   corner=corner, max_play=max_play, clock=clock, quick=quick,
+                   closest=closest)
     tasks = [(i, k) for i, count in enumerate(placements) for k in range(count)]
     if jobs > 1 and len(tasks) > 1:
         done = run_lanes(partial(_placement_of, problems, each,
@@ -229,7 +241,7 @@ def _one_by_one(each: Callable[..., _Placed], placements: int) -> list[_Placed]:
 
 def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
                at_most: int | None, clearance: float, corner: float, max_play: float,
-               clock: SafetyClock | None, quick: bool, jobs: int,
+               clock: SafetyClock | None, quick: bool, jobs: int, closest: bool = False,
                unless: tuple[tuple[int, float], ...] | None = None) -> _Placed:
     """Placement ``k`` of :func:`minimum_fingers` with a finite ``max_play``: the held
     answer placed from ``seed + k``, tightened (or, ``quick`` and out of reach, marked
@@ -247,8 +259,12 @@ def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
         return None, None
     if quick and out_of_reach(problem, found.picks, clearance=clearance, corner=corner,
                               max_play=max_play):
-        return found.picks, _loose(problem, found, clearance=clearance, corner=corner,
-                                   max_play=max_play)
+        loose = _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)
+        if closest:
+            loose = min(loose, _closest(problem, found, clearance=clearance, corner=corner,
+                                        max_play=max_play, at_most=at_most, jobs=jobs,
+                                        clock=clock), key=FingerSolution.rank)
+        return found.picks, loose
     return found.picks, tightest(problem, found, clearance=clearance, corner=corner,
                                  max_play=max_play, at_most=at_most, jobs=jobs, clock=clock)
 
@@ -310,6 +326,22 @@ def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
         return replace(loose, picks=picks, proven=False, excess=excess,
                        reinforced=held.reinforced + added)
     return loose
+
+
+def _closest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
+             corner: float, max_play: float, at_most: int | None, jobs: int,
+             clock: SafetyClock | None) -> FingerSolution:
+    """``held``, out of reach of ``max_play``, tightened toward the closest limit in reach
+    (:func:`sgmo.tighten.closest_reach`) and judged against ``max_play``: looser than it
+    (``within=False``), its least margin that limit's."""
+    limits = {"clearance": clearance, "corner": corner}
+    reach = closest_reach(problem, held.picks, **limits, max_play=max_play, clock=clock)
+    if reach is None:
+        return _loose(problem, held, **limits, max_play=max_play)
+    near = tightest(problem, held, **limits, max_play=reach, at_most=at_most, jobs=jobs,
+                    clock=clock)
+    return replace(near, within=False, proven=False,
+                   excess=problem.least_excess(near.picks, **limits, max_play=max_play))
 
 
 def _loose(problem: FingerProblem, held: FingerSolution, *, clearance: float, corner: float,

@@ -26,14 +26,17 @@ __all__ = ["grouped", "laid_apart", "lift", "shape_key"]
 
 
 def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
-            options: PlanOptions, clock: SafetyClock, size: int, *, jobs: int = 1
-            ) -> Evaluation:
+            options: PlanOptions, clock: SafetyClock, size: int, *, jobs: int = 1,
+            closest: bool = False) -> Evaluation:
     """The parts in groups of ``size`` consecutive ones, each group laid by the paper's
     greedy (Algorithms 1-2) and held by its own fewest pins, the groups in rows, none
     touching another (:func:`sgmo.arrangement.apart`); ``size`` 1 holds every part on its
     own. Each group is solved alone (a small problem each, whose slip cuts never cut
     another's choice), then the picks are joined: with a play limit, a dense cluster can
     leave an inner part out of every pin's reach, where small groups are held tightly.
+    ``closest``: a group no choice brings within the play limit is tightened toward the
+    closest limit in reach (:func:`sgmo.fingers.minimum_fingers_each`), not left as held:
+    the last resort, each part alone, is then as tight as its pins can make it.
 
     Raises
     ------
@@ -63,14 +66,15 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
     alone = {k: own(groups[k]) for k in sorted(first.values())}
     try:
         solved = dict(zip(alone, _solved(list(alone.values()), options, clock, jobs,
-                                         parts=len(parts)), strict=True))
+                                         parts=len(parts), closest=closest), strict=True))
         solutions = []
         for j, (g, shape) in enumerate(zip(groups, shapes, strict=True)):
             k = first[shape]
             problem_k, sol = alone[k], solved[k]
             if (picks := lift(problem_k, sol.picks, problem, g)) is None and k != j:
                 problem_k = own(g)
-                sol = _solved([problem_k], options, clock, jobs, parts=len(parts))[0]
+                sol = _solved([problem_k], options, clock, jobs, parts=len(parts),
+                              closest=closest)[0]
                 picks = lift(problem_k, sol.picks, problem, g)
             solutions.append((picks, sol))
     except (InfeasibleError, SearchLimitError, SolverError):
@@ -93,14 +97,14 @@ def grouped(parts: list[Polygon], holes: Holes, tol: Tolerances,
 
 
 def _solved(problems: list[FingerProblem], options: PlanOptions, clock: SafetyClock,
-            jobs: int, *, parts: int) -> list[FingerSolution]:
+            jobs: int, *, parts: int, closest: bool) -> list[FingerSolution]:
     """The fewest pins of each group's own problem, all at once on ``jobs`` processes,
     from :data:`~sgmo.options.PLACEMENTS` placements (:func:`_placements`) in a set of
-    ``parts`` parts."""
+    ``parts`` parts; ``closest`` as :func:`grouped`'s."""
     return minimum_fingers_each(
         problems, nodes=options.nodes, seed=options.seed, at_most=None, **options.limits,
         clock=clock, quick=True, jobs=jobs,
-        placements=[_placements(p, parts) for p in problems])
+        placements=[_placements(p, parts) for p in problems], closest=closest)
 
 
 def _placements(problem: FingerProblem, parts: int) -> int:

@@ -88,7 +88,9 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     evaluated = totals.evaluated
     for size in _fallback_sizes(best, shared.best, len(parts), options):
         try:
-            spread = grouped(parts, holes, tol, options, clock, size, jobs=jobs)
+            # each part alone is the last resort: as tight as its pins can make it
+            spread = grouped(parts, holes, tol, options, clock, size, jobs=jobs,
+                             closest=size == 1)
         except InfeasibleError:
             continue
         evaluated += 1

@@ -36,8 +36,8 @@ from .problem import FingerProblem
 from .quality import farthest
 from .tolerance import MARGIN_TIE
 
-__all__ = ["deepest_cuts", "exchange", "fewest_within", "out_of_reach", "play_positions",
-           "tighten"]
+__all__ = ["closest_reach", "deepest_cuts", "exchange", "fewest_within", "out_of_reach",
+           "play_positions", "tighten"]
 
 #: Fractions of a stretch's slip-free part at which a pin is offered: its ends (the longest
 #: lever arms) and its middle. Finer grids did worse: the look-ahead's deepest cuts then
@@ -127,6 +127,42 @@ def out_of_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corn
     margins = PlayCache(problem, clearance=clearance).margins_until(
         every, queries[shared], rooms[shared], floor=0.0)
     return bool((margins <= 0).any())
+
+
+def closest_reach(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,
+                  max_play: float, clock: SafetyClock | None = None) -> float | None:
+    """A play limit (mm) between ``max_play``, which :func:`out_of_reach` finds out of
+    reach, and the play that ``picks`` leave, that it does not: the closest of
+    :data:`_REACH_STEPS` bisections of that span (the span is not known to be monotone:
+    a larger limit offers fewer pin positions), or ``None`` where none is. Tightening
+    toward it makes the tightest gripper in reach; toward ``max_play`` itself the
+    tightening stalls on the part no pin brings within it. The bisection stops where the
+    safety ``clock`` has run out.
+
+    Raises
+    ------
+    SolverError
+        When HiGHS fails on a bounded LP.
+    """
+    lo = max_play
+    hi = float(problem.point_play(picks, clearance=clearance).max(initial=0.0))
+    if not math.isfinite(hi) or hi <= lo:
+        return None
+    found = None
+    for _ in range(_REACH_STEPS):
+        if clock is not None and clock.expired():
+            break
+        mid = 0.5 * (lo + hi)
+        if out_of_reach(problem, picks, clearance=clearance, corner=corner, max_play=mid):
+            lo = mid
+        else:
+            hi = found = mid
+    return found
+
+
+#: Bisections in :func:`closest_reach`: the limit it finds is within 1/16 of the span of
+#: the closest in reach.
+_REACH_STEPS = 4
 
 
 def tighten(problem: FingerProblem, picks: Picks, *, clearance: float, corner: float,

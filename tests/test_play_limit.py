@@ -55,6 +55,17 @@ def test_a_plan_within_the_limit_keeps_every_vertex_within_it(name):
     assert len(tight.fingers) > len(loose.fingers)
 
 
+def test_a_limit_out_of_reach_gives_the_tightest_gripper_in_reach():
+    """Six triangles at 0.3 mm, closer than any pins reach: each part is held apart and
+    tightened toward the closest limit in reach. It came back untightened (2.07 mm)
+    where 0.5 mm gives 0.43 mm: asking for a tighter gripper must not give a looser one."""
+    asked = plan_object_set(builtin_set("6-triangles"), options=PlanOptions(max_play=0.3))
+    easier = plan_object_set(builtin_set("6-triangles"), options=PlanOptions(max_play=0.5))
+    assert asked.held and not asked.tight and easier.tight
+    assert asked.max_point <= easier.max_point + 1e-9 < 0.5
+    assert max(point_play(asked.to_dict()).values()) <= asked.max_point + 1e-9
+
+
 def test_a_limit_below_the_clearance_is_refused():
     with pytest.raises(InputError, match="below the clearance"):
         PlanOptions(max_play=0.1, clearance=0.2)
