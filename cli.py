@@ -15,20 +15,21 @@ import json
 import math
 import multiprocessing
 import os
-import pickle
 import shutil
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
+import sgmo.lanes
 from fixtures.errors import FixtureError
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
-from sgmo.lanes import LANES, default_jobs
+from sgmo.lanes import LANES, Beside, default_jobs
 from sgmo.objectset import ObjectSet, Part
 from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
@@ -317,75 +318,74 @@ def _ours(out: Path) -> bool:
 
 
 def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
-    from fixtures import build_fixture
-
     progress = _progress(not args.quiet and sys.stderr.isatty())
-    with _report_worker() as worker:
+    with _output_worker() as worker:
         plan = plan_object_set(objects, options=plan_options(args), progress=progress,
                                jobs=args.jobs or default_jobs())
         if progress is not None:
             progress.done()
-        t0 = time.monotonic()
-        fixture = build_fixture(plan, options=fixture_options(args))
-        timings = {"plan_s": plan.plan_s, "fixture_s": time.monotonic() - t0}
-        simulation = None
-        if args.simulate:
-            from fixtures.simulate import simulate
-
-            t0 = time.monotonic()
-            simulation = simulate(plan, fixture)
-            timings["simulate_s"] = time.monotonic() - t0
         with _staged(out) as staging:
-            doc = _write_files(staging, plan, fixture, simulation, args, timings, worker)
+            doc, shaken_held = _run_on(worker, _outputs, plan, args, staging).result()
     say(_summary(plan, doc["timings"], out, doc.get("simulation"), objects.healed))
-    held = simulation is None or simulation.held
-    if not (plan.held and held):
+    if not (plan.held and shaken_held):
         return EXIT_NOT_IMMOBILIZED
     return EXIT_OK if plan.tight else EXIT_LOOSE
 
 
 @contextlib.contextmanager
-def _report_worker() -> Iterator[ProcessPoolExecutor | None]:
-    """A forked process that imports matplotlib while the planner runs, then draws the
-    report while the solids are written: on two cores that takes about a second off a
-    3 s run. ``None`` (the report drawn in turn) off Linux, where fork is unsafe or absent.
-    Forked before the first solve, so no solver thread is copied."""
-    if not sys.platform.startswith("linux"):
+def _output_worker() -> Iterator[ProcessPoolExecutor | None]:
+    """A forked process that imports the fixture builder, the solid writers and matplotlib
+    while the planner runs, then builds the fixture and writes the files
+    (:func:`_outputs`): this process never imports them, a second or so of imports that
+    the planning's idle core takes instead. ``None`` (all done here, in turn) off Linux,
+    where fork is unsafe or absent. Forked before the first solve, so no solver thread
+    is copied."""
+    if not sgmo.lanes.forks():
         yield None
         return
     pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
     try:
-        pool.submit(_import_report)
+        pool.submit(_import_outputs)
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _import_report() -> None:
-    # the PDF backend alone takes 0.34 s to import, at the first savefig: here it overlaps
-    # the planning instead of delaying the report
+def _import_outputs() -> None:
+    # the PDF backend alone takes 0.34 s to import, at the first savefig
     import matplotlib.backends.backend_pdf
     import matplotlib.backends.backend_svg  # noqa: F401
 
+    import fixtures.export
+    import fixtures.plate
     import fixtures.report  # noqa: F401
 
 
-def _draw_report(payload: bytes, *, svg: Path, pdf: Path, png: Path) -> None:
-    """The report, importing matplotlib only where it is drawn (the worker, if any).
-    ``payload`` is the pickled ``(plan, fixture, info)``: pickled by the caller, at once,
-    because the pool's feeder thread would otherwise pickle the meshes while the main
-    thread writes them (trimesh fills caches as it exports: "dictionary changed size")."""
-    from fixtures.report import RunInfo, write_report
+def _outputs(plan, args: argparse.Namespace, staging: Path) -> tuple[dict, bool]:
+    """The fixture of ``plan`` built, shaken in MuJoCo where asked, and every file written
+    into ``staging``; returns the plan.json document and whether the simulation (if any)
+    held. Runs in the output worker (:func:`_output_worker`), or here."""
+    from fixtures import build_fixture
 
-    plan, fixture, info = pickle.loads(payload)
-    write_report(plan, fixture, RunInfo(**info), svg=svg, pdf=pdf, png=png)
+    t0 = time.monotonic()
+    fixture = build_fixture(plan, options=fixture_options(args))
+    timings = {"plan_s": plan.plan_s, "fixture_s": time.monotonic() - t0}
+    simulation = None
+    if args.simulate:
+        from fixtures.simulate import simulate
+
+        t0 = time.monotonic()
+        simulation = simulate(plan, fixture)
+        timings["simulate_s"] = time.monotonic() - t0
+    doc = _write_files(staging, plan, fixture, simulation, args, timings)
+    return doc, simulation is None or simulation.held
 
 
-def _run_on(worker: ProcessPoolExecutor | None, fn: Callable, *args, **kwargs) -> Future:
+def _run_on(worker: ProcessPoolExecutor | None, fn: Callable, *args) -> Future:
     if worker is not None:
-        return worker.submit(fn, *args, **kwargs)
+        return worker.submit(fn, *args)
     done: Future = Future()
-    done.set_result(fn(*args, **kwargs))
+    done.set_result(fn(*args))
     return done
 
 
@@ -399,27 +399,28 @@ def print_settings(args: argparse.Namespace) -> dict[str, str]:
 
 
 def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namespace,
-                 timings: dict[str, float], worker: ProcessPoolExecutor | None) -> dict:
-    """Every output file into ``staging``; returns the plan.json document."""
+                 timings: dict[str, float]) -> dict:
+    """Every output file into ``staging``; returns the plan.json document. The report is
+    drawn in a forked process (:class:`sgmo.lanes.Beside`) while the solids are written."""
     from fixtures.export import part_files, write_3mf, write_stl
+    from fixtures.report import RunInfo, write_report
 
     names = part_files(fixture.parts)
     files = ["plan.json", "plate.stl", *names.values(), "gripper.3mf", "report.svg",
              "report.pdf", "preview.png"]
-    info = {"settings": print_settings(args),
-            "timings": {"plan": timings["plan_s"], "fixture (solids)": timings["fixture_s"]},
-            "simulation": None if simulation is None else simulation.to_dict()}
+    info = RunInfo(settings=print_settings(args),
+                   timings={"plan": timings["plan_s"], "fixture (solids)": timings["fixture_s"]},
+                   simulation=None if simulation is None else simulation.to_dict())
     t0 = time.monotonic()
-    payload = pickle.dumps((plan, fixture, info))
-    report = _run_on(worker, _draw_report, payload, svg=staging / "report.svg",
-                     pdf=staging / "report.pdf", png=staging / "preview.png")
-    t1 = time.monotonic()
-    write_stl(fixture.plate, staging / "plate.stl")
-    for pid, mesh in fixture.parts.items():
-        write_stl(mesh, staging / names[pid])
-    write_3mf(fixture, staging / "gripper.3mf")
-    timings["fixture_s"] += time.monotonic() - t1
-    report.result()
+    with Beside(partial(write_report, plan, fixture, info, svg=staging / "report.svg",
+                        pdf=staging / "report.pdf", png=staging / "preview.png")) as report:
+        t1 = time.monotonic()
+        write_stl(fixture.plate, staging / "plate.stl")
+        for pid, mesh in fixture.parts.items():
+            write_stl(mesh, staging / names[pid])
+        write_3mf(fixture, staging / "gripper.3mf")
+        timings["fixture_s"] += time.monotonic() - t1
+        report.result()
     timings["report_s"] = time.monotonic() - t0
     doc = plan.to_dict()
     doc["fixture"] = fixture.to_dict()

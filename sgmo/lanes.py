@@ -24,7 +24,7 @@ from threadpoolctl import threadpool_limits
 from .lp import add_iterations, iterations
 from .search import LANE_STARTS
 
-__all__ = ["LANES", "POOL_VERTICES", "Beside", "default_jobs", "merge", "run_lanes"]
+__all__ = ["LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge", "run_lanes"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -41,6 +41,12 @@ LANES = len(LANE_STARTS)
 #: two or three triangles take at small budgets. A count, not a timing, so the choice is
 #: the same everywhere (and it only decides where the lanes run, never what they find).
 POOL_VERTICES = 12
+
+
+def forks() -> bool:
+    """Whether work may go to forked processes: on Linux only (fork is unsafe on macOS
+    and absent on Windows); elsewhere everything runs in this process, in turn."""
+    return sys.platform.startswith("linux")
 
 
 def default_jobs() -> int:
@@ -65,7 +71,7 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
     tell = done or (lambda result: None)
     out: list[R] = []
     workers = min(jobs, len(tasks))
-    if workers < 2 or not sys.platform.startswith("linux"):
+    if workers < 2 or not forks():
         for task in tasks:
             out.append(job(task))
             tell(out[-1])
@@ -84,7 +90,8 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
 class Beside:
     """``call()`` started in a forked process beside this one (Linux; elsewhere, and once
     cancelled, it runs here at :meth:`result`), for work that may turn out not to be
-    needed: :meth:`result` waits for it, :meth:`cancel` stops it; ``nice``: at the
+    needed, or that this process would otherwise do after its own (the report's PDF
+    beside its SVG): :meth:`result` waits for it, :meth:`cancel` stops it; ``nice``: at the
     lowest priority, so that it takes only a core the others leave idle. Its simplex
     iterations are not added to this process's (:func:`sgmo.lp.iterations`): work beside
     the search is not the search's. An exception in ``call`` is raised by
@@ -93,10 +100,12 @@ class Beside:
 
     def __init__(self, call: Callable[[], R], *, nice: bool = False):
         self._call, self._process = call, None
-        if sys.platform.startswith("linux"):
+        if forks():
             fork = multiprocessing.get_context("fork")
             self._pipe, child = fork.Pipe(duplex=False)
-            self._process = fork.Process(target=_send, args=(child, call, nice), daemon=True)
+            # not a daemon, so that it may start processes of its own (the report's PDF
+            # beside its SVG, both beside the solids); it is stopped on leaving the `with`
+            self._process = fork.Process(target=_send, args=(child, call, nice))
             self._process.start()
             child.close()
 

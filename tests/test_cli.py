@@ -116,12 +116,11 @@ def test_ids_in_scripts_the_fonts_lack_print_no_warning_under_quiet(tmp_path, ca
                                                                   monkeypatch):
     """Ids such as 部品 are drawn as boxes in the report (plan.json names them in full):
     --quiet prints nothing, where matplotlib warned once for each missing glyph. The
-    report is drawn in this process (as off Linux), where the warnings can be seen."""
-    import contextlib
+    report is drawn in this process (as off Linux, where nothing forks), where the
+    warnings can be seen."""
+    import sgmo.lanes
 
-    import cli
-
-    monkeypatch.setattr(cli, "_report_worker", contextlib.nullcontext)
+    monkeypatch.setattr(sgmo.lanes, "forks", lambda: False)
     triangle = [[0, 0], [30, 0], [15, 26]]
     objects = [{"id": pid, "vertices": [[x + 40 * k, y] for x, y in triangle]}
                for k, pid in enumerate(["部品🙂", "Größe"])]
