@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from sgmo.errors import InputError
-from sgmo.inputs import load_object_set
+from sgmo.inputs import load_object_set, read_file
 
 DATA = Path(__file__).parent / "data" / "svg"
 
@@ -282,3 +282,48 @@ def test_an_element_id_with_a_control_character_is_refused(tmp_path):
         parts(svg_file(tmp_path, body))
     body = '<rect id="部品/é" width="20" height="20"/>'
     assert [p.id for p in parts(svg_file(tmp_path, body))] == ["部品/é"]
+
+
+# --- sheared curves --------------------------------------------------------------------------
+
+CIRCLE = '<circle cx="50" cy="50" r="15" transform="{t}"/>'
+ARCS = ('<path d="M 35 50 A 15 15 0 0 1 65 50 A 15 15 0 0 1 35 50 Z" '
+        'transform="{t}"/>')
+
+
+def _sheared_circle(a: float, b: float, c: float, d: float) -> np.ndarray:
+    """The exact outline, read (mm, y up), of the r = 15 circle at (50, 50) under the SVG
+    matrix (a, b, c, d, 0, 0) about the origin, densely sampled."""
+    t = np.linspace(0.0, 2.0 * np.pi, 20000, endpoint=False)
+    x, y = 50.0 + 15.0 * np.cos(t), 50.0 + 15.0 * np.sin(t)
+    return np.column_stack([a * x + c * y, 100.0 - (b * x + d * y)])
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6), st.floats(0.6, 1.2),
+       st.sampled_from([CIRCLE, ARCS]))
+def test_a_sheared_curve_stays_within_the_chord_error(tmp_path_factory, b, c, d, body):
+    """A circle (as <circle>, and as two arcs of a path) under any shear: svgelements folds
+    a shear into arcs of the wrong ellipse (a skewed circle crossed itself, a skewed arc
+    was 13 % off in area); every point of the true ellipse lies within the chord error of
+    the outline read, which is no circle."""
+    a = 1.0
+    path = svg_file(tmp_path_factory.mktemp("shear"),
+                    body.format(t=f"matrix({a},{b},{c},{d},0,0)"))
+    (part,) = parts(path)
+    exact = ShapelyPolygon(_sheared_circle(a, b, c, d))
+    outline = shape(part)
+    assert float(outline.exterior.hausdorff_distance(exact.exterior)) <= 0.0101
+    assert outline.area == pytest.approx(exact.area, rel=2e-3)
+    assert read_file(path).outlines[0].circle is None
+
+
+@pytest.mark.parametrize(("transform", "det"), [("skewX(30)", 1.0),
+                                              ("scale(2,1) rotate(30)", 2.0)])
+def test_an_ellipse_under_a_shear_keeps_its_area(tmp_path, transform, det):
+    """An ellipse skewed, or turned then stretched (a shear of its axes; it crossed itself):
+    the area an affine map gives, pi rx ry |det|, within the chord error's loss."""
+    path = svg_file(tmp_path, f'<ellipse cx="30" cy="30" rx="12" ry="6" '
+                              f'transform="{transform}"/>')
+    (part,) = parts(path)
+    assert shape(part).area == pytest.approx(np.pi * 12 * 6 * det, rel=1e-3)

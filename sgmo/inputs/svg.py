@@ -23,8 +23,10 @@ clipped away.
 
 A part's name is its element's ``id`` (``id-1``, ``id-2``, ... when one element draws
 several parts), else ``None``. Curves (arcs, Béziers) are sampled so that the true curve is
-within the chord error (mm) of each chord; ``circle`` is set for a circle, or an ellipse
-whose radii the transforms leave equal.
+within the chord error (mm) of each chord, under any transform: one that shears (a
+``skewX``, most ``matrix``) is applied to points sampled where the curve is drawn, at a
+chord error shrunk by its largest stretch. ``circle`` is set for a circle, or an ellipse
+whose radii the transforms leave equal, under no shear.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-SVG file,
 a file without a closed outline, outlines without area or crossing themselves or each
@@ -67,6 +69,11 @@ __all__ = ["read_svg"]
 #: 3.7795296), so that a drawing sized in mm reads back exactly; px and inch sizes are off
 #: by that rounding, 5e-7 relative.
 PX_PER_MM = se.Length("1mm").value(ppi=se.DEFAULT_PPI)
+
+#: A transform whose linear part's columns have a dot product below this share of its
+#: squared norm keeps right angles: svgelements folds it into the arcs exactly (round-off
+#: of a rotation in degrees is ~1e-16).
+_ORTHOGONAL = 1e-12
 
 #: Elements that draw something but never an outline, by the name ``healed`` gives them.
 IGNORED = {se.Image: "images", se.Text: "texts"}
@@ -148,8 +155,9 @@ def _parse(path: Path) -> se.SVG:
                              source=source)
         if _inline_symbols(tree, source=source):
             rewritten = io.BytesIO(ElementTree.tostring(tree.getroot()))
-            return se.SVG.parse(rewritten, reify=True, ppi=se.DEFAULT_PPI)
-        return se.SVG.parse(source, reify=True, ppi=se.DEFAULT_PPI)
+            return se.SVG.parse(rewritten, reify=False, ppi=se.DEFAULT_PPI)
+        # shapes keep their transforms, which :func:`_pieces` applies
+        return se.SVG.parse(source, reify=False, ppi=se.DEFAULT_PPI)
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     except ElementTree.ParseError as exc:
@@ -361,9 +369,26 @@ def _user_length(element: ElementTree.Element, name: str, *, ref: str, source: s
 
 
 def _pieces(shape: se.Shape, *, error_px: float, height_px: float) -> list[Piece]:
-    """One piece per subpath of the shape, in mm with y up."""
+    """One piece per subpath of the shape, in mm with y up.
+
+    The shape's transform (its own, its groups' and the viewBox's) is applied by
+    svgelements where it keeps arcs arcs (its linear part has orthogonal columns: scales,
+    turns, mirrors); a shear (``skewX``, most ``matrix``) it would fold into arcs of the
+    wrong ellipse (a skewed circle crossed itself, a skewed arc was 13 % off in area), so
+    then the curves are sampled where they are drawn and the points moved, at a chord
+    error shrunk by the transform's largest stretch."""
     path = se.Path(shape)
-    path.reify()  # apply the transforms svgelements could not fold into the shape
+    m = path.transform
+    a, b, c, d, e, f = (float(v) for v in (m.a, m.b, m.c, m.d, m.e, m.f))
+    squares = a * a + b * b + c * c + d * d
+    sheared = abs(a * c + b * d) > _ORTHOGONAL * squares
+    if sheared:
+        # the largest singular value of [[a, c], [b, d]], in closed form
+        det = a * d - b * c
+        error_px /= math.sqrt(0.5 * (squares + math.sqrt(max(squares ** 2 - 4 * det ** 2,
+                                                               0.0))))
+    else:
+        path.reify()
     pieces = []
     for subpath in path.as_subpaths():
         segments = [seg for seg in subpath
@@ -377,7 +402,12 @@ def _pieces(shape: se.Shape, *, error_px: float, height_px: float) -> list[Piece
             chunks.append(pts[1:])
             flags.append(np.full(len(pts) - 1, smooth))
             circles.append(circle)
-        pts = np.concatenate(chunks) / PX_PER_MM
+        pts = np.concatenate(chunks)
+        if sheared:
+            # an affine image of a circle is no circle: none is kept
+            x, y = pts[:, 0], pts[:, 1]
+            pts, circles = np.column_stack([a * x + c * y + e, b * x + d * y + f]), [None]
+        pts = pts / PX_PER_MM
         pts[:, 1] = height_px / PX_PER_MM - pts[:, 1]
         circle = common_circle(circles)
         if circle is not None:
