@@ -1,6 +1,7 @@
 """The physical check in MuJoCo (skipped where the `sim` extra is not installed)."""
 
 import dataclasses
+import json
 import math
 from types import SimpleNamespace
 
@@ -52,11 +53,35 @@ def test_point_motion_is_the_farthest_hull_vertex(default_plan):
     quarter = [math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)]
     data = SimpleNamespace(xpos=np.array([[1e-3, 0.0, 0.0]]), xquat=np.array([quarter]))
     worst = np.zeros((1, 3))
-    _track(data, [0], (np.zeros((1, 2)), np.zeros(1)), hulls, worst, np.zeros(2), 0.0)
+    _track(data, [0], (np.zeros((1, 2)), np.zeros(1)), hulls, worst, np.zeros(2), 0.0,
+           np.array([False]))
     r = hulls[0]
     turned = np.column_stack([-r[:, 1], r[:, 0]])
     assert math.isclose(worst[0, 2], np.linalg.norm(turned - r + [1e-3, 0.0], axis=1).max())
     assert math.isclose(worst[0, 0], 1e-3) and math.isclose(worst[0, 1], math.pi / 2)
+
+
+def test_a_washer_held_up_to_its_rotation_stays(tmp_path):
+    """A washer (a 64-gon disc with a hole) on three pins is held up to its rotation,
+    which moves no material. Frictionless, the shake's torque spun it up until it jumped
+    its pins ('A PART ESCAPED, up to 45 mm'), and its turn counted as motion of its rim:
+    no torque spins a round part, its turn is no motion, and it stays within its play."""
+    from fixtures import build_fixture
+    from sgmo.objectset import load_object_set
+    from sgmo.planner import PlanOptions, plan_object_set
+
+    ring = [[15 * math.cos(a), 15 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 64,
+                                                                       endpoint=False)]
+    hole = [[5 * math.cos(a), -5 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 32,
+                                                                      endpoint=False)]
+    path = tmp_path / "washer.json"
+    path.write_text(json.dumps({"objects": [{"id": "washer", "vertices": ring,
+                                             "holes": [hole]}]}))
+    plan = plan_object_set(load_object_set(path), options=PlanOptions())
+    assert plan.immobilized and plan.objects[0].round
+    sim = simulate(plan, build_fixture(plan), settings=QUICK, frictions=("frictionless",))
+    (motion,) = sim.runs[0].parts
+    assert sim.held and motion.within and not motion.escaped, motion
 
 
 def test_removing_any_finger_of_a_minimal_plan_lets_a_part_escape(fewest_plan,
@@ -78,8 +103,6 @@ def test_a_part_with_no_fingers_escapes(default_plan, default_fixture):
 
 
 def test_cli_simulate_writes_the_result(tmp_path):
-    import json
-
     from cli import EXIT_OK, main
 
     out = tmp_path / "o"
