@@ -324,3 +324,21 @@ def test_3mf_that_builds_nothing_says_so(tmp_path):
     with pytest.raises(InputError, match="places no object: its <build> lists no <item>"):
         read_mesh(path)
     assert read_mesh(source).outlines  # the file it came from reads
+
+
+def test_obj_objects_are_parts_named_in_file_order(tmp_path):
+    """An OBJ's ``o`` objects are its parts: trimesh merged objects of one material into
+    one mesh named after the first ('a-1', 'a-2', 'a-3'), and gives them last first."""
+    lines, offset = [], 0
+    for k, name in enumerate(["a", "b", "c"]):
+        mesh = box((10.0, 10.0, 5.0))
+        mesh.apply_translation((20.0 * k, 0.0, 2.5))
+        lines += [f"o {name}", *(f"v {x} {y} {z}" for x, y, z in mesh.vertices),
+                  *(f"f {a + offset + 1} {b + offset + 1} {c + offset + 1}"
+                    for a, b, c in mesh.faces)]
+        offset += len(mesh.vertices)
+    path = tmp_path / "three.obj"
+    path.write_text("\n".join(lines) + "\n")
+    outlines = read_mesh(path).outlines
+    assert [o.name for o in outlines] == ["a", "b", "c"]
+    assert [round(float(np.min(o.exterior[:, 0])), 6) for o in outlines] == [-5.0, 15.0, 35.0]

@@ -177,7 +177,9 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
     """Every triangle mesh of the file placed in the file's frame, mm, unprocessed."""
     source = str(path)
     try:
-        scene = trimesh.load(path, force="scene", process=False)
+        # an OBJ's `o` objects are parts of their own (trimesh merges them by material)
+        options = {"split_objects": True} if path.suffix.lower() == ".obj" else {}
+        scene = trimesh.load(path, force="scene", process=False, **options)
         # 3MF states its unit; STL, OBJ and PLY state none and are taken as mm
         scale = 1.0 if scene.units is None else trimesh.units.unit_conversion(scene.units, "mm")
     except _READ_ERRORS as exc:
@@ -201,9 +203,21 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
             raise InputError("has a NaN or infinite coordinate", source=source)
         # trimesh names a single nameless mesh after the file: that is no name the file gives
         meshes.append((None if key == path.name else str(key), mesh))
+    if path.suffix.lower() == ".obj":
+        meshes = _in_file_order(path, meshes)
     if not meshes:
         raise InputError("has no triangles (empty or not a mesh file)", source=source)
     return meshes
+
+
+def _in_file_order(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
+                   ) -> list[tuple[str | None, trimesh.Trimesh]]:
+    """An OBJ's objects in the order of their ``o`` lines (trimesh gives them last first);
+    meshes no line names keep their order, after the others."""
+    with open(path, encoding="utf-8", errors="replace") as text:
+        names = [line[2:].strip() for line in text if line.startswith("o ")]
+    first = {name: k for k, name in reversed(list(enumerate(names)))}
+    return sorted(meshes, key=lambda named: first.get(named[0], len(names)))
 
 
 def _places_nothing(path: Path) -> bool:
