@@ -60,9 +60,12 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
 
     Lane 0 scores the greedy arrangement first, always; the other lanes start from it (its
     count to beat, its cost already spent from their budgets), and run wherever the greedy
-    has left budget, as lane 0 goes on (:func:`_lanes_worth_running`). ``jobs`` decides
-    only where the lanes run, and :data:`sgmo.lanes.POOL_VERTICES` whether a pool is worth
-    its start.
+    has left budget, as lane 0 goes on (:func:`_lanes_worth_running`). Where the greedy's
+    arrangement does not fit the extent (a plate no bed takes prints nothing), every lane
+    gets the whole budget after it: four 110 x 90 mm plates, laid by the greedy 200 x 220
+    mm, were refused for a 250 x 210 mm bed, where a lane lays them 220 x 180 mm.
+    ``jobs`` decides only where the lanes run, and :data:`sgmo.lanes.POOL_VERTICES`
+    whether a pool is worth its start.
     """
     start = time.monotonic()
     vertices = sum(len(p) for p in parts)
@@ -70,11 +73,14 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     with _Again(options, clock, jobs=jobs) as again:
         first.run(progress=progress, until_scored=True, jobs=jobs, posed=again.start)
         shared = first.result()
+        # the greedy's cost is the lanes' own where its arrangement fits, else spent on top
+        budget = options.budget + (0 if shared.best.fits else shared.spent)
+        first.budget = budget
         lanes = [first]
         if not first.stopped() and _lanes_worth_running(shared.best, options):
-            lanes += [_Lane(parts, holes, tol, options, clock, lane=k, shared=shared)
-                      for k in range(1, LANES)]
-        totals = _Totals(progress, options.budget * len(lanes), shared)
+            lanes += [_Lane(parts, holes, tol, options, clock, lane=k, shared=shared,
+                            budget=budget) for k in range(1, LANES)]
+        totals = _Totals(progress, budget * len(lanes), shared)
         if len(lanes) == 1:
             # lane 0 alone: shown as it goes
             results = [first.run(progress=totals.live, jobs=jobs)]
@@ -129,9 +135,11 @@ class _Lane:
 
     def __init__(self, parts: list[Polygon], holes: Holes, tol: Tolerances,
                  options: PlanOptions, clock: SafetyClock, *, lane: int,
-                 shared: _LaneResult | None = None):
+                 shared: _LaneResult | None = None, budget: int | None = None):
         self.parts, self.holes, self.tol, self.options, self.clock, self.lane = \
             parts, holes, tol, options, clock, lane
+        #: work units after which the lane stops (:attr:`PlanOptions.budget` unless given)
+        self.budget = options.budget if budget is None else budget
         self.search = ArrangementSearch(parts, tol, seed=options.seed, clock=clock,
                                         extent=options.extent, lane=lane)
         self.best = None if shared is None else shared.best
@@ -143,7 +151,7 @@ class _Lane:
 
     def stopped(self) -> bool:
         """The lane has spent its budget, or the clock has run out."""
-        return self.best is not None and (self.spent >= self.options.budget
+        return self.best is not None and (self.spent >= self.budget
                                           or self.clock.expired())
 
     def run(self, *, progress: Callable[[int, float, int, int], None] | None = None,
@@ -191,7 +199,7 @@ class _Lane:
                     self.search.improved(recipe)
                 self.best = ev
             if progress is not None:
-                progress(self.evaluated, self.best.fingers, self.spent, options.budget)
+                progress(self.evaluated, self.best.fingers, self.spent, self.budget)
             if until_scored:
                 break
         if self.best is None:

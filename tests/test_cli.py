@@ -384,3 +384,19 @@ def test_the_play_line_of_a_plan_not_held_claims_no_hold_and_no_negative_distanc
     held = SimpleNamespace(**{**vars(plan), "held": True, "slip_margin": 0.1})
     assert cli._limit(held).startswith(" (HELD, LOOSER THAN --max-play")
     assert "(0.10 mm from it)" in cli._slip(held)
+
+
+def test_parts_the_greedy_lays_too_big_for_the_bed_are_searched_until_they_fit(tmp_path):
+    """Four 110 x 90 mm plates: the paper's greedy lays them 200 x 220 mm, too deep for the
+    250 x 210 mm bed, and its cost used the whole budget, so no other arrangement was
+    tried and the run was refused (exit 2). Where the greedy does not fit, the lanes get
+    the budget after it, and one lays the plates 2 x 2: held, written, the plate on the
+    bed."""
+    plate = [[0, 0], [110, 0], [110, 90], [0, 90]]
+    (tmp_path / "plates.json").write_text(json.dumps(
+        {"objects": [{"id": f"p{k}", "vertices": plate} for k in range(4)]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "plates.json"), "--out", str(out), "--quiet"]) == EXIT_OK
+    size = np.ptp(trimesh.load_mesh(out / "plate.stl").bounds, axis=0)
+    assert size[0] <= 250.0 and size[1] <= 210.0
+    assert json.loads((out / "plan.json").read_text())["held"]
