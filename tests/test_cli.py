@@ -346,10 +346,11 @@ def test_readme_quick_start_is_two_commands():
 
 
 def test_report_drawn_in_turn_where_fork_is_not_used(tmp_path, monkeypatch):
-    """Off Linux the report is drawn in the main process; the files are the same set."""
-    import cli
+    """Off Linux (where nothing forks: sgmo.lanes.forks) the fixture is built and the
+    report drawn in the main process; the files are the same set."""
+    import sgmo.lanes
 
-    monkeypatch.setattr(cli.sys, "platform", "win32")
+    monkeypatch.setattr(sgmo.lanes, "forks", lambda: False)
     out = tmp_path / "serial"
     assert main([SET, "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
     for name in FILES:
