@@ -33,7 +33,7 @@ from sgmo.lanes import LANES, Beside, default_jobs
 from sgmo.objectset import ObjectSet, Part
 from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
-from sgmo.tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM
+from sgmo.tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM, MIN_PIN_DIAMETER_MM
 
 if TYPE_CHECKING:  # the fixture package imports manifold3d: only where a plan is built
     from fixtures import FixtureOptions
@@ -71,6 +71,14 @@ def _positive(text: str) -> float:
     value = _number(text)
     if not (0 < value < 10_000):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive size in mm")
+    return value
+
+
+def _pin_diameter(text: str) -> float:
+    value = _positive(text)
+    if value < MIN_PIN_DIAMETER_MM:
+        raise argparse.ArgumentTypeError(f"{text!r} mm cannot be printed as a pin: give "
+                                         f"{MIN_PIN_DIAMETER_MM:g} mm or more")
     return value
 
 
@@ -143,8 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--list-sets", action="store_true", help="print the built-in sets and exit")
     p.add_argument("--height", type=_positive, default=None, metavar="MM",
                    help="part height in mm for every part (default: from the input, 10 mm)")
-    p.add_argument("--pin-diameter", type=_positive, default=5.0, metavar="MM",
-                   help="pin diameter in mm (default: 5)")
+    p.add_argument("--pin-diameter", type=_pin_diameter, default=5.0, metavar="MM",
+                   help=f"pin diameter in mm, {MIN_PIN_DIAMETER_MM:g} or more (default: 5)")
     p.add_argument("--clearance", type=_non_negative, default=0.2, metavar="MM",
                    help="gap between a printed pin and its part in mm (default: 0.2)")
     p.add_argument("--fit-tolerance", type=_positive, default=DEFAULT_FIT_MM, metavar="MM",
@@ -199,6 +207,10 @@ def load_input(sources: list[str], args: argparse.Namespace) -> ObjectSet:
     InputError
         An unknown name, or a file that cannot be read (one line naming it)."""
     name = sources[0]
+    builtin = [s for s in sources if s in builtin_set_names() and not Path(s).exists()]
+    if builtin and len(sources) > 1:
+        raise InputError("is a built-in set, which is planned alone; give it on its own, or "
+                         "only files", source=builtin[0])
     if len(sources) == 1 and not Path(name).exists() and not Path(name).suffix:
         if name not in builtin_set_names():
             known = ", ".join(builtin_set_names())
@@ -273,6 +285,20 @@ def _check_room(objects: ObjectSet, args: argparse.Namespace) -> None:
         Naming the area and the bed.
     """
     width, depth = (max(side, 0.0) for side in plan_options(args).extent)
+    bed = f"the {args.bed[0]:g} x {args.bed[1]:g} mm bed (--bed)"
+    if min(width, depth) <= 0.0:
+        raise FixtureError(
+            f"the plate's border (--margin {args.margin:g}, --pin-diameter "
+            f"{args.pin_diameter:g}, --clearance {args.clearance:g} mm, each side) leaves no "
+            f"room for parts on {bed}")
+    largest = max(objects.parts, key=lambda p: p.polygon.area)
+    if largest.polygon.area > width * depth:
+        vertices = largest.polygon.vertices
+        sides = vertices.max(axis=0) - vertices.min(axis=0)
+        raise FixtureError(
+            f"part {largest.id!r} alone ({sides[0]:.0f} x {sides[1]:.0f} mm, "
+            f"{largest.polygon.area:.0f} mm2) is larger than the {width:.0f} x {depth:.0f} "
+            f"mm that {bed} leaves for parts")
     area = sum(p.polygon.area for p in objects.parts)
     if area > width * depth:
         raise FixtureError(

@@ -8,6 +8,7 @@ Input format (units converted to mm here, the only place they are)::
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import json
 import math
@@ -29,9 +30,12 @@ from .tolerance import Tolerances
 __all__ = [
     "DEFAULT_HEIGHT_MM",
     "MAX_COORDINATE_MM",
+    "OBJECT_KEYS",
+    "SET_KEYS",
     "UNITS_TO_MM",
     "ObjectSet",
     "Part",
+    "check_keys",
     "load_object_set",
     "parse_object_set",
     "read_json",
@@ -164,6 +168,7 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     """
     if not isinstance(data, dict):
         raise InputError("the top level must be an object with an 'objects' list", source=source)
+    check_keys(data, SET_KEYS, source=source, object_id=None)
     units = data.get("units", "mm")
     if units not in UNITS_TO_MM:
         raise InputError(f"units {units!r} unknown (use one of {', '.join(UNITS_TO_MM)})",
@@ -183,13 +188,14 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     holes: dict[str, tuple[np.ndarray, ...]] = {}
     solids: dict[str, Any] = {}
     for index, obj in enumerate(objects):
-        pid, verts, height, inner = _parse_object(obj, index, scale, set_height,
-                                                  source=source)
-        if pid in outlines:
-            raise InputError("duplicate id", source=source, object_id=pid)
-        _check_text(pid, what="id", source=source, object_id=pid)
-        outlines[pid], heights[pid], holes[pid] = verts, height, inner
-        solids[pid] = obj.get(SOLID_KEY)
+        given, verts, height, inner, count = _parse_object(obj, index, scale, set_height,
+                                                           source=source)
+        _check_text(given, what="id", source=source, object_id=given)
+        for pid in [given] if count == 1 else [f"{given}-{k + 1}" for k in range(count)]:
+            if pid in outlines:
+                raise InputError("duplicate id", source=source, object_id=pid)
+            outlines[pid], heights[pid], holes[pid] = verts, height, inner
+            solids[pid] = obj.get(SOLID_KEY)
     parsed = ObjectSet.from_vertices(name, outlines)
     parts = tuple(Part(p.id, p.polygon, heights[p.id],
                        _holes(p.polygon, holes[p.id], source=source, object_id=p.id),
@@ -274,7 +280,9 @@ def _check_text(text: str, *, what: str, source: str, object_id: str | None = No
 
 def _parse_object(
     obj: Any, index: int, scale: float, set_height: float, *, source: str
-) -> tuple[str, np.ndarray, float, tuple[np.ndarray, ...]]:
+) -> tuple[str, np.ndarray, float, tuple[np.ndarray, ...], int]:
+    """An object's id, outline and height (mm), holes and ``count`` (copies, ``id-1``,
+    ``id-2``, ... where more than one)."""
     label = f"#{index + 1}"
     if not isinstance(obj, dict):
         raise InputError("must be an object with 'id' and 'vertices'", source=source,
@@ -282,6 +290,11 @@ def _parse_object(
     pid = obj.get("id")
     if not isinstance(pid, str) or not pid.strip():
         raise InputError("'id' must be a non-empty string", source=source, object_id=label)
+    check_keys(obj, OBJECT_KEYS, source=source, object_id=pid)
+    count = obj.get("count", 1)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise InputError(f"'count' must be a whole number from 1, not {count!r}",
+                         source=source, object_id=pid)
     points = _ring(obj.get("vertices"), "'vertices'", scale, source=source, object_id=pid)
     holes = obj.get("holes", [])
     if not isinstance(holes, list):
@@ -290,7 +303,34 @@ def _parse_object(
                   for k, h in enumerate(holes))
     height = _length(obj.get("height", set_height / scale), scale, "height", source=source,
                      object_id=pid)
-    return pid, points, height, inner
+    return pid, points, height, inner, count
+
+
+#: The keys of an object set, and of each of its objects (``file`` entries are read by
+#: :func:`sgmo.inputs.load_object_set`). Any other key is refused, naming the closest of
+#: these: a ``"unit"`` or ``"hole"`` ignored would plan a part 25 times too small, or
+#: without its hole. Keys starting with ``_`` are comments, and ignored.
+SET_KEYS = ("name", "units", "height", "objects", "note")
+OBJECT_KEYS = ("id", "vertices", "holes", "height", "count", "file")
+
+
+def check_keys(entry: dict, known: tuple[str, ...], *, source: str,
+               object_id: str | None) -> None:
+    """Refuse a key of ``entry`` not in ``known`` (:data:`SET_KEYS`, :data:`OBJECT_KEYS`).
+
+    Raises
+    ------
+    InputError
+        Naming the key, the closest known one and every known one.
+    """
+    unknown = [k for k in entry if not (isinstance(k, str) and k.startswith("_"))
+               and k not in known]
+    if unknown:
+        key = unknown[0]
+        near = difflib.get_close_matches(str(key).lower(), known, n=1, cutoff=0.6)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise InputError(f"unknown key {key!r}{hint}; the keys are {', '.join(known)}",
+                         source=source, object_id=object_id)
 
 
 def _ring(raw: Any, what: str, scale: float, *, source: str, object_id: str) -> np.ndarray:

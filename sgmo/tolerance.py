@@ -21,6 +21,7 @@ __all__ = [
     "HOLD_MARGIN",
     "LP_TOL",
     "MARGIN_TIE",
+    "MIN_PIN_DIAMETER_MM",
     "RANK_TOL",
     "REGION_WEIGHT",
     "REL_DISTANCE_TOL",
@@ -74,6 +75,11 @@ DEFAULT_FIT_MM = 0.01
 #: 20 degrees (2 triangles: 12.8 mm); 1 mm is what a kitting or assembly gripper tolerates,
 #: five times the default 0.2 mm clearance, which every part can always move.
 DEFAULT_MAX_PLAY_MM = 1.0
+
+#: Physical, mm: the thinnest pin that prints as a pin and bears a part (``--pin-diameter``):
+#: 1 mm is two and a half widths of a 0.4 mm nozzle's line; thinner, a slicer lays a
+#: single thread or nothing, and it snaps at the first part pushed against it.
+MIN_PIN_DIAMETER_MM = 1.0
 
 #: Physical, rad: vertex angles and edge directions this close are equal when parts are
 #: fitted together (1 mrad turns a 10 mm edge by the fit tolerance); also the resolution

@@ -332,7 +332,7 @@ def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
     (out / "keep.txt").write_text("precious")
     code = main(["2-triangles", "--out", str(out), "--bed", "30x30", "--budget", "4"])
     assert code == EXIT_USAGE
-    assert "does not fit" in capsys.readouterr().err
+    assert "mm that the 30 x 30 mm bed (--bed) leaves for parts" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "plan.json"]
 
 

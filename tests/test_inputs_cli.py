@@ -284,3 +284,65 @@ def test_a_set_names_the_copies_of_a_3mf_by_its_own_id(tmp_path):
         {"id": "box", "file": "cm.3mf", "count": 2}]}))
     assert [p.id for p in load_object_set([str(tmp_path / "set.json")]).parts] == \
         ["box-1", "box-2"]
+
+
+@pytest.mark.parametrize(("data", "problem"), [
+    ({"unit": "in", "objects": [{"id": "a", "vertices": [[0, 0], [40, 0], [0, 40]]}]},
+     "unknown key 'unit' (did you mean 'units'?)"),
+    ({"objects": [{"id": "a", "vertices": [[0, 0], [40, 0], [0, 40]], "hole": []}]},
+     "object 'a': unknown key 'hole' (did you mean 'holes'?)"),
+    ({"objects": [{"id": "a", "vertices": [[0, 0], [40, 0], [0, 40]], "Height": 3}]},
+     "object 'a': unknown key 'Height' (did you mean 'height'?)"),
+    ({"objects": [{"id": "a", "vertices": [[0, 0], [40, 0], [0, 40]], "count": 0}]},
+     "object 'a': 'count' must be a whole number from 1, not 0"),
+], ids=["unit", "hole", "Height", "count-0"])
+def test_a_key_the_format_does_not_have_is_named(data, problem, tmp_path, capsys):
+    """A misspelt key was ignored: '"unit": "in"' planned a part 25.4 times too small,
+    '"hole"' one without its hole, both held, exit 0."""
+    (tmp_path / "set.json").write_text(json.dumps(data))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and problem in err[0] and not out.exists()
+
+
+def test_count_copies_an_object_given_by_its_vertices(tmp_path):
+    """'count' beside 'vertices' was ignored (one part for three); it copies the object
+    as it copies a file's, ids 'a-1', 'a-2', 'a-3'; keys starting with '_' are comments."""
+    (tmp_path / "set.json").write_text(json.dumps({"_note": "three of one", "objects": [
+        {"id": "a", "vertices": [[0, 0], [30, 0], [30, 30], [0, 30]], "count": 3}]}))
+    assert [p.id for p in load_object_set([tmp_path / "set.json"]).parts] == [
+        "a-1", "a-2", "a-3"]
+
+
+@pytest.mark.parametrize(("argv", "problem"), [
+    (["2-squares", str(CAD / "nut.stl")],
+     "2-squares: is a built-in set, which is planned alone"),
+    (["2-squares", "--pin-diameter", "200"],
+     "the plate's border (--margin 6, --pin-diameter 200, --clearance 0.2 mm, each side) "
+     "leaves no room for parts"),
+], ids=["builtin-and-file", "border-fills-the-bed"])
+def test_options_and_sources_that_cannot_be_met_are_named(argv, problem, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main([*argv, "--out", str(out), "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and problem in err[0] and not out.exists()
+
+
+def test_a_pin_too_thin_to_print_is_refused(tmp_path, capsys):
+    """--pin-diameter 0.001 planned 1 um pins and called the set held."""
+    out = tmp_path / "o"
+    with pytest.raises(SystemExit) as info:
+        main(["2-squares", "--pin-diameter", "0.001", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert info.value.code == EXIT_USAGE and not out.exists()
+    assert len(err) == 1 and "'0.001' mm cannot be printed as a pin: give 1 mm or more" in err[0]
+
+
+def test_a_folder_named_as_a_set_file_is_called_a_folder(tmp_path, capsys):
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [{"id": "x", "file": "parts"}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith("parts: is a folder, not a file")

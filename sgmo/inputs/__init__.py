@@ -22,7 +22,15 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..objectset import SOLID_KEY, UNITS_TO_MM, ObjectSet, parse_object_set, read_json
+from ..objectset import (
+    OBJECT_KEYS,
+    SOLID_KEY,
+    UNITS_TO_MM,
+    ObjectSet,
+    check_keys,
+    parse_object_set,
+    read_json,
+)
 from .outline import Outline, ReadResult
 
 __all__ = ["CAD_SUFFIXES", "DEFAULT_CHORD_MM", "load_object_set", "read_file"]
@@ -82,6 +90,8 @@ def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | No
     InputError
         A missing file, a suffix no reader takes, or what the reader refuses.
     """
+    if path.is_dir():
+        raise InputError("is a folder, not a file", source=str(path))
     if not path.is_file():
         raise InputError("no such file", source=str(path))
     suffix = path.suffix.lower()
@@ -206,6 +216,7 @@ def _file_entry(obj: dict[str, Any], path: Path) -> tuple[Path, int]:
         raise InputError(f"gives both 'file' and {keys}: the file gives the outline and its "
                          f"holes; keep 'file' or {keys}, not both", source=str(path),
                          object_id=label)
+    check_keys(obj, OBJECT_KEYS, source=str(path), object_id=label)
     target = path.parent / file
     if target.suffix.lower() == ".json":
         raise InputError(f"'file' {file!r} names a JSON file: a set's 'file' must be a DXF, "
