@@ -141,7 +141,12 @@ def read_json(path: Path) -> Any:
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError("no such file", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as err:
+    except UnicodeDecodeError as err:
+        byte = err.object[err.start]
+        raise InputError(f"is not UTF-8 text (byte {err.start + 1} is 0x{byte:02x}): a JSON "
+                         "file is UTF-8; save it so from the editor", source=str(path)
+                         ) from None
+    except OSError as err:
         raise InputError(f"cannot read the file ({err.__class__.__name__})",
                          source=str(path)) from None
     try:

@@ -346,3 +346,23 @@ def test_a_folder_named_as_a_set_file_is_called_a_folder(tmp_path, capsys):
     assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet"]) == EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].endswith("parts: is a folder, not a file")
+
+
+@pytest.mark.parametrize(("name", "content", "argv_of", "problem"), [
+    ("latin1.json", b'{"objects": [{"id": "caf\xe9", "vertices": [[0,0],[30,0],[0,30]]}]}',
+     lambda p: [str(p)], "is not UTF-8 text (byte 25 is 0xe9)"),
+    ("nut.stl", (CAD / "nut.stl").read_bytes(), lambda p: [str(p), f"{p}:2"],
+     "is given twice: for copies of its parts give "),
+], ids=["not-utf8", "file-twice"])
+def test_an_input_read_wrongly_says_how_to_read_it_right(name, content, argv_of, problem,
+                                                           tmp_path, capsys):
+    """A Latin-1 JSON said 'cannot read the file (UnicodeDecodeError)'; one file given
+    twice said 'duplicate id' of a part."""
+    path = tmp_path / name
+    path.write_bytes(content)
+    out = tmp_path / "o"
+    assert main([*argv_of(path), "--out", str(out), "--quiet"]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and problem in err[0] and not out.exists()
+    if name == "nut.stl":
+        assert err[0].endswith(f"{path}:3")

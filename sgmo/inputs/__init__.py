@@ -66,8 +66,13 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
     if len(sources) == 1 and Path(sources[0]).suffix.lower() == ".json":
         return _from_json(Path(sources[0]), chord_error=chord_error, up=up)
     objects, healed = [], []
+    seen: dict[Path, int] = {}  # each file given, and how many copies
     for spec in sources:
         path, count = _spec(spec)
+        if path.resolve() in seen:
+            raise InputError(f"is given twice: for copies of its parts give "
+                             f"{path}:{seen[path.resolve()] + count}", source=spec)
+        seen[path.resolve()] = count
         if path.suffix.lower() == ".json":
             raise InputError("a JSON set is read alone: name the other files in its "
                              "objects' 'file' entries, or give only CAD files", source=spec)
