@@ -261,9 +261,8 @@ def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
                               max_play=max_play):
         loose = _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)
         if closest:
-            loose = min(loose, _closest(problem, found, clearance=clearance, corner=corner,
-                                        max_play=max_play, at_most=at_most, jobs=jobs,
-                                        clock=clock), key=FingerSolution.rank)
+            loose = _closest(problem, found, loose, clearance=clearance, corner=corner,
+                             max_play=max_play, at_most=at_most, jobs=jobs, clock=clock)
         return found.picks, loose
     return found.picks, tightest(problem, found, clearance=clearance, corner=corner,
                                  max_play=max_play, at_most=at_most, jobs=jobs, clock=clock)
@@ -328,20 +327,20 @@ def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
     return loose
 
 
-def _closest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
-             corner: float, max_play: float, at_most: int | None, jobs: int,
-             clock: SafetyClock | None) -> FingerSolution:
-    """``held``, out of reach of ``max_play``, tightened toward the closest limit in reach
-    (:func:`sgmo.tighten.closest_reach`) and judged against ``max_play``: looser than it
-    (``within=False``), its least margin that limit's."""
+def _closest(problem: FingerProblem, held: FingerSolution, loose: FingerSolution, *,
+             clearance: float, corner: float, max_play: float, at_most: int | None,
+             jobs: int, clock: SafetyClock | None) -> FingerSolution:
+    """The better by :meth:`FingerSolution.rank` of ``loose`` (``held``, out of reach of
+    ``max_play``, marked so) and ``held`` tightened toward the closest limit in reach
+    (:func:`sgmo.tighten.closest_reach`), judged against ``max_play`` (:func:`_loose`)."""
     limits = {"clearance": clearance, "corner": corner}
     reach = closest_reach(problem, held.picks, **limits, max_play=max_play, clock=clock)
     if reach is None:
-        return _loose(problem, held, **limits, max_play=max_play)
+        return loose
     near = tightest(problem, held, **limits, max_play=reach, at_most=at_most, jobs=jobs,
                     clock=clock)
-    return replace(near, within=False, proven=False,
-                   excess=problem.least_excess(near.picks, **limits, max_play=max_play))
+    near = _loose(problem, replace(near, proven=False), **limits, max_play=max_play)
+    return min(loose, near, key=FingerSolution.rank)
 
 
 def _loose(problem: FingerProblem, held: FingerSolution, *, clearance: float, corner: float,

@@ -37,6 +37,7 @@ __all__ = [
     "Part",
     "check_keys",
     "load_object_set",
+    "object_count",
     "parse_object_set",
     "read_json",
 ]
@@ -296,10 +297,7 @@ def _parse_object(
     if not isinstance(pid, str) or not pid.strip():
         raise InputError("'id' must be a non-empty string", source=source, object_id=label)
     check_keys(obj, OBJECT_KEYS, source=source, object_id=pid)
-    count = obj.get("count", 1)
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise InputError(f"'count' must be a whole number from 1, not {count!r}",
-                         source=source, object_id=pid)
+    count = object_count(obj, source=source, object_id=pid)
     points = _ring(obj.get("vertices"), "'vertices'", scale, source=source, object_id=pid)
     holes = obj.get("holes", [])
     if not isinstance(holes, list):
@@ -317,6 +315,21 @@ def _parse_object(
 #: without its hole. Keys starting with ``_`` are comments, and ignored.
 SET_KEYS = ("name", "units", "height", "objects", "note")
 OBJECT_KEYS = ("id", "vertices", "holes", "height", "count", "file")
+
+
+def object_count(obj: dict, *, source: str, object_id: str) -> int:
+    """How many copies an object asks for (its ``count``, 1 where none is given).
+
+    Raises
+    ------
+    InputError
+        A ``count`` that is no whole number from 1 (``true`` is none).
+    """
+    count = obj.get("count", 1)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise InputError(f"'count' must be a whole number from 1, not {count!r}",
+                         source=source, object_id=object_id)
+    return count
 
 
 def check_keys(entry: dict, known: tuple[str, ...], *, source: str,

@@ -28,6 +28,7 @@ from ..objectset import (
     UNITS_TO_MM,
     ObjectSet,
     check_keys,
+    object_count,
     parse_object_set,
     read_json,
 )
@@ -211,10 +212,10 @@ def _file_entry(obj: dict[str, Any], path: Path) -> tuple[Path, int]:
         that is itself a JSON set.
     """
     label = str(obj.get("id"))
-    file, count = obj.get("file"), obj.get("count", 1)
-    if not isinstance(file, str) or not isinstance(count, int) or count < 1:
-        raise InputError("'file' must be a path and 'count' a whole number from 1",
-                         source=str(path), object_id=label)
+    file = obj.get("file")
+    if not isinstance(file, str):
+        raise InputError("'file' must be a path", source=str(path), object_id=label)
+    count = object_count(obj, source=str(path), object_id=label)
     beside = [key for key in ("vertices", "holes") if key in obj]
     if beside:
         keys = " and ".join(repr(key) for key in beside)
