@@ -15,11 +15,12 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from functools import partial
 from pathlib import Path
@@ -35,7 +36,7 @@ from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM, MIN_PIN_DIAMETER_MM
 
-if TYPE_CHECKING:  # the fixture package imports manifold3d: only where a plan is built
+if TYPE_CHECKING:
     from fixtures import FixtureOptions
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED, EXIT_LOOSE = 0, 1, 2, 3, 4
@@ -123,7 +124,20 @@ class _Parser(argparse.ArgumentParser):
     """An option the tool cannot take is one line, like every other bad input (exit 2),
     not argparse's usage block before it."""
 
+    _given: tuple[str, ...] = ()
+
+    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        self._given = tuple(sys.argv[1:] if args is None else args)
+        return super().parse_args(args, namespace)
+
     def error(self, message: str) -> NoReturn:
+        missing = re.fullmatch(r"argument (--[\w-]+): expected one argument", message)
+        if missing and missing[1] in self._given[:-1]:
+            value = self._given[self._given.index(missing[1]) + 1]
+            if value.startswith("-") and value not in self._option_string_actions:
+                # argparse takes a value such as -1x5 for an option of its own
+                message += f"; a value starting with '-' is given as {missing[1]}={value}"
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -267,8 +281,14 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
 
 
 def fixture_options(args: argparse.Namespace) -> FixtureOptions:
-    """The fixture's options (:class:`fixtures.FixtureOptions`) for parsed ``args``."""
-    from fixtures import FixtureOptions
+    """The fixture's options (:class:`fixtures.FixtureOptions`) for parsed ``args``.
+
+    Raises
+    ------
+    FixtureError
+        For an option the plate cannot meet (a plate thinner than its engraving).
+    """
+    from fixtures.options import FixtureOptions
 
     return FixtureOptions(plate_thickness=args.plate_thickness, margin=args.margin,
                           mount=args.mount, bed=args.bed, engrave=not args.no_engrave)
@@ -627,6 +647,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     out = args.out
     try:
+        fixture_options(args)  # refuses an option the plate cannot meet before planning
         objects = load_input(args.input, args)
         _check_room(objects, args)
         out = args.out if args.out is not None else Path("out") / objects.name

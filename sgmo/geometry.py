@@ -18,6 +18,7 @@ so which arrangement it keeps: with them the same set gave 12 pins on one proces
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -30,7 +31,7 @@ from .errors import InvalidPolygonError
 from .tolerance import ANGLE_TOL, REL_DISTANCE_TOL
 
 __all__ = ["ROUND_VERTICES", "Polygon", "Pose", "apply_each", "atan2", "clean_vertices",
-           "cross2", "dot2", "matvec", "norm2", "rotation", "segment_distances"]
+           "cross2", "crossing", "dot2", "matvec", "norm2", "rotation", "segment_distances"]
 
 
 #: Fewest vertices of an outline read as a circle (a hexadecagon turns 22.5 degrees a
@@ -144,12 +145,23 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
     if len(pts) < 3:
         raise InvalidPolygonError("has fewer than 3 distinct, non-collinear vertices")
     if simple and not LinearRing(pts).is_simple:
-        reason = shapely.is_valid_reason(ShapelyPolygon(pts))
-        raise InvalidPolygonError(f"is self-intersecting ({reason})")
+        raise InvalidPolygonError(crossing(pts))
     area = 0.5 * float(np.sum(cross2(pts, np.roll(pts, -1, axis=0))))
     if abs(area) <= distance_tol * float(np.ptp(pts, axis=0).max()):
         raise InvalidPolygonError("has zero area")
     return pts if area > 0 else pts[::-1].copy()
+
+
+def crossing(points: np.ndarray) -> str:
+    """What is wrong with the ``(n, 2)`` ring ``points`` (mm) that is not simple, in words:
+    "crosses itself at (x, y) mm", the point shapely's validity check names (GEOS's
+    "Self-intersection[x y]", which no user should have to read)."""
+    reason = shapely.is_valid_reason(ShapelyPolygon(points))
+    found = re.search(r"\[(\S+) (\S+)\]", reason)
+    if found is None:
+        return f"crosses itself ({reason})"
+    x, y = (float(v) for v in found.groups())
+    return f"crosses itself at ({x:.6g}, {y:.6g}) mm"
 
 
 def _without_repeats(pts: np.ndarray, tol: float) -> np.ndarray:

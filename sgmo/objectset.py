@@ -93,25 +93,28 @@ class ObjectSet:
 
     @classmethod
     def from_vertices(
-        cls, name: str, outlines: dict[str, Any], *, height: float = DEFAULT_HEIGHT_MM
+        cls, name: str, outlines: dict[str, Any], *, height: float = DEFAULT_HEIGHT_MM,
+        source: str | None = None
     ) -> ObjectSet:
-        """A set from ``{id: (n, 2) vertices in mm}``, cleaned and checked.
+        """A set from ``{id: (n, 2) vertices in mm}``, cleaned and checked; ``source``: the
+        file the outlines came from, for messages (default: ``name``).
 
         Raises
         ------
         InvalidPolygonError
-            Naming the object whose outline is unusable.
+            Naming the source and the object whose outline is unusable.
         """
+        source = source or name
         arrays = {k: np.asarray(v, dtype=float) for k, v in outlines.items()}
         if not arrays:
-            raise InputError("the set has no objects", source=name)
+            raise InputError("the set has no objects", source=source)
         tol = Tolerances.for_polygons(list(arrays.values()))
         parts = []
         for pid, pts in arrays.items():
             try:
                 verts = clean_vertices(pts, distance_tol=tol.distance)
             except InvalidPolygonError as err:
-                raise InvalidPolygonError(err.problem, source=name, object_id=pid) from None
+                raise InvalidPolygonError(err.problem, source=source, object_id=pid) from None
             parts.append(Part(pid, Polygon(verts), height))
         return cls(name=name, parts=tuple(parts))
 
@@ -202,7 +205,7 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
                 raise InputError("duplicate id", source=source, object_id=pid)
             outlines[pid], heights[pid], holes[pid] = verts, height, inner
             solids[pid] = obj.get(SOLID_KEY)
-    parsed = ObjectSet.from_vertices(name, outlines)
+    parsed = ObjectSet.from_vertices(name, outlines, source=source)
     parts = tuple(Part(p.id, p.polygon, heights[p.id],
                        _holes(p.polygon, holes[p.id], source=source, object_id=p.id),
                        _solid(solids[p.id]))

@@ -215,7 +215,8 @@ BAD = {
     "nan": ('{"objects": [{"id": "a", "vertices": [[0, 0], [NaN, 0], [0, 1]]}]}', "NaN"),
     "two-vertices": (json.dumps({"objects": [_obj(vertices=((0, 0), (1, 0)))]}), "at least 3"),
     "self-intersecting": (json.dumps({"objects": [_obj(
-        "bow", ((0, 0), (20, 20), (20, 0), (0, 20)))]}), "self-intersecting"),
+        "bow", ((0, 0), (20, 20), (20, 0), (0, 20)))]}),
+        "object 'bow': crosses itself at (10, 10) mm"),
     "zero-area": (json.dumps({"objects": [_obj("flat", ((0, 0), (10, 0), (20, 0)))]}),
                   "'flat'"),
     "duplicate-ids": (json.dumps({"objects": [_obj(), _obj()]}), "duplicate id"),
@@ -242,6 +243,9 @@ BAD = {
         "holes": [[[0, 20], [15, 10], [15, 30]]]}]}), "touches its outline or another hole"),
 }
 
+#: The cases whose message is about the bed, not about something in the file.
+BED_NOT_FILE = {"more-than-the-bed"}
+
 
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_input_one_line_exit_2_nothing_touched(case, tmp_path, capsys):
@@ -254,6 +258,8 @@ def test_bad_input_one_line_exit_2_nothing_touched(case, tmp_path, capsys):
     assert main([str(src), "--out", str(out)]) == EXIT_USAGE
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err and "Traceback" not in err
+    if case not in BED_NOT_FILE:
+        assert f"error: {src}: " in err  # the file first, as a compiler names it
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
     assert (out / "keep.txt").read_text() == "precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([src.name, "out"])
@@ -314,7 +320,9 @@ def test_a_folder_holding_an_input_or_foreign_files_is_refused_and_kept(tmp_path
     (["--no-such-option"], "unrecognized"),
     # a negative seed raised inside numpy (exit 1); the limits are said as they are
     (["--seed", "-1"], "from 0 to"), (["--budget", "1000000"], "from 1 to 999999"),
-    (["--time-cap", "0"], "a time in seconds")])
+    (["--time-cap", "0"], "a time in seconds"),
+    # argparse reads -1x5 as an option, not --bed's value: say how to give it
+    (["--bed", "-1x5"], "is given as --bed=-1x5"), (["--out"], "expected one argument")])
 def test_bad_option_is_one_line_exit_2(argv, said, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(argv)
@@ -334,6 +342,26 @@ def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
     assert code == EXIT_USAGE
     assert "mm that the 30 x 30 mm bed (--bed) leaves for parts" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "plan.json"]
+
+
+def test_a_plate_thinner_than_its_engraving_is_refused_before_planning(tmp_path, capsys,
+                                                                        monkeypatch):
+    """--plate-thickness 0.3 with the 0.4 mm engraving: one line saying how to fix it, and
+    no planning (it was refused only once the plan was made)."""
+    import cli
+
+    def planned(*args, **kwargs):
+        raise AssertionError("planned before the options were checked")
+
+    monkeypatch.setattr(cli, "plan_object_set", planned)
+    code = main(["2-squares", "--out", str(tmp_path / "out"), "--plate-thickness", "0.3"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_USAGE and len(err) == 1
+    assert "a 0.3 mm plate is too thin for its 0.4 mm deep engraving" in err[0]
+    assert not (tmp_path / "out").exists()
+    monkeypatch.undo()
+    assert main(["2-squares", "--out", str(tmp_path / "out"), "--plate-thickness", "0.3",
+                 "--no-engrave", "--max-play", "inf"]) == EXIT_OK
 
 
 def test_readme_quick_start_is_two_commands():

@@ -37,7 +37,7 @@ def test_reflex_vertex_found():
 
 
 @pytest.mark.parametrize("points, problem", [
-    ([[0, 0], [1, 1], [1, 0], [0, 1]], "self-intersecting"),
+    ([[0, 0], [1, 1], [1, 0], [0, 1]], r"crosses itself at \(0.5, 0.5\) mm"),
     ([[0, 0], [1, 0], [2, 0]], "fewer than 3"),
     ([[0, 0], [1, 0]], "at least 3"),
     ([[0, 0], [1, np.nan], [1, 1]], "NaN"),

@@ -185,7 +185,12 @@ def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
             expanded.append(obj)
             continue
         target, count = _file_entry(obj, path)
-        result = read_file(target, chord_error=chord_error, up=up)
+        try:
+            result = read_file(target, chord_error=chord_error, up=up)
+        except InputError as err:
+            # the set, its object, then the file: the line a user follows to the fix
+            raise InputError(f"{err.source or target}: {err.problem}", source=str(path),
+                             object_id=str(obj.get("id") or target.stem)) from None
         healed += [f"{target.name}: {h}" for h in result.healed]
         entries = _entries(result.outlines, str(obj.get("id") or target.stem), count,
                            scale=scale)

@@ -29,7 +29,7 @@ from shapely.geometry import LinearRing
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from ..errors import InputError
-from ..geometry import cross2, norm2, segment_distances
+from ..geometry import cross2, crossing, norm2, segment_distances
 from ..tolerance import REL_DISTANCE_TOL
 from .outline import Outline
 
@@ -345,8 +345,7 @@ def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, .
         if shapely.MultiPoint(ring.points).convex_hull.area <= REL_DISTANCE_TOL * extent**2:
             raise InputError(f"outline {k + 1} encloses no area", source=source)
         if not LinearRing(ring.points).is_simple:
-            reason = shapely.is_valid_reason(ShapelyPolygon(ring.points))
-            raise InputError(f"outline {k + 1} crosses itself ({reason})", source=source)
+            raise InputError(f"outline {k + 1} {crossing(ring.points)}", source=source)
     shapes = [ShapelyPolygon(r.points) for r in rings]
     tree = shapely.STRtree(shapes)
     inside: list[list[int]] = [[] for _ in rings]  # inside[k]: rings that contain ring k
