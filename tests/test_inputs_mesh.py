@@ -109,6 +109,28 @@ def test_two_bodies_are_two_parts(tmp_path):
     assert sorted(area_and_perimeter(o.exterior)[0] for o in outlines) == pytest.approx([100, 600])
 
 
+@pytest.mark.parametrize(("extents", "centre", "parts", "area"), [
+    # a plus of two 30 x 6 bars crossing at their middles (no vertex of one inside the
+    # other): one part of 2 * 180 - 36 mm2, as a slicer prints it
+    ((6.0, 30.0), (0.0, 0.0), 1, 324.0),
+    ((6.0, 30.0), (12.0, 12.0), 1, 324.0),  # an L: they share 6 x 6 mm at one end
+    # along the first bar's long face, touching it: two parts; and apart: two
+    ((30.0, 6.0), (0.0, 6.0), 2, 360.0),
+    ((6.0, 30.0), (40.0, 0.0), 2, 360.0),
+])
+def test_overlapping_bodies_of_one_mesh_are_one_part(tmp_path, extents, centre, parts, area):
+    """Tinkercad writes a part grouped of overlapping shapes as overlapping shells: they are
+    one part (their union), said so; bodies that only touch or lie apart stay two."""
+    bar = box((30.0, 6.0, 5.0))
+    other = box((*extents, 5.0)).apply_translation((*centre, 0.0))
+    result = read_mesh(write(trimesh.util.concatenate([bar, other]), tmp_path / "two.stl"))
+    assert len(result.outlines) == parts
+    assert sum(area_and_perimeter(o.exterior, o.holes)[0] for o in result.outlines) == \
+        pytest.approx(area, rel=1e-6)
+    assert any("fused 2 overlapping bodies" in h for h in result.healed) == (parts == 1)
+    assert all(o.height == pytest.approx(5.0) for o in result.outlines)
+
+
 def inside_out(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """``mesh`` with every face turned inward: a void's shell, or an inside-out export."""
     mesh.invert()

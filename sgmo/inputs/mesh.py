@@ -6,10 +6,13 @@ Every body of the file is one part. A body is a connected shell with the voids i
 a closed shell inside another and wound the other way (a hollow solid's void faces point into
 the void: negative volume inside positive) is a void of the innermost shell around it, kept
 in ``solid`` and unseen from above; a shell in a void, a shell beside another or one wound
-the same way is a body of its own. A part is laid on its largest resting face:
-coplanar faces are grouped by plane, and of the planes that support the convex hull (the part
-can stand on them) the one touched by the largest mesh area wins; ``up='x'|'y'|'z'`` instead
-turns that axis of the file upwards. The part is then moved so that it rests on z = 0.
+the same way is a body of its own. Closed bodies of one mesh whose solids overlap are one
+part, their union, as a slicer prints them (Tinkercad and SketchUp export a part built of
+overlapping shapes so); bodies that only touch stay apart. A part is laid on its largest
+resting face: coplanar faces are grouped by plane, and of the planes that support the convex
+hull (the part can stand on them) the one touched by the largest mesh area wins;
+``up='x'|'y'|'z'`` instead turns that axis of the file upwards. The part is then moved so
+that it rests on z = 0.
 
 Its outline is the silhouette seen from above, the union of the projected triangles, so a
 through-hole is a hole of the outline and a blind hole is not. Gaps narrower than the chord
@@ -39,6 +42,7 @@ InputError
 
 from __future__ import annotations
 
+import itertools
 import math
 import struct
 import zipfile
@@ -48,6 +52,7 @@ import numpy as np
 import shapely
 import trimesh
 from lxml import etree
+from manifold3d import Error, Manifold, Mesh, OpType
 from shapely.geometry import MultiPolygon
 from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.geometry.polygon import orient
@@ -101,6 +106,11 @@ MIN_CIRCLE_VERTICES = 24
 #: The edges of a sampled circle subtend 2 pi / n each, within this fraction (a flat or a
 #: notch on a round part spans far more than one sample).
 _CIRCLE_SPACING_SPREAD = 0.5
+
+#: Closed bodies overlap when the solid they share is more than this fraction of the smaller
+#: one: far above the round-off of bodies that touch face to face (float32 coordinates),
+#: far below any designed overlap.
+_OVERLAP_REL = 1e-6
 
 #: The part's axis that ``up`` turns to +z, as a rotation of the file's frame.
 _UP_ROTATIONS = {
@@ -157,7 +167,8 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -
     outlines: list[Outline] = []
     flat_bodies = 0
     for name, mesh in geometries:
-        bodies = _heal(mesh, report_merges=suffix in _INDEXED_SUFFIXES, healed=healed)
+        bodies = _fused(_heal(mesh, report_merges=suffix in _INDEXED_SUFFIXES,
+                              healed=healed), healed=healed)
         for k, body in enumerate(bodies):
             if _is_flat(body):
                 flat_bodies += 1
@@ -274,6 +285,54 @@ def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
     if not bodies:
         return []
     return mesh.submesh([faces for faces, _ in bodies], append=False, only_watertight=False)
+
+
+def _fused(bodies: list[trimesh.Trimesh], *, healed: list[str]) -> list[trimesh.Trimesh]:
+    """``bodies`` with each run of closed bodies whose solids overlap (by more than
+    :data:`_OVERLAP_REL` of the smaller) replaced by their union (manifold3d), in place of
+    its first; open bodies and bodies that only touch are kept as they are."""
+    solids = [_solid(b) for b in bodies]
+    boxes = [b.bounds for b in bodies]
+    group = list(range(len(bodies)))  # union-find: each body's representative
+
+    def root(k: int) -> int:
+        while group[k] != k:
+            k = group[k]
+        return k
+
+    for i, j in itertools.combinations(range(len(bodies)), 2):
+        a, b = solids[i], solids[j]
+        if a is None or b is None or root(i) == root(j):
+            continue
+        if np.any(boxes[i][1] <= boxes[j][0]) or np.any(boxes[j][1] <= boxes[i][0]):
+            continue  # boxes apart or touching: no shared solid
+        shared = (a ^ b).volume()
+        if shared > _OVERLAP_REL * min(a.volume(), b.volume()):
+            group[root(j)] = root(i)
+    runs: dict[int, list[int]] = {}
+    for k in range(len(bodies)):
+        runs.setdefault(root(k), []).append(k)
+    out = []
+    for members in runs.values():
+        if len(members) == 1:
+            out.append(bodies[members[0]])
+            continue
+        union = Manifold.batch_boolean([solids[k] for k in members], OpType.Add)
+        mesh = union.to_mesh()
+        out.append(trimesh.Trimesh(np.asarray(mesh.vert_properties)[:, :3],
+                                   np.asarray(mesh.tri_verts), process=False))
+        healed.append(f"fused {len(members)} overlapping bodies into one part, as a slicer "
+                      "prints them")
+    return out
+
+
+def _solid(body: trimesh.Trimesh) -> Manifold | None:
+    """``body`` as a manifold3d solid, or ``None`` where it is open or not manifold."""
+    if not body.is_watertight:
+        return None
+    solid = Manifold(Mesh(vert_properties=np.asarray(body.vertices, dtype=np.float32),
+                          tri_verts=np.asarray(body.faces, dtype=np.uint32)))
+    return solid if solid.status() == Error.NoError and solid.volume() > 0 else None
 
 
 def _bodies(mesh: trimesh.Trimesh) -> list[tuple[np.ndarray, bool]]:
