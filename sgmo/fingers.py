@@ -257,6 +257,10 @@ def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
         return None, None
     if found.picks == unless:
         return None, None
+    if clock is not None and clock.expired():
+        # the safety cap: held and measured, not tightened (the plan says it was capped)
+        return found.picks, _loose(problem, found, clearance=clearance, corner=corner,
+                                   max_play=max_play)
     if quick and out_of_reach(problem, found.picks, clearance=clearance, corner=corner,
                               max_play=max_play):
         loose = _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)

@@ -494,7 +494,7 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
     search scores such arrangements untightened where no choice meets the limit
     (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it.
     Where some choice could meet the limit, the search tightened ``found`` already."""
-    if found is None or found.within or not math.isfinite(options.max_play):
+    if found is None or found.within or not math.isfinite(options.max_play) or clock.expired():
         return found
     limits = options.limits
     try:
