@@ -173,6 +173,23 @@ def symbol(body: str = '<rect width="10" height="10"/>', attrs: str = "") -> str
     return f'<defs><symbol id="sq" viewBox="0 0 10 10" {attrs}>{body}</symbol></defs>'
 
 
+def test_each_use_names_the_part_it_draws(tmp_path):
+    """Three <use> of one path and two of a symbol (Inkscape's clones): each part is named
+    by its <use> (they were tri-1, tri-2, tri-3 after the one path they share); a use with
+    no id takes the definition's, and a group of two shapes under one use numbers them."""
+    path = svg_file(tmp_path, symbol() + '<defs><path id="tri" d="M0 0 L20 0 L10 15 Z"/>'
+                    '<g id="two"><rect width="5" height="5"/><rect x="10" width="5" '
+                    'height="5"/></g></defs>'
+                    '<use id="u1" href="#tri" x="0" y="0"/>'
+                    '<use id="u2" xlink:href="#tri" transform="translate(30 0)"/>'
+                    '<use href="#tri" x="60" y="0"/>'
+                    '<use id="s1" href="#sq" x="0" y="50" width="10" height="10"/>'
+                    '<use id="s2" href="#sq" x="20" y="50" width="10" height="10"/>'
+                    '<use id="pair" href="#two" x="50" y="50"/>')
+    assert sorted(p.id for p in parts(path)) == ["pair-1", "pair-2", "s1", "s2", "tri", "u1",
+                                                 "u2"]
+
+
 def test_symbol_is_scaled_into_the_use_box(tmp_path):
     path = svg_file(tmp_path, symbol() + '<use href="#sq" x="30" y="40" width="20" '
                     'height="20"/>')

@@ -21,12 +21,12 @@ symbol's own), by its ``preserveAspectRatio`` (``meet`` with any alignment, or `
 at the ``<use>``'s ``x``/``y`` and under its transform. Content outside the box is not
 clipped away.
 
-A part's name is its element's ``id`` (``id-1``, ``id-2``, ... when one element draws
-several parts), else ``None``. Curves (arcs, Béziers) are sampled so that the true curve is
-within the chord error (mm) of each chord, under any transform: one that shears (a
-``skewX``, most ``matrix``) is applied to points sampled where the curve is drawn, at a
-chord error shrunk by its largest stretch. ``circle`` is set for a circle, or an ellipse
-whose radii the transforms leave equal, under no shear.
+A part's name is its element's ``id``, or that of the ``<use>`` that draws it (``id-1``,
+``id-2``, ... when one element draws several parts), else ``None``. Curves (arcs, Béziers)
+are sampled so that the true curve is within the chord error (mm) of each chord, under any
+transform: one that shears (a ``skewX``, most ``matrix``) is applied to points sampled
+where the curve is drawn, at a chord error shrunk by its largest stretch. ``circle`` is set
+for a circle, or an ellipse whose radii the transforms leave equal, under no shear.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-SVG file,
 a file without a closed outline, outlines without area or crossing themselves or each
@@ -125,6 +125,7 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     error_px = chord_error * PX_PER_MM
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
+    names = _instance_names(svg)
     for element in svg.elements():
         kind = next((name for cls, name in IGNORED.items() if isinstance(element, cls)), None)
         if kind:
@@ -134,11 +135,32 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
             # drawn nowhere, as display: none (which svgelements leaves out itself)
             ignored["hidden shapes"] += 1
         elif isinstance(element, se.Shape):
-            drawn = _pieces(element, error_px=error_px, height_px=float(svg.height))
+            drawn = _pieces(element, error_px=error_px, height_px=float(svg.height),
+                            name=names.get(id(element), element.id))
             pieces.extend(_filled(drawn, rule=_fill_rule(element)))
     healed = ignored_note(ignored)
     outlines, joined = assemble(pieces, source=source, open_chains="ignore")
     return ReadResult(_unique_names(outlines), tuple(healed) + joined)
+
+
+#: Marks the group that stands for a ``<use>`` of a symbol (:func:`_instance`), which
+#: :func:`_instance_names` takes as the ``<use>`` it was.
+_INSTANCE = "data-sgmo-use"
+
+
+def _instance_names(svg: se.SVG) -> dict[int, str]:
+    """``{id(shape): name}`` for the shapes a ``<use>`` with an ``id`` draws: each
+    instance is named by its own ``<use>`` (the outermost, where uses nest), not by the
+    definition every instance shares (three ``<use id="u1">``... of one path were "tri-1",
+    "tri-2", "tri-3")."""
+    names: dict[int, str] = {}
+    for element in svg.elements():
+        used = isinstance(element, se.Use) or (isinstance(element, se.Group)
+                                               and _INSTANCE in element.values)
+        if used and element.id:
+            for shape in element.select(lambda e: isinstance(e, se.Shape)):
+                names.setdefault(id(shape), element.id)
+    return names
 
 
 def _parse(path: Path) -> se.SVG:
@@ -237,6 +259,7 @@ def _instance(use: ElementTree.Element, symbol: ElementTree.Element, *, ref: str
                                            if k.rpartition("}")[2] not in USE_PLACEMENT})
     placement = _symbol_transform(use, symbol, ref=ref, source=source)
     outer.set("transform", f"{use.get('transform', '')} {placement}".strip())
+    outer.set(_INSTANCE, ref)
     inner = ElementTree.SubElement(outer, ns + "g", {k: v for k, v in symbol.attrib.items()
                                                      if k not in SYMBOL_VIEWPORT})
     inner.extend(copy.deepcopy(child) for child in symbol)
@@ -368,8 +391,9 @@ def _user_length(element: ElementTree.Element, name: str, *, ref: str, source: s
     return float(value)
 
 
-def _pieces(shape: se.Shape, *, error_px: float, height_px: float) -> list[Piece]:
-    """One piece per subpath of the shape, in mm with y up.
+def _pieces(shape: se.Shape, *, error_px: float, height_px: float, name: str | None
+            ) -> list[Piece]:
+    """One piece per subpath of the shape, in mm with y up, each called ``name``.
 
     The shape's transform (its own, its groups' and the viewBox's) is applied by
     svgelements where it keeps arcs arcs (its linear part has orthogonal columns: scales,
@@ -413,7 +437,7 @@ def _pieces(shape: se.Shape, *, error_px: float, height_px: float) -> list[Piece
         if circle is not None:
             cx, cy, r = (v / PX_PER_MM for v in circle)
             circle = (cx, height_px / PX_PER_MM - cy, r)
-        pieces.append(Piece(pts, np.concatenate(flags), circle, shape.id))
+        pieces.append(Piece(pts, np.concatenate(flags), circle, name))
     return pieces
 
 
