@@ -68,8 +68,10 @@ _TIGHTEN_PINS, _TIGHTEN_EXTRA = 3, 4
 #: :func:`_fewer_within` runs the exact play MILP on sets of at most this many parts, each
 #: solve within this many nodes: its LPs are large and degenerate (2 triangles: about 1500
 #: simplex iterations a node), so it serves small sets only (3 squares at 1 mm: 7 pins,
-#: against 13 from tightening).
-_EXACT_PARTS, _EXACT_NODES = 4, 40
+#: against 13 from tightening). 150 nodes, not 40: Fig. 5e at 1 mm takes 5 pins, not 6, and
+#: the 16 paper sets, their rounded twins and random-00..05 keep theirs, in about the same
+#: time (most of a solve is its root).
+_EXACT_PARTS, _EXACT_NODES = 4, 150
 
 
 @dataclass(frozen=True)
