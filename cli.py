@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 import sgmo.lanes
 from fixtures.errors import FixtureError
+from fixtures.names import file_name
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
 from sgmo.lanes import LANES, Beside, default_jobs
@@ -650,7 +651,9 @@ def main(argv: list[str] | None = None) -> int:
         fixture_options(args)  # refuses an option the plate cannot meet before planning
         objects = load_input(args.input, args)
         _check_room(objects, args)
-        out = args.out if args.out is not None else Path("out") / objects.name
+        # a set's name is a name, not a path: "../../x" must not write outside out/
+        out = args.out if args.out is not None else Path("out") / file_name(objects.name,
+                                                                             empty="set")
         _check_out(out, args.input)
         return _write_all(objects, args, out, say)
     except (InputError, FixtureError) as err:

@@ -112,6 +112,22 @@ def test_part_ids_that_are_paths_write_inside_the_output_folder(tmp_path):
     assert [p.name for p in (tmp_path / "deep").iterdir()] == ["o"]
 
 
+@pytest.mark.parametrize("name", ["../../escaped", "/tmp/absolute", "a/b", ".."])
+def test_a_set_name_that_is_a_path_names_a_folder_inside_out(name, tmp_path, monkeypatch):
+    """Without --out the set's name names the folder under out/: ``../../escaped`` wrote
+    two levels above out/ (and ``/tmp/absolute`` at that path)."""
+    triangle = [[0, 0], [30, 0], [15, 20]]
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "set.json").write_text(json.dumps(
+        {"name": name, "objects": [{"id": "a", "vertices": triangle}]}))
+    monkeypatch.chdir(tmp_path / "in")
+    assert main(["set.json", "--quiet", "--max-play", "inf", "--budget", "4"]) == EXIT_OK
+    (made,) = (tmp_path / "in" / "out").iterdir()
+    assert (made / "plan.json").is_file() and "/" not in made.name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in"]
+    assert sorted(p.name for p in (tmp_path / "in").iterdir()) == ["out", "set.json"]
+
+
 def test_ids_in_scripts_the_fonts_lack_print_no_warning_under_quiet(tmp_path, capsys,
                                                                   monkeypatch):
     """Ids such as 部品 are drawn as boxes in the report (plan.json names them in full):
