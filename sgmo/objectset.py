@@ -30,12 +30,14 @@ from .tolerance import Tolerances
 __all__ = [
     "DEFAULT_HEIGHT_MM",
     "MAX_COORDINATE_MM",
+    "MAX_PARTS",
     "OBJECT_KEYS",
     "SET_KEYS",
     "UNITS_TO_MM",
     "ObjectSet",
     "Part",
     "check_keys",
+    "check_part_count",
     "load_object_set",
     "object_count",
     "parse_object_set",
@@ -50,6 +52,10 @@ DEFAULT_HEIGHT_MM = 10.0
 
 #: Coordinates and heights beyond 10 m are a unit mistake, not a part for a printed gripper.
 MAX_COORDINATE_MM = 10_000.0
+
+#: Parts one set may hold: 50 mixed parts plan in about half a minute, and a count of a
+#: billion copies (or of 400 digits) would fill the memory before any other check.
+MAX_PARTS = 1000
 
 
 @dataclass(frozen=True)
@@ -196,9 +202,12 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     heights: dict[str, float] = {}
     holes: dict[str, tuple[np.ndarray, ...]] = {}
     solids: dict[str, Any] = {}
+    total = 0
     for index, obj in enumerate(objects):
         given, verts, height, inner, count = _parse_object(obj, index, scale, set_height,
                                                            source=source)
+        total += count
+        check_part_count(total, source=source)
         _check_text(given, what="id", source=source, object_id=given)
         for pid in [given] if count == 1 else [f"{given}-{k + 1}" for k in range(count)]:
             if pid in outlines:
@@ -332,7 +341,23 @@ def object_count(obj: dict, *, source: str, object_id: str) -> int:
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise InputError(f"'count' must be a whole number from 1, not {count!r}",
                          source=source, object_id=object_id)
+    check_part_count(count, source=source, object_id=object_id)
     return count
+
+
+def check_part_count(count: int, *, source: str, object_id: str | None = None) -> None:
+    """Refuse ``count`` parts (of one object, or a whole set) above :data:`MAX_PARTS`.
+
+    Raises
+    ------
+    InputError
+        Naming the count (its digits, if it is long) and the limit.
+    """
+    if count > MAX_PARTS:
+        said = f"{count} parts are" if count < 10**12 else \
+            f"a count of {len(str(count))} digits is"
+        raise InputError(f"{said} more than the {MAX_PARTS} parts one set may hold; plan "
+                         "fewer at a time", source=source, object_id=object_id)
 
 
 def check_keys(entry: dict, known: tuple[str, ...], *, source: str,
@@ -377,10 +402,18 @@ def _is_number(value: Any) -> bool:
 def _length(value: Any, scale: float, what: str, *, source: str, object_id: str | None,
             signed: bool = False) -> float:
     """A finite length in the input's unit, converted to mm and bounded by 10 m."""
-    if not _is_number(value) or not math.isfinite(value):
+    if not _is_number(value):
         raise InputError(f"{what} must be a finite number, got {value!r}", source=source,
                          object_id=object_id)
-    mm = float(value) * scale
+    try:
+        number = float(value)
+    except OverflowError:  # an integer of hundreds of digits, which JSON allows
+        raise InputError(f"{what} ({len(str(abs(value)))} digits) is beyond 10 m; check "
+                         "'units'", source=source, object_id=object_id) from None
+    if not math.isfinite(number):
+        raise InputError(f"{what} must be a finite number, got {value!r}", source=source,
+                         object_id=object_id)
+    mm = number * scale
     if abs(mm) > MAX_COORDINATE_MM:
         raise InputError(f"{what} {value!r} is beyond 10 m; check 'units'", source=source,
                          object_id=object_id)

@@ -251,6 +251,16 @@ BAD = {
         _obj(f"p{k}", ((0, 0), (40, 0), (40, 40), (0, 40))) for k in range(100)]}),
         "100 parts covering 160000 mm2: the plate does not fit"),
     "empty": (json.dumps({"objects": []}), "non-empty"),
+    # JSON's integers have no bound: float() of one raised OverflowError (exit 1), and a
+    # count of a billion filled the memory
+    "huge-integer": (json.dumps({"objects": [_obj(vertices=((0, 0), (10**400, 0), (0, 9)))]}),
+                     "vertex 1 (401 digits) is beyond 10 m"),
+    "huge-count": (json.dumps({"objects": [dict(_obj(), count=10**400)]}),
+                   "a count of 401 digits is more than the 1000 parts one set may hold"),
+    "billion-copies": (json.dumps({"objects": [dict(_obj(), count=10**9)]}),
+                       "1000000000 parts are more than the 1000 parts"),
+    "many-copies": (json.dumps({"objects": [dict(_obj(f"p{k}"), count=300) for k in range(4)]}),
+                    "1200 parts are more than the 1000 parts"),
     "huge": (json.dumps({"objects": [_obj(vertices=((0, 0), (2e4, 0), (0, 10)))]}), "10 m"),
     "units": (json.dumps({"units": "furlong", "objects": [_obj()]}), "units"),
     # valid as a polygon, but its solid would be pinched to a point at (0, 20)

@@ -375,6 +375,13 @@ def _open_polylines(msp):
     (lambda msp: msp.add_circle((0, 0), 1), 3, "$INSUNITS = 3 (Miles)"),
     (lambda msp: msp.add_text("only a label"), 4, "no outline entities"),
     (lambda msp: None, 4, "no outline entities"),
+    # numbers ezdxf reads as written, which failed deep in the sampling (exit 1)
+    (lambda msp: msp.add_line((0, 0), (math.inf, 0)), 4, "a LINE (handle"),
+    (lambda msp: msp.add_lwpolyline([(0, 0), (10, math.nan), (0, 10)], close=True), 4,
+     "has a NaN or infinite number"),
+    (lambda msp: msp.add_circle((0, 0), math.nan), 4, "a CIRCLE (handle"),
+    (lambda msp: msp.add_circle((0, 0), 0.0), 4, "has radius 0, which no CAD program draws"),
+    (lambda msp: msp.add_arc((0, 0), -3.0, 0, 90), 4, "an ARC (handle"),
 ])
 def test_bad_dxf_drawings(tmp_path, draw, units, problem):
     path = dxf_file(tmp_path, draw, units=units)
@@ -553,6 +560,18 @@ def test_shared_two_parts_svg():
     check_outline(parts["rounded-triangle"],
                   area_mm2=ShapelyPolygon(ends).area + segments,
                   perimeter_mm=straight + 5 * sum(angles))
+
+
+def test_svg_arc_of_zero_radius_is_a_line(tmp_path):
+    """SVG 1.1, F.6.2: an arc with rx or ry 0 is a straight line to its end (it raised
+    ZeroDivisionError, exit 1)."""
+    path = tmp_path / "arc0.svg"
+    path.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="100mm" height="100mm" '
+                    'viewBox="0 0 100 100"><path d="M 50 50 L 80 50 A 0 0 0 0 1 80 70 '
+                    'L 50 70 Z"/></svg>')
+    (outline,) = read_svg(path).outlines
+    assert ShapelyPolygon(outline.exterior).area == pytest.approx(600.0)
+    assert len(outline.exterior) == 4
 
 
 # --- SVG bad files ---------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from ..objectset import (
     UNITS_TO_MM,
     ObjectSet,
     check_keys,
+    check_part_count,
     object_count,
     parse_object_set,
     read_json,
@@ -80,6 +81,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         result = read_file(path, chord_error=chord_error, up=up)
         healed += [f"{path.name}: {h}" for h in result.healed]
         objects += _entries(result.outlines, path.stem, count, scale=1.0)
+        check_part_count(len(objects), source=", ".join(sources))
     name = "+".join(dict.fromkeys(_spec(s)[0].stem for s in sources))
     doc = {"units": "mm", "name": name, "objects": objects}
     parsed = parse_object_set(doc, source=", ".join(sources), default_name=name)
@@ -141,6 +143,7 @@ def _spec(spec: str) -> tuple[Path, int]:
         count = int(tail)
         if count < 1:
             raise InputError("the count after ':' must be 1 or more", source=spec)
+        check_part_count(count, source=spec)
         return Path(head), count
     if sep and head and Path(head).is_file() and not Path(spec).exists():
         raise InputError(f"the count after ':' must be a whole number, 1 or more, not "
@@ -200,6 +203,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
             if "height" in obj:
                 entry["height"] = obj["height"]
         expanded += entries
+        check_part_count(len(expanded), source=str(path))
     parsed = parse_object_set({**data, "objects": expanded}, source=str(path),
                               default_name=path.stem)
     return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,

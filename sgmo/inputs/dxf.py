@@ -15,8 +15,10 @@ boundaries read as the outlines. Other entities (TEXT, DIMENSION, HATCH beside o
 POINT, meshes, ...) are ignored and counted in ``healed``.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
-unsupported units, arcs outside planes parallel to XY, open chains, outlines without
-area or crossing themselves or each other, and loops that coincide so that no part is left.
+unsupported units, an entity with a NaN or infinite number or an arc or circle of no
+positive radius (named by its handle), arcs outside planes parallel to XY, open chains,
+outlines without area or crossing themselves or each other, and loops that coincide so that
+no part is left.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from ezdxf.entities import DXFGraphic
 from ezdxf.math import (
     OCS,
     BSpline,
+    Vec2,
     Vec3,
     bulge_center,
     closed_uniform_bspline,
@@ -98,6 +101,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     for entity in _flatten(doc.modelspace(), hidden):
         if hidden(entity):
             continue
+        _check_numbers(entity, source=source)
         piece = _piece(entity, chord_error=chord_error / scale, source=source)
         if piece is None:
             ignored[entity.dxftype()] += 1
@@ -190,6 +194,34 @@ def _flatten(entities: Iterable[DXFGraphic], hidden: _Hidden) -> Iterator[DXFGra
         inserts = entity.multi_insert() if entity.mcount > 1 else [entity]
         for insert in inserts:
             yield from _flatten(insert.virtual_entities(), hidden)
+
+
+def _check_numbers(entity: DXFGraphic, *, source: str) -> None:
+    """Raise InputError naming ``entity`` when one of its numbers (attributes, polyline
+    vertices and bulges, spline points, knots and weights) is NaN or infinite: ezdxf reads
+    them as written, and a curve sampled from one fails deep inside the sampling."""
+    numbers: list[float] = []
+    for value in entity.dxf.all_existing_dxf_attribs().values():
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            numbers.append(float(value))
+        elif isinstance(value, Vec3 | Vec2):
+            numbers.extend(value)
+    kind = entity.dxftype()
+    if kind == "LWPOLYLINE":
+        numbers.extend(c for point in entity.get_points("xyb") for c in point)
+    elif kind == "POLYLINE":
+        numbers.extend(c for v in entity.vertices for c in (*v.dxf.location, v.dxf.bulge))
+    elif kind == "SPLINE":
+        numbers.extend(c for p in (*entity.control_points, *entity.fit_points) for c in p)
+        numbers.extend((*entity.knots, *entity.weights))
+    if not np.all(np.isfinite(numbers)):
+        raise InputError(f"{_named(entity)} has a NaN or infinite number", source=source)
+
+
+def _named(entity: DXFGraphic) -> str:
+    """``an ARC (handle 3A)``: the entity as a CAD program's list names it."""
+    kind = entity.dxftype()
+    return f"{'an' if kind[0] in 'AEIOU' else 'a'} {kind} (handle {entity.dxf.handle})"
 
 
 def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | None:
@@ -313,7 +345,7 @@ def _ocs(entity: DXFGraphic, *, source: str) -> OCS:
     projected arc stays an arc."""
     ocs = entity.ocs()
     if abs(abs(ocs.uz.z) - 1.0) > PLANAR_TOL:
-        raise InputError(f"a {entity.dxftype()} lies in a plane tilted out of XY",
+        raise InputError(f"{_named(entity)} lies in a plane tilted out of XY",
                          source=source)
     return ocs
 
@@ -322,6 +354,9 @@ def _arc(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
     """An ARC or a CIRCLE (a closed piece)."""
     ocs = _ocs(entity, source=source)
     center, radius = entity.dxf.center, float(entity.dxf.radius)
+    if radius <= 0:
+        raise InputError(f"{_named(entity)} has radius {radius:g}, which no CAD program "
+                         "draws: give it a positive radius or delete it", source=source)
     if entity.dxftype() == "CIRCLE":
         start, sweep = 0.0, 2.0 * math.pi
     else:

@@ -136,7 +136,10 @@ def check_chord_error(chord_error: float) -> None:
 
 def arc_segments(radius: float, sweep: float, *, chord_error: float) -> int:
     """Chords needed for a circular arc of ``radius`` and ``sweep`` radians: a chord of angle
-    ``a`` misses the arc by ``r (1 - cos(a / 2))``, so the step is ``2 acos(1 - e / r)``."""
+    ``a`` misses the arc by ``r (1 - cos(a / 2))``, so the step is ``2 acos(1 - e / r)``.
+    An arc of no positive radius is one chord (SVG draws a zero-radius arc as a line)."""
+    if not radius > 0:
+        return 1
     step = 2.0 * math.acos(max(1.0 - chord_error / radius, -1.0))
     return max(1, math.ceil(abs(sweep) / min(step, MAX_ARC_STEP)))
 
