@@ -47,7 +47,26 @@ def test_a_set_json_names_files_relative_to_itself(tmp_path):
     assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet",
                  "--max-play", "inf"]) == EXIT_OK
     ids = [o["id"] for o in json.loads((out / "plan.json").read_text())["objects"]]
-    assert ids == ["nut-1", "nut-2", "rounded-triangle", "tab"]
+    # the entry's id is never dropped: a file of several parts prefixes their own names
+    assert ids == ["nut-1", "nut-2", "plate-rounded-triangle", "plate-tab"]
+
+
+def test_a_set_entry_id_names_its_parts_whatever_the_file_names(tmp_path):
+    """A file entry's id names its parts: an SVG whose one shape has ``id="r"`` given with
+    ``count: 2`` is ``bracket-1``, ``bracket-2`` (it was ``r-1``, ``r-2``), and two
+    entries of one two-part file (at two heights) do not clash (``duplicate id``)."""
+    shutil.copy(CAD / "two-parts.svg", tmp_path / "two-parts.svg")
+    (tmp_path / "one.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" width="60mm" height="40mm" '
+        'viewBox="0 0 60 40"><rect id="r" x="5" y="5" width="30" height="20"/></svg>')
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [
+        {"id": "bracket", "file": "one.svg", "count": 2},
+        {"id": "low", "file": "two-parts.svg", "height": 3},
+        {"id": "high", "file": "two-parts.svg", "height": 6}]}))
+    parts = load_object_set([tmp_path / "set.json"]).parts
+    assert [p.id for p in parts] == ["bracket-1", "bracket-2", "low-rounded-triangle",
+                                     "low-tab", "high-rounded-triangle", "high-tab"]
+    assert [p.height for p in parts[2:]] == [3, 3, 6, 6]
 
 
 def test_a_set_json_with_a_byte_order_mark_is_read(tmp_path):

@@ -15,7 +15,9 @@ copies get ``-1``, ``-2``, ... after that; a JSON entry ``{"id": "bracket", "fil
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -151,15 +153,35 @@ def _spec(spec: str) -> tuple[Path, int]:
     return Path(spec), 1
 
 
+def _named_after(outlines: tuple[Outline, ...], given: str) -> tuple[Outline, ...]:
+    """The outlines of a set's file entry named by the entry's ``id``: one outline is the
+    id itself, several are ``id-NAME`` (their own names, else their place in the file).
+    The file's own names alone made ``{"id": "bracket", "file": "b.svg", "count": 2}``
+    ``r-1`` and ``r-2``, and two entries of one file clash."""
+    if len(outlines) == 1:
+        return (replace(outlines[0], name=None),)
+    own = [o.name if o.name and not o.name.isdecimal() else str(k + 1)
+           for k, o in enumerate(outlines)]
+    return tuple(replace(o, name=f"{given}-{name}") for o, name in zip(outlines, own,
+                                                                       strict=True))
+
+
 def _entries(outlines: tuple[Outline, ...], stem: str, count: int, *, scale: float
              ) -> list[dict[str, Any]]:
     """JSON object entries (in a unit ``scale`` mm long) for ``count`` copies of every
     outline of one file, named by the outline's own name, else by ``stem``. A name that
     is a bare number is a file's resource number, not a name (a 3MF's objects are "1",
-    "2", ...: three copies of one in its build, or two files, clashed as "duplicate id")."""
+    "2", ...: three copies of one in its build, or two files, clashed as "duplicate id");
+    a name several outlines share (one object the build places three times) is numbered
+    ``name-1``, ``name-2``, ... in file order."""
     out = []
-    for k, outline in enumerate(outlines):
-        own = outline.name if outline.name and not outline.name.isdecimal() else None
+    owns = [o.name if o.name and not o.name.isdecimal() else None for o in outlines]
+    shared = Counter(owns)  # a 3MF object placed by several build items names each
+    seen: Counter[str | None] = Counter()
+    for k, (outline, own) in enumerate(zip(outlines, owns, strict=True)):
+        seen[own] += 1
+        if own is not None and shared[own] > 1:
+            own = f"{own}-{seen[own]}"
         base = own or (stem if len(outlines) == 1 else f"{stem}-{k + 1}")
         for copy in range(count):
             entry: dict[str, Any] = {
@@ -195,10 +217,11 @@ def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
             raise InputError(f"{err.source or target}: {err.problem}", source=str(path),
                              object_id=str(obj.get("id") or target.stem)) from None
         healed += [f"{target.name}: {h}" for h in result.healed]
-        entries = _entries(result.outlines, str(obj.get("id") or target.stem), count,
+        given = obj.get("id")
+        outlines = result.outlines if given is None else _named_after(result.outlines,
+                                                                      str(given))
+        entries = _entries(outlines, target.stem if given is None else str(given), count,
                            scale=scale)
-        if count == 1 and len(entries) == 1:
-            entries[0]["id"] = str(obj.get("id") or target.stem)
         for entry in entries:
             if "height" in obj:
                 entry["height"] = obj["height"]

@@ -52,7 +52,7 @@ import numpy as np
 import shapely
 import trimesh
 from lxml import etree
-from manifold3d import Error, Manifold, Mesh, OpType
+from manifold3d import Error, Manifold, ManifoldError, Mesh, OpType
 from shapely.geometry import MultiPolygon
 from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.geometry.polygon import orient
@@ -188,8 +188,11 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
     """Every triangle mesh of the file placed in the file's frame, mm, unprocessed."""
     source = str(path)
     try:
-        # an OBJ's `o` objects are parts of their own (trimesh merges them by material)
-        options = {"split_objects": True} if path.suffix.lower() == ".obj" else {}
+        # an OBJ's `o` objects are parts of their own (trimesh merges them by material),
+        # each whole whatever its materials (trimesh splits it by them: a box with red
+        # sides was "Plate_red" and a flat "Plate_grey", or raised)
+        options = ({"split_objects": True, "group_material": False}
+                   if path.suffix.lower() == ".obj" else {})
         scene = trimesh.load(path, force="scene", process=False, **options)
         # 3MF states its unit; STL, OBJ and PLY state none and are taken as mm
         scale = 1.0 if scene.units is None else trimesh.units.unit_conversion(scene.units, "mm")
@@ -216,9 +219,24 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
         meshes.append((None if key == path.name else str(key), mesh))
     if path.suffix.lower() == ".obj":
         meshes = _in_file_order(path, meshes)
+    if path.suffix.lower() == ".stl":
+        meshes = _stl_names(path, meshes)
     if not meshes:
         raise InputError("has no triangles (empty or not a mesh file)", source=source)
     return meshes
+
+
+def _stl_names(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
+               ) -> list[tuple[str | None, trimesh.Trimesh]]:
+    """An ASCII STL's ``solid NAME`` names a part only where the file holds several solids:
+    one solid's name is the exporter's ("OpenSCAD_Model", "Exported from Blender"), and
+    two files of it clashed as "duplicate id"; the part takes the file's stem. A name
+    trimesh makes up for a nameless solid ("geometry_1") is no name either."""
+    if len(meshes) == 1:
+        return [(None, meshes[0][1])]
+    data = path.read_bytes()
+    return [(name if name and f"solid {name}".encode() in data else None, mesh)
+            for name, mesh in meshes]
 
 
 def _in_file_order(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
@@ -330,8 +348,13 @@ def _solid(body: trimesh.Trimesh) -> Manifold | None:
     """``body`` as a manifold3d solid, or ``None`` where it is open or not manifold."""
     if not body.is_watertight:
         return None
-    solid = Manifold(Mesh(vert_properties=np.asarray(body.vertices, dtype=np.float32),
-                          tri_verts=np.asarray(body.faces, dtype=np.uint32)))
+    try:
+        solid = Manifold(Mesh(vert_properties=np.asarray(body.vertices, dtype=np.float32),
+                              tri_verts=np.asarray(body.faces, dtype=np.uint32)))
+    except ManifoldError:
+        # watertight to trimesh, not to manifold3d: a flat patch closed by fill_holes into
+        # a pillow of no volume (it raises rather than set a status)
+        return None
     return solid if solid.status() == Error.NoError and solid.volume() > 0 else None
 
 
