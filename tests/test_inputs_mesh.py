@@ -17,6 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sgmo.errors import InputError
+from sgmo.inputs import load_object_set
 from sgmo.inputs.mesh import read_mesh
 
 DATA = Path(__file__).parent / "data" / "cad"
@@ -364,3 +365,65 @@ def test_obj_objects_are_parts_named_in_file_order(tmp_path):
     outlines = read_mesh(path).outlines
     assert [o.name for o in outlines] == ["a", "b", "c"]
     assert [round(float(np.min(o.exterior[:, 0])), 6) for o in outlines] == [-5.0, 15.0, 35.0]
+
+
+def test_an_obj_object_of_two_materials_is_one_part(tmp_path):
+    """A box whose sides use a second material (Blender writes ``usemtl`` per face group):
+    one part named by its ``o`` line, the whole box (trimesh split it by material into
+    'Plate_red', the box less its top, and a flat 'Plate_grey' that was dropped)."""
+    mesh = box((40.0, 30.0, 5.0))
+    lines = ["mtllib mats.mtl", "o Plate", *(f"v {x} {y} {z}" for x, y, z in mesh.vertices)]
+    for k, (a, b, c) in enumerate(mesh.faces):
+        if k in (0, 6):
+            lines.append(f"usemtl {'grey' if k == 0 else 'red'}")
+        lines.append(f"f {a + 1} {b + 1} {c + 1}")
+    (tmp_path / "mats.mtl").write_text("newmtl grey\nKd 0.5 0.5 0.5\nnewmtl red\nKd 1 0 0\n")
+    path = tmp_path / "plate.obj"
+    path.write_text("\n".join(lines) + "\n")
+    (outline,) = read_mesh(path).outlines
+    assert outline.name == "Plate" and outline.height == pytest.approx(5.0)
+    assert area_and_perimeter(outline.exterior)[0] == pytest.approx(1200.0)
+
+
+def ascii_stl(solids: list[tuple[str, trimesh.Trimesh]]) -> str:
+    """An ASCII STL of named solids, as OpenSCAD and CAD exporters write it."""
+    out = []
+    for name, mesh in solids:
+        out.append(f"solid {name}")
+        for tri, n in zip(mesh.triangles, mesh.face_normals, strict=True):
+            out += [f"facet normal {n[0]} {n[1]} {n[2]}", "outer loop",
+                    *(f"vertex {x} {y} {z}" for x, y, z in tri), "endloop", "endfacet"]
+        out.append(f"endsolid {name}")
+    return "\n".join(out) + "\n"
+
+
+def test_an_ascii_stl_of_one_solid_is_named_by_its_file(tmp_path):
+    """``solid OpenSCAD_Model`` is the exporter's name: two such files clashed as
+    ``duplicate id``; a nameless ``solid`` gave trimesh's ``geometry_1``. Several named
+    solids in one file name their parts."""
+    for stem, header in (("bracket", "OpenSCAD_Model"), ("spacer", "OpenSCAD_Model"),
+                         ("plain", "")):
+        (tmp_path / f"{stem}.stl").write_text(ascii_stl([(header, box())]))
+    paths = [str(tmp_path / f"{s}.stl") for s in ("bracket", "spacer", "plain")]
+    assert [p.id for p in load_object_set(paths).parts] == ["bracket", "spacer", "plain"]
+    two = tmp_path / "two.stl"
+    two.write_text(ascii_stl([("arm", box()), ("foot", box((10.0, 10.0, 10.0))
+                                                  .apply_translation((50, 0, 0)))]))
+    assert sorted(o.name for o in read_mesh(two).outlines) == ["arm", "foot"]
+
+
+def test_a_3mf_object_built_three_times_is_three_parts():
+    """One object 'Clip' placed by three build items: Clip-1, Clip-2, Clip-3 (it was
+    'duplicate id')."""
+    parts = load_object_set([DATA.parent / "3mf" / "clip-thrice.3mf"]).parts
+    assert [p.id for p in parts] == ["Clip-1", "Clip-2", "Clip-3"]
+
+
+def test_two_flat_faces_are_no_part_and_say_so(tmp_path):
+    """The top and bottom of a box without sides: each closes into a pillow of no volume,
+    which manifold3d refused by raising (exit 1); the file has no volume (one line)."""
+    mesh = box((40.0, 30.0, 5.0))
+    flat = np.abs(mesh.face_normals[:, 2]) > 0.5
+    path = write(trimesh.Trimesh(mesh.vertices, mesh.faces[flat]), tmp_path / "lids.stl")
+    with pytest.raises(InputError, match="has no volume"):
+        read_mesh(path)
