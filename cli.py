@@ -657,8 +657,12 @@ def main(argv: list[str] | None = None) -> int:
         _check_out(out, args.input)
         return _write_all(objects, args, out, say)
     except (InputError, FixtureError) as err:
-        # both are the user's to fix: the input, or an option the plate cannot meet
-        print(f"make-gripper: error: {err}", file=sys.stderr)
+        # both are the user's to fix: the input, or an option the plate cannot meet; an
+        # input error found while planning (an outline the fit tolerance collapses) is
+        # named by the input, as every other is
+        where = f"{', '.join(args.input)}: " if isinstance(err, InputError) and \
+            err.source is None else ""
+        print(f"make-gripper: error: {where}{err}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as err:
         # the output folder cannot be made or written: nothing was moved into place. Named

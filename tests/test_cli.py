@@ -251,6 +251,10 @@ BAD = {
         _obj(f"p{k}", ((0, 0), (40, 0), (40, 40), (0, 40))) for k in range(100)]}),
         "100 parts covering 160000 mm2: the plate does not fit"),
     "empty": (json.dumps({"objects": []}), "non-empty"),
+    # found while planning, at the fit tolerance: named by the file like the rest
+    "micron-square": (json.dumps({"objects": [_obj(vertices=(
+        (0, 0), (0.001, 0), (0.001, 0.001), (0, 0.001)))]}),
+        "object 'a': has fewer than 3 distinct, non-collinear vertices at a fit tolerance"),
     # JSON's integers have no bound: float() of one raised OverflowError (exit 1), and a
     # count of a billion filled the memory
     "huge-integer": (json.dumps({"objects": [_obj(vertices=((0, 0), (10**400, 0), (0, 9)))]}),

@@ -17,6 +17,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 
 from sgmo.errors import InputError
 from sgmo.inputs import load_object_set, read_file
+from sgmo.inputs.svg import read_svg
 
 DATA = Path(__file__).parent / "data" / "svg"
 
@@ -171,6 +172,45 @@ def test_shared_windings_file():
 
 def symbol(body: str = '<rect width="10" height="10"/>', attrs: str = "") -> str:
     return f'<defs><symbol id="sq" viewBox="0 0 10 10" {attrs}>{body}</symbol></defs>'
+
+
+@pytest.mark.parametrize(("body", "note"), [
+    # a mask's white rectangle was a part, and the real part its hole
+    ('<mask id="m"><rect width="70" height="70" fill="white"/></mask>', "1 <mask> outside"),
+    ('<marker id="k" markerWidth="10" markerHeight="10"><path d="M50,50 L60,55 L50,60 z"/>'
+     '</marker>', "1 <marker> outside <defs>"),
+    ('<clipPath id="c"><rect x="50" y="50" width="9" height="9"/></clipPath>', "<clipPath>"),
+    ('<pattern id="p" width="5" height="5"><rect width="60" height="60"/></pattern>',
+     "<pattern>"),
+    ('<symbol id="s"><rect x="50" y="50" width="30" height="20"/></symbol>', None),
+    # a browser draws the first child of a <switch> it can render
+    ('<switch><rect x="50" y="50" width="20" height="20"/><rect x="50" y="75" width="20" '
+     'height="20"/></switch>', "1 <switch> alternatives"),
+    ('<rect style="display:none !important" x="50" y="50" width="30" height="20"/>', None),
+    ('<circle cx="70" cy="70" r="-5"/>', "1 shapes of negative size"),
+    ('<rect x="50" y="50" width="-30" height="20"/>', "1 shapes of negative size"),
+])
+def test_only_what_a_browser_draws_is_read(tmp_path, body, note):
+    """Beside one 30 x 20 rect ``r``: what a browser does not draw is no part."""
+    path = svg_file(tmp_path, body + '<rect id="r" x="10" y="10" width="30" height="20"/>')
+    kept = 1 + ("<switch>" in body)
+    result = read_svg(path)
+    assert len(result.outlines) == kept and result.outlines[-1].name == "r"
+    assert ShapelyPolygon(result.outlines[-1].exterior).area == pytest.approx(600, rel=REL)
+    assert note is None or any(note in h for h in result.healed), result.healed
+
+
+def test_a_used_symbol_outside_defs_is_drawn_once(tmp_path):
+    """A <symbol> without a viewBox outside <defs> was drawn itself and at its <use>."""
+    path = svg_file(tmp_path, '<symbol id="s"><rect width="30" height="20"/></symbol>'
+                    '<use id="u" href="#s" x="40" y="40"/>')
+    assert [o.name for o in read_svg(path).outlines] == ["u"]
+
+
+def test_an_infinite_shape_is_one_line(tmp_path):
+    path = svg_file(tmp_path, '<rect id="b" width="1e400" height="5"/>')
+    with pytest.raises(InputError, match="shape 'b' has a NaN or infinite coordinate"):
+        read_svg(path)
 
 
 def test_each_use_names_the_part_it_draws(tmp_path):

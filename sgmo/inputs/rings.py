@@ -295,12 +295,16 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
     Raises
     ------
     InputError
-        No closed outline, open chains (with ``"error"``), an outline with zero area or
-        crossing itself or another outline, or two that coincide (nested even-odd, they
-        would cancel).
+        No closed outline, a NaN or infinite coordinate (a shape 1e400 wide), open chains
+        (with ``"error"``), an outline with zero area or crossing itself or another
+        outline, or two that coincide (nested even-odd, they would cancel).
     """
     if not pieces:
         raise InputError("no closed outline found", source=source)
+    for piece in pieces:
+        if not np.all(np.isfinite(piece.points)):
+            what = f"shape {piece.name!r}" if piece.name else "a shape"
+            raise InputError(f"{what} has a NaN or infinite coordinate", source=source)
     extent = _extent(pieces)
     tol = min(JOIN_TOL_MM, REL_JOIN_TOL * extent)
     kept = [p for p in pieces if p.length > tol]

@@ -62,6 +62,7 @@ from .rings import (
     ignored_note,
     sample_curve,
 )
+from .svgtree import as_browsers_draw, move_to_defs, tag_name
 
 __all__ = ["read_svg"]
 
@@ -121,7 +122,7 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     """
     check_chord_error(chord_error)
     source = str(path)
-    svg = _parse(path)
+    svg, undrawn = _parse(path)
     error_px = chord_error * PX_PER_MM
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
@@ -138,7 +139,7 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
             drawn = _pieces(element, error_px=error_px, height_px=float(svg.height),
                             name=names.get(id(element), element.id))
             pieces.extend(_filled(drawn, rule=_fill_rule(element)))
-    healed = ignored_note(ignored)
+    healed = ignored_note(ignored + undrawn)
     outlines, joined = assemble(pieces, source=source, open_chains="ignore")
     return ReadResult(_unique_names(outlines), tuple(healed) + joined)
 
@@ -163,32 +164,29 @@ def _instance_names(svg: se.SVG) -> dict[int, str]:
     return names
 
 
-def _parse(path: Path) -> se.SVG:
-    """The parsed document, with symbols placed (:func:`_inline_symbols`), or an
-    InputError saying why the file cannot be one."""
+def _parse(path: Path) -> tuple[se.SVG, Counter[str]]:
+    """The parsed document, put as a browser draws it (:func:`~sgmo.inputs.svgtree.
+    as_browsers_draw`; what that leaves undrawn comes with it) and with symbols placed
+    (:func:`_inline_symbols`), or an InputError saying why the file cannot be one."""
     source = str(path)
     try:
         if path.stat().st_size == 0:
             raise InputError("the file is empty", source=source)
         tree = ElementTree.parse(source)
         # The root must be <svg>: svgelements reads any XML and fails obscurely otherwise.
-        if _name(tree.getroot()) != "svg":
+        if tag_name(tree.getroot()) != "svg":
             raise InputError(f"not an SVG file (its root element is <{tree.getroot().tag}>)",
                              source=source)
-        if _inline_symbols(tree, source=source):
+        changed, undrawn = as_browsers_draw(tree.getroot())
+        if _inline_symbols(tree, source=source) or changed:
             rewritten = io.BytesIO(ElementTree.tostring(tree.getroot()))
-            return se.SVG.parse(rewritten, reify=False, ppi=se.DEFAULT_PPI)
+            return se.SVG.parse(rewritten, reify=False, ppi=se.DEFAULT_PPI), undrawn
         # shapes keep their transforms, which :func:`_pieces` applies
-        return se.SVG.parse(source, reify=False, ppi=se.DEFAULT_PPI)
+        return se.SVG.parse(source, reify=False, ppi=se.DEFAULT_PPI), undrawn
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     except ElementTree.ParseError as exc:
         raise InputError(f"not an SVG file (XML error: {exc})", source=source) from None
-
-
-def _name(element: ElementTree.Element) -> str:
-    """An element's tag without its namespace."""
-    return element.tag.rpartition("}")[2]
 
 
 def _href(element: ElementTree.Element) -> str:
@@ -222,7 +220,7 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
     """
     root = tree.getroot()
     boxed = {el.get("id"): el for el in root.iter()
-             if _name(el) == "symbol" and el.get("viewBox") is not None and el.get("id")}
+             if tag_name(el) == "symbol" and el.get("viewBox") is not None and el.get("id")}
     placed: set[str] = set()
     instances = 0
     # (element, symbols being placed around it): a stack, not recursion, for deep trees
@@ -230,7 +228,7 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
     while stack:
         element, chain = stack.pop()
         for index, child in enumerate(list(element)):
-            ref = _href(child) if _name(child) == "use" else ""
+            ref = _href(child) if tag_name(child) == "use" else ""
             if ref not in boxed:
                 stack.append((child, chain))
                 continue
@@ -245,7 +243,7 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
             group = _instance(child, boxed[ref], ref=ref, source=source)
             element[index] = group
             stack.append((group, (*chain, ref)))
-    _move_to_defs(root, [boxed[ref] for ref in placed])
+    move_to_defs(root, [boxed[ref] for ref in placed])
     return bool(placed)
 
 
@@ -254,7 +252,7 @@ def _instance(use: ElementTree.Element, symbol: ElementTree.Element, *, ref: str
     """The group a ``<use>`` of ``symbol`` draws: the use's own attributes but its
     placement, under the use's transform and the placement; inside it the symbol's
     presentation attributes on a group of a copy of its content."""
-    ns = use.tag[:-len(_name(use))]  # "{namespace}" or ""
+    ns = use.tag[:-len(tag_name(use))]  # "{namespace}" or ""
     outer = ElementTree.Element(ns + "g", {k: v for k, v in use.attrib.items()
                                            if k.rpartition("}")[2] not in USE_PLACEMENT})
     placement = _symbol_transform(use, symbol, ref=ref, source=source)
@@ -265,23 +263,6 @@ def _instance(use: ElementTree.Element, symbol: ElementTree.Element, *, ref: str
     inner.extend(copy.deepcopy(child) for child in symbol)
     outer.tail = use.tail
     return outer
-
-
-def _move_to_defs(root: ElementTree.Element, symbols: list[ElementTree.Element]) -> None:
-    """Move those of ``symbols`` not inside a ``<defs>`` into a new one at the end of
-    ``root`` (ids stay resolvable; nothing there is drawn)."""
-    parent = {child: el for el in root.iter() for child in el}
-    defs = None
-    for symbol in symbols:
-        up = parent[symbol]
-        while up is not root and _name(up) != "defs":
-            up = parent[up]
-        if _name(up) == "defs":
-            continue
-        if defs is None:
-            defs = ElementTree.SubElement(root, root.tag[:-len(_name(root))] + "defs")
-        parent[symbol].remove(symbol)
-        defs.append(symbol)
 
 
 def _symbol_transform(use: ElementTree.Element, symbol: ElementTree.Element, *, ref: str,

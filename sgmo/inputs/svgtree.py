@@ -1,0 +1,94 @@
+"""An SVG document's tree put as a browser draws it, before svgelements reads it.
+
+svgelements draws some elements a browser never draws, and misses rules a browser keeps:
+
+- the content of ``<symbol>``, ``<mask>``, ``<marker>``, ``<pattern>`` and ``<clipPath>``
+  outside a ``<defs>`` (a mask's white rectangle became a part, and the real part its hole);
+  they move into a ``<defs>``, where a ``<use>`` still finds a symbol;
+- every child of a ``<switch>`` (a browser draws the first it can render: here the first);
+- ``!important`` in a style (``display: none !important`` was drawn);
+- a ``<circle>``, ``<ellipse>`` or ``<rect>`` of negative size, an error that a browser
+  does not render (svgelements drew it at the size's magnitude).
+
+Each change is counted, for the reader's ``healed`` notes.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from xml.etree import ElementTree
+
+__all__ = ["as_browsers_draw", "move_to_defs", "tag_name"]
+
+#: Elements whose content is drawn only where something refers to it.
+_NEVER_DRAWN = frozenset({"symbol", "mask", "marker", "pattern", "clipPath"})
+
+#: The sizes of each basic shape that must not be negative (SVG 1.1, 9.2-9.4).
+_SIZES = {"circle": ("r",), "ellipse": ("rx", "ry"), "rect": ("width", "height")}
+
+_IMPORTANT = re.compile(r"\s*!\s*important", re.IGNORECASE)
+
+
+def tag_name(element: ElementTree.Element) -> str:
+    """An element's tag without its namespace."""
+    return element.tag.rpartition("}")[2]
+
+
+def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
+    """Change the tree under ``root`` in place as the module docstring says; returns
+    whether anything changed, and what is now not drawn, ``{kind: count}`` (a reader's
+    "ignored" note)."""
+    changed: Counter[str] = Counter()
+    undrawn = [el for el in root.iter() if tag_name(el) in _NEVER_DRAWN]
+    for element in undrawn:
+        # a symbol is a template, drawn where a <use> places it: moving it drops nothing
+        if move_to_defs(root, [element]) and tag_name(element) != "symbol":
+            changed[f"<{tag_name(element)}> outside <defs>"] += 1
+    parent = {child: el for el in root.iter() for child in el}
+    restyled = False
+    for element in list(root.iter()):
+        name = tag_name(element)
+        if name == "switch":
+            later = [child for child in element if isinstance(child.tag, str)][1:]
+            for child in later:
+                element.remove(child)
+            changed["<switch> alternatives"] += len(later)
+        elif name in _SIZES and element in parent and any(
+                _negative(element.get(size)) for size in _SIZES[name]):
+            parent[element].remove(element)
+            changed["shapes of negative size"] += 1
+        style = element.get("style")
+        if style is not None and _IMPORTANT.search(style):
+            element.set("style", _IMPORTANT.sub("", style))
+            restyled = True
+        if name == "style" and element.text and _IMPORTANT.search(element.text):
+            element.text = _IMPORTANT.sub("", element.text)
+            restyled = True
+    return restyled or bool(changed) or bool(undrawn), changed
+
+
+def move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]) -> int:
+    """Move those of ``elements`` not inside a ``<defs>`` into a new one at the end of
+    ``root`` (ids stay resolvable; nothing there is drawn); returns how many moved."""
+    parent = {child: el for el in root.iter() for child in el}
+    defs, moved = None, 0
+    for element in elements:
+        up = parent[element]
+        while up is not root and tag_name(up) != "defs":
+            up = parent[up]
+        if tag_name(up) == "defs":
+            continue
+        if defs is None:
+            defs = ElementTree.SubElement(root, root.tag[:-len(tag_name(root))] + "defs")
+        parent[element].remove(element)
+        parent[element] = defs
+        defs.append(element)
+        moved += 1
+    return moved
+
+
+def _negative(value: str | None) -> bool:
+    """Whether a length attribute is a negative number (units after it are allowed)."""
+    found = None if value is None else re.match(r"\s*(-\d*\.?\d+(?:[eE][-+]?\d+)?)", value)
+    return found is not None and float(found[1]) < 0
