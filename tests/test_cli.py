@@ -251,10 +251,7 @@ BAD = {
         _obj(f"p{k}", ((0, 0), (40, 0), (40, 40), (0, 40))) for k in range(100)]}),
         "100 parts covering 160000 mm2: the plate does not fit"),
     "empty": (json.dumps({"objects": []}), "non-empty"),
-    # found while planning, at the fit tolerance: named by the file like the rest
-    "micron-square": (json.dumps({"objects": [_obj(vertices=(
-        (0, 0), (0.001, 0), (0.001, 0.001), (0, 0.001)))]}),
-        "object 'a': has fewer than 3 distinct, non-collinear vertices at a fit tolerance"),
+
     # JSON's integers have no bound: float() of one raised OverflowError (exit 1), and a
     # count of a billion filled the memory
     "huge-integer": (json.dumps({"objects": [_obj(vertices=((0, 0), (10**400, 0), (0, 9)))]}),
@@ -272,6 +269,19 @@ BAD = {
         "id": "ht", "vertices": [[0, 0], [40, 0], [40, 40], [0, 40]],
         "holes": [[[0, 20], [15, 10], [15, 30]]]}]}), "touches its outline or another hole"),
 }
+
+def test_an_outline_the_fit_tolerance_collapses_is_named_by_its_file(tmp_path, capsys):
+    """Found while planning, at the fit tolerance (a 1 um square): one line that names the
+    file, as every other input error does, and no output folder."""
+    src = tmp_path / "micron.json"
+    src.write_text(json.dumps({"objects": [_obj(vertices=(
+        (0, 0), (0.001, 0), (0.001, 0.001), (0, 0.001)))]}))
+    assert main([str(src), "--out", str(tmp_path / "out")]) == EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"make-gripper: error: {src}: object 'a': has fewer than 3 distinct, "
+                   "non-collinear vertices at a fit tolerance of 0.01 mm"]
+    assert not (tmp_path / "out").exists()
+
 
 #: The cases whose message is about the bed, not about something in the file.
 BED_NOT_FILE = {"more-than-the-bed"}
