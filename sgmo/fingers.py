@@ -41,8 +41,8 @@ from .tighten import (
 )
 from .tolerance import LP_TOL
 
-__all__ = ["FingerSolution", "minimum_fingers", "minimum_fingers_each", "reinforce",
-           "tightest"]
+__all__ = ["FingerSolution", "closest_within", "minimum_fingers", "minimum_fingers_each",
+           "reinforce", "tightest", "toward_looser"]
 
 #: A MILP answer that fails a test is cut off and re-solved at most this often.
 _MAX_CUTS = 25
@@ -267,8 +267,9 @@ def _placement(problem: FingerProblem, k: int, *, nodes: int, seed: int,
                               max_play=max_play):
         loose = _loose(problem, found, clearance=clearance, corner=corner, max_play=max_play)
         if closest:
-            loose = _closest(problem, found, loose, clearance=clearance, corner=corner,
-                             max_play=max_play, at_most=at_most, jobs=jobs, clock=clock)
+            loose = closest_within(problem, found, loose, clearance=clearance,
+                                   corner=corner, max_play=max_play, at_most=at_most,
+                                   jobs=jobs, clock=clock)
         return found.picks, loose
     return found.picks, tightest(problem, found, clearance=clearance, corner=corner,
                                  max_play=max_play, at_most=at_most, jobs=jobs, clock=clock)
@@ -333,7 +334,36 @@ def tightest(problem: FingerProblem, held: FingerSolution, *, clearance: float,
     return loose
 
 
-def _closest(problem: FingerProblem, held: FingerSolution, loose: FingerSolution, *,
+#: Limits, as multiples of the one asked, that :func:`toward_looser` tightens toward where
+#: the one asked is in reach but not met: the greedy tightening is not monotone in its
+#: limit (one L at 0.5 mm stalled and came back untightened, 1.17 mm, while at 0.55 mm it
+#: meets it with 0.51 mm).
+_LOOSER = (1.1, 1.25, 1.5)
+
+
+def toward_looser(problem: FingerProblem, held: FingerSolution, loose: FingerSolution, *,
+                   clearance: float, corner: float, max_play: float, at_most: int | None,
+                   jobs: int, clock: SafetyClock | None) -> FingerSolution:
+    """The best by :meth:`FingerSolution.rank` of ``loose`` (looser than ``max_play``,
+    marked so) and ``held`` tightened to the first of the :data:`_LOOSER` limits it
+    meets, judged against ``max_play``; limits at or above the play ``held`` leaves are
+    not tried. For the plan kept, not for each arrangement scored: a search's failures
+    would each cost up to three more tightenings."""
+    limits = {"clearance": clearance, "corner": corner}
+    ceiling = float(problem.point_play(held.picks, clearance=clearance).max(initial=0.0))
+    for factor in _LOOSER:
+        limit = factor * max_play
+        if limit >= ceiling or (clock is not None and clock.expired()):
+            break
+        near = tightest(problem, held, **limits, max_play=limit, at_most=at_most, jobs=jobs,
+                        clock=clock)
+        if near.within:
+            near = _loose(problem, replace(near, proven=False), **limits, max_play=max_play)
+            return min(loose, near, key=FingerSolution.rank)
+    return loose
+
+
+def closest_within(problem: FingerProblem, held: FingerSolution, loose: FingerSolution, *,
              clearance: float, corner: float, max_play: float, at_most: int | None,
              jobs: int, clock: SafetyClock | None) -> FingerSolution:
     """The better by :meth:`FingerSolution.rank` of ``loose`` (``held``, out of reach of

@@ -33,7 +33,7 @@ from .evaluation import (
     other_placement,
     places_again,
 )
-from .fingers import FingerSolution, minimum_fingers, tightest
+from .fingers import FingerSolution, closest_within, minimum_fingers, toward_looser
 from .geometry import Polygon, Pose, clean_vertices
 from .groups import grouped, laid_apart, lift
 from .lanes import LANES, POOL_VERTICES, Beside, merge, run_lanes
@@ -492,15 +492,21 @@ def _as_tight(problem: FingerProblem, found: FingerSolution | None, options: Pla
               clock: SafetyClock, jobs: int) -> FingerSolution | None:
     """``found`` tightened as far as it goes where it is looser than the play limit: the
     search scores such arrangements untightened where no choice meets the limit
-    (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it.
-    Where some choice could meet the limit, the search tightened ``found`` already."""
+    (:func:`sgmo.fingers.minimum_fingers`, ``quick``), and only the kept one is worth it:
+    toward the closest limit in reach (:func:`sgmo.fingers.closest_within`). Where some
+    choice could meet the limit the search's tightening stalled short of it, and the
+    kept one is tightened toward a little looser limits
+    (:func:`sgmo.fingers.toward_looser`)."""
     if found is None or found.within or not math.isfinite(options.max_play) or clock.expired():
         return found
     limits = options.limits
     try:
-        if not out_of_reach(problem, found.picks, **limits):
-            return found
-        tight = tightest(problem, found, **limits, jobs=jobs, clock=clock)
+        # the limit in reach, the search's tightening stalled short of it: toward a looser
+        # one (it is not monotone: one L at 0.5 mm came back untightened, 1.17 mm, where
+        # 0.55 mm gives 0.51 mm); out of reach, toward the closest limit in reach
+        again = toward_looser if not out_of_reach(problem, found.picks, **limits) \
+            else closest_within
+        tight = again(problem, found, found, **limits, at_most=None, jobs=jobs, clock=clock)
     except SolverError:
         return found
     return tight if tight.rank() <= found.rank() else found

@@ -10,6 +10,7 @@ import pytest
 
 from cli import EXIT_LOOSE, EXIT_NOT_IMMOBILIZED, EXIT_OK, EXIT_USAGE, main
 from sgmo.errors import InputError
+from sgmo.objectset import ObjectSet
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.quality import PLAY_COS
 from sgmo.sets import builtin_set
@@ -63,6 +64,19 @@ def test_a_limit_out_of_reach_gives_the_tightest_gripper_in_reach():
     easier = plan_object_set(builtin_set("6-triangles"), options=PlanOptions(max_play=0.5))
     assert asked.held and not asked.tight and easier.tight
     assert asked.max_point <= easier.max_point + 1e-9 < 0.5
+    assert max(point_play(asked.to_dict()).values()) <= asked.max_point + 1e-9
+
+
+def test_a_limit_in_reach_that_the_tightening_misses_gives_the_tightest_it_meets():
+    """One 40 mm L at 0.5 mm: every pin position together would meet it, but the greedy
+    tightening stalls there and came back untightened (3 pins, 1.17 mm), looser than the
+    default 1 mm's 0.85 mm; toward 0.55 mm it meets that limit (0.51 mm)."""
+    el = ObjectSet.from_vertices("L", {"L": [[0, 0], [40, 0], [40, 8], [8, 8], [8, 40],
+                                              [0, 40]]})
+    asked = plan_object_set(el, options=PlanOptions(max_play=0.5))
+    default = plan_object_set(el, options=PlanOptions())
+    assert asked.held and not asked.tight and default.tight
+    assert asked.max_point < 0.55 < default.max_point
     assert max(point_play(asked.to_dict()).values()) <= asked.max_point + 1e-9
 
 
