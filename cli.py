@@ -35,7 +35,12 @@ from sgmo.lanes import LANES, Beside, default_jobs
 from sgmo.objectset import ObjectSet, Part
 from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
-from sgmo.tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM, MIN_PIN_DIAMETER_MM
+from sgmo.tolerance import (
+    DEFAULT_FIT_MM,
+    DEFAULT_MAX_PLAY_MM,
+    MIN_HEIGHT_MM,
+    MIN_PIN_DIAMETER_MM,
+)
 
 if TYPE_CHECKING:
     from fixtures import FixtureOptions
@@ -81,6 +86,14 @@ def _pin_diameter(text: str) -> float:
     if value < MIN_PIN_DIAMETER_MM:
         raise argparse.ArgumentTypeError(f"{text!r} mm cannot be printed as a pin: give "
                                          f"{MIN_PIN_DIAMETER_MM:g} mm or more")
+    return value
+
+
+def _height(text: str) -> float:
+    value = _positive(text)
+    if value < MIN_HEIGHT_MM:
+        raise argparse.ArgumentTypeError(f"{text!r} mm is below the {MIN_HEIGHT_MM:g} mm of "
+                                         "one printed layer, which a pin needs to stand on")
     return value
 
 
@@ -132,6 +145,14 @@ class _Parser(argparse.ArgumentParser):
         self._given = tuple(sys.argv[1:] if args is None else args)
         return super().parse_args(args, namespace)
 
+    def parse_intermixed_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                              namespace: argparse.Namespace | None = None
+                              ) -> argparse.Namespace:
+        """Files after options too (``make-gripper a.json --quiet b.json``), as a CAD
+        tool's command line takes them."""
+        self._given = tuple(sys.argv[1:] if args is None else args)
+        return super().parse_intermixed_args(args, namespace)
+
     def error(self, message: str) -> NoReturn:
         missing = re.fullmatch(r"argument (--[\w-]+): expected one argument", message)
         if missing and missing[1] in self._given[:-1]:
@@ -164,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default: out/<set name>/)")
     p.add_argument("--list-sets", action="store_true", help="print the built-in sets and exit")
-    p.add_argument("--height", type=_positive, default=None, metavar="MM",
+    p.add_argument("--height", type=_height, default=None, metavar="MM",
                    help="part height in mm for every part (default: from the input, 10 mm)")
     p.add_argument("--pin-diameter", type=_pin_diameter, default=5.0, metavar="MM",
                    help=f"pin diameter in mm, {MIN_PIN_DIAMETER_MM:g} or more (default: 5)")
@@ -640,7 +661,7 @@ def _simulation_line(simulation: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the tool; returns the exit code (see the module docstring)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     say = (lambda text: None) if args.quiet else print
     if args.list_sets:
         for name in builtin_set_names():

@@ -25,7 +25,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 
 from .errors import InputError, InvalidPolygonError
 from .geometry import Polygon, clean_vertices
-from .tolerance import Tolerances
+from .tolerance import MIN_HEIGHT_MM, Tolerances
 
 __all__ = [
     "DEFAULT_HEIGHT_MM",
@@ -193,7 +193,7 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     if not isinstance(name, str) or not name.strip():
         raise InputError("'name' must be a non-empty string", source=source)
     _check_text(name, what="'name'", source=source)
-    set_height = _length(data.get("height", DEFAULT_HEIGHT_MM / scale), scale, "height",
+    set_height = _height(data.get("height", DEFAULT_HEIGHT_MM / scale), scale,
                          source=source, object_id=None)
     objects = data.get("objects")
     if not isinstance(objects, list) or not objects:
@@ -316,9 +316,19 @@ def _parse_object(
         raise InputError("'holes' must be a list of rings", source=source, object_id=pid)
     inner = tuple(_ring(h, f"hole {k}", scale, source=source, object_id=pid)
                   for k, h in enumerate(holes))
-    height = _length(obj.get("height", set_height / scale), scale, "height", source=source,
+    height = _height(obj.get("height", set_height / scale), scale, source=source,
                      object_id=pid)
     return pid, points, height, inner, count
+
+
+def _height(value: Any, scale: float, *, source: str, object_id: str | None) -> float:
+    """A part height (:func:`_length`, mm) of at least :data:`~sgmo.tolerance.MIN_HEIGHT_MM`."""
+    height = _length(value, scale, "height", source=source, object_id=object_id)
+    if height < MIN_HEIGHT_MM:
+        raise InputError(f"height {value!r} is below the {MIN_HEIGHT_MM:g} mm of one printed "
+                         "layer, which a pin needs to stand on", source=source,
+                         object_id=object_id)
+    return height
 
 
 #: The keys of an object set, and of each of its objects (``file`` entries are read by

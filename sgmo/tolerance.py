@@ -21,6 +21,7 @@ __all__ = [
     "HOLD_MARGIN",
     "LP_TOL",
     "MARGIN_TIE",
+    "MIN_HEIGHT_MM",
     "MIN_PIN_DIAMETER_MM",
     "RANK_TOL",
     "REGION_WEIGHT",
@@ -80,6 +81,11 @@ DEFAULT_MAX_PLAY_MM = 1.0
 #: 1 mm is two and a half widths of a 0.4 mm nozzle's line; thinner, a slicer lays a
 #: single thread or nothing, and it snaps at the first part pushed against it.
 MIN_PIN_DIAMETER_MM = 1.0
+
+#: Physical, mm: the lowest part (``height``, ``--height``): a pin rises to its part's top,
+#: and no pin or part is printed lower than one fine FDM layer (1e-9 mm came out of the STL's
+#: float32 as no solid, exit 1).
+MIN_HEIGHT_MM = 0.1
 
 #: Physical, rad: vertex angles and edge directions this close are equal when parts are
 #: fitted together (1 mrad turns a 10 mm edge by the fit tolerance); also the resolution

@@ -251,6 +251,9 @@ BAD = {
         _obj(f"p{k}", ((0, 0), (40, 0), (40, 40), (0, 40))) for k in range(100)]}),
         "100 parts covering 160000 mm2: the plate does not fit"),
     "empty": (json.dumps({"objects": []}), "non-empty"),
+    # came out of the STL's float32 as no solid (exit 1)
+    "nanometre-height": (json.dumps({"height": 1e-9, "objects": [_obj()]}),
+                         "height 1e-09 is below the 0.1 mm of one printed layer"),
 
     # JSON's integers have no bound: float() of one raised OverflowError (exit 1), and a
     # count of a billion filled the memory
@@ -362,7 +365,8 @@ def test_a_folder_holding_an_input_or_foreign_files_is_refused_and_kept(tmp_path
     (["--seed", "-1"], "from 0 to"), (["--budget", "1000000"], "from 1 to 999999"),
     (["--time-cap", "0"], "a time in seconds"),
     # argparse reads -1x5 as an option, not --bed's value: say how to give it
-    (["--bed", "-1x5"], "is given as --bed=-1x5"), (["--out"], "expected one argument")])
+    (["--bed", "-1x5"], "is given as --bed=-1x5"), (["--out"], "expected one argument"),
+    (["--height", "1e-9"], "below the 0.1 mm of one printed layer")])
 def test_bad_option_is_one_line_exit_2(argv, said, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(argv)

@@ -385,3 +385,13 @@ def test_an_input_read_wrongly_says_how_to_read_it_right(name, content, argv_of,
     assert len(err) == 1 and problem in err[0] and not out.exists()
     if name == "nut.stl":
         assert err[0].endswith(f"{path}:3")
+
+
+def test_files_may_come_after_options(tmp_path):
+    """``make-gripper nut.stl --quiet disc.dxf``: argparse took the second file for an
+    unrecognised argument (exit 2)."""
+    out = tmp_path / "o"
+    assert main([str(CAD / "nut.stl"), "--quiet", "--max-play", "inf", str(CAD / "disc.dxf"),
+                 "--out", str(out)]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert [o["id"] for o in plan["objects"]] == ["nut", "disc"]
