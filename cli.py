@@ -494,6 +494,9 @@ def _write_files(staging: Path, plan, fixture, simulation, args: argparse.Namesp
     doc["fixture"] = fixture.to_dict()
     if simulation is not None:
         doc["simulation"] = simulation.to_dict()
+        if not simulation.held:
+            # the static proof holds to first order; the printed parts came out: not held
+            doc["not_held_because"] = simulation.escape()
     doc["files"] = files
     doc["part_files"] = names
     doc["timings"] = timings

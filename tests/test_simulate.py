@@ -117,3 +117,21 @@ def test_cli_simulate_writes_the_result(tmp_path):
             predicted = doc["play"]["per_object"][pid]["point_mm"]
             assert m["allowed_point_mm"] == pytest.approx(predicted + 0.5)
             assert m["point_mm"] <= m["allowed_point_mm"] and m["within_point_play"]
+
+
+def test_an_escape_is_the_reason_plan_json_gives(tmp_path):
+    """A 30 mm square held at --max-play inf by two pins in its 6 mm square hole, fused
+    into a blob that the hole turns round: held to first order, shaken out in MuJoCo.
+    Exit 3, and plan.json says why (it gave no reason)."""
+    from cli import EXIT_NOT_IMMOBILIZED, main
+
+    square = [[0, 0], [30, 0], [30, 30], [0, 30]]
+    hole = [[12, 12], [18, 12], [18, 18], [12, 18]]
+    (tmp_path / "set.json").write_text(json.dumps(
+        {"objects": [{"id": "p", "vertices": square, "holes": [hole]}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "set.json"), "--out", str(out), "--quiet", "--max-play",
+                 "inf", "--simulate"]) == EXIT_NOT_IMMOBILIZED
+    plan = json.loads((out / "plan.json").read_text())
+    assert not plan["simulation"]["held"]
+    assert plan["not_held_because"].startswith("the simulation shook out p (")
