@@ -295,6 +295,8 @@ class Plan:
             return ""
         if self.unheld:
             return "; ".join(f"{pid}: {why}" for pid, why in self.unheld.items())
+        if self.search.time_capped:
+            return "the safety time cap stopped the planning before it found a held plan"
         if not self.immobilized:
             return "the whole-set LP finds a free motion"
         if math.isnan(self.slip_margin):

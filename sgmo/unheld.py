@@ -65,10 +65,15 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
     (:func:`evaluate`), then told apart: no stretch a pin fits; a disc written coarser
     than the fit tolerance (with the fit at which it is a circle); pins that hold it only
     with a contact that slips off a corner within the play; or no choice of pins that
-    stops every motion."""
+    stops every motion. Once the safety ``clock`` has run out, no more parts are told
+    apart (an answer it cut short says nothing of the part)."""
     out = {}
     for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
         alone = evaluate([poly], [Pose()], tol, options, clock=clock, holes=[rings])
+        if clock.expired():
+            # stopped by the safety cap, not by the part: it is not known to be unholdable
+            # (a 40 mm L under --time-cap 0.01 was named "its edges are too short")
+            break
         off = off_round(poly, options.fit)
         # a disc drawn coarsely is held to first order by its chords' lever arms, but turns
         # far beyond the play limit (a 96-gon rounded to 0.01 mm at 0.5 mm: 20 mm)

@@ -442,7 +442,8 @@ def test_paper_set_at_the_default_play_limit_is_held_within_it_and_mounted(case,
 
 def test_a_plan_stopped_by_the_time_cap_still_writes_every_file(tmp_path):
     """A safety cap too short to finish: exit 0 or 3, every file written, and plan.json
-    says the cap stopped the work."""
+    says the cap stopped the work; not held, it names the cap, and no part as one no pin
+    holds (a part whose own test the cap cut short was called so)."""
     from cli import main
 
     out = tmp_path / "capped"
@@ -451,5 +452,8 @@ def test_a_plan_stopped_by_the_time_cap_still_writes_every_file(tmp_path):
     assert code in (0, 3)
     plan = json.loads((out / "plan.json").read_text())
     assert plan["search"]["time_capped"]
+    if code == 3:
+        assert plan["not_held_because"].startswith("the safety time cap stopped")
+        assert not plan["unheld_parts"]
     for name in plan["files"]:
         assert (out / name).stat().st_size > 0
