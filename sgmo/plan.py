@@ -256,6 +256,9 @@ class Plan:
     #: strays from its circle and the fit tolerance at which it is one
     #: (:func:`sgmo.unheld.off_round`); such a part turns on its chords' lever arms.
     coarse: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: Parts that turn a full circle between the pins, by id: why (:mod:`sgmo.turns`);
+    #: held to first order, free in truth.
+    turns: dict[str, str] = field(default_factory=dict)
 
     @property
     def min_quality(self) -> float:
@@ -273,7 +276,7 @@ class Plan:
         (:attr:`unheld`): what exit code 0 promises. Where nothing holds, the paper's
         Algorithm 3 points stand in to show why; they may immobilise the set where no pin
         fits (on a 2 mm end cap), and that is no grip."""
-        return (not self.unheld and self.immobilized
+        return (not self.unheld and not self.turns and self.immobilized
                 and self.slip_margin > self.corner_allowance)
 
     @property
@@ -293,8 +296,9 @@ class Plan:
         """Why the plan is not held, in one line ('' when it is)."""
         if self.held:
             return ""
-        if self.unheld:
-            return "; ".join(f"{pid}: {why}" for pid, why in self.unheld.items())
+        if self.unheld or self.turns:
+            return "; ".join(f"{pid}: {why}" for pid, why in {**self.unheld,
+                                                              **self.turns}.items())
         if self.search.time_capped:
             return "the safety time cap stopped the planning before it found a held plan"
         if not self.immobilized:
@@ -326,6 +330,7 @@ class Plan:
             "held": self.held,
             "not_held_because": self.reason or None,
             "unheld_parts": dict(self.unheld),
+            "turns_freely": dict(self.turns),
             "coarse_circles": {pid: {"round_within_mm": off, "round_at_fit_mm": fit}
                                for pid, (off, fit) in self.coarse.items()},
             "proven_minimal": self.proven_minimal,

@@ -14,6 +14,8 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, TypeVar
 
+from shapely.geometry import Polygon as ShapelyPolygon
+
 from .complement import complementing_fingers
 from .contacts import Contact, contact_graph
 from .errors import SolverError
@@ -26,6 +28,7 @@ from .problem import FingerProblem
 from .quality import body_qualities, play
 from .reach import reaches
 from .tolerance import Tolerances
+from .turns import free_turns
 from .unheld import circle_fit, off_round
 
 if TYPE_CHECKING:
@@ -70,6 +73,14 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
     graph = contact_graph(ids, best.contacts)
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
+    shapes = {pid: ShapelyPolygon(poly.vertices, [pose.apply(h) for h in part.holes])
+              for pid, part, pose, poly in zip(ids, object_set.parts, best.poses,
+                                               best.polygons, strict=True)}
+    reach_out = options.finger_radius + options.clearance
+    pins = [((f.point[0] - reach_out * f.normal[0], f.point[1] - reach_out * f.normal[1]),
+             options.finger_radius) for f in fingers]
+    turning = free_turns(shapes, pins, skip={ids[k] for k in problem.round_bodies}) \
+        if verdict.immobilized else {}
     per_part = {pid: (math.inf, math.inf) for pid in ids} if slack is None else {
         pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)}
     return Plan(
@@ -110,6 +121,7 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
         reach=dict.fromkeys(ids) if reach is None else dict(zip(ids, reach, strict=True)),
         coarse={pid: (off, circle_fit(off)) for pid, part in zip(ids, parts, strict=True)
                 if (off := off_round(part, options.fit)) is not None},
+        turns=turning,
     )
 
 
