@@ -223,8 +223,9 @@ def test_pins_printed_with_no_clearance_leave_no_play(tmp_path):
 def test_a_loose_plan_says_which_coarse_discs_turn_and_the_fit_that_holds_them(
         tmp_path, capsys):
     """The two coarse discs of the case above alone, at 0.5 mm: held to first order by
-    their chords' lever arms, 68 mm loose (exit 4). The summary and plan.json say which
-    parts those are and the fit tolerance at which they are circles."""
+    their chords' lever arms, 68 mm loose, and in truth each turns a full circle between
+    its pins (sgmo.turns; it was exit 4, held): not held, exit 3. The summary and
+    plan.json say which parts those are and the fit tolerance at which they are circles."""
     from pathlib import Path
 
     case = json.loads((Path(__file__).parent / "data" / "coarse-discs.json").read_text())
@@ -232,11 +233,12 @@ def test_a_loose_plan_says_which_coarse_discs_turn_and_the_fit_that_holds_them(
     (tmp_path / "discs.json").write_text(json.dumps({**case, "objects": discs}))
     out = tmp_path / "o"
     assert main([str(tmp_path / "discs.json"), "--out", str(out), "--max-play", "0.5"]) == \
-        EXIT_LOOSE
+        EXIT_NOT_IMMOBILIZED
     assert ("note          Teil-3, p7: round only within 0.064 mm, more than the fit "
             "tolerance (0.01 mm), so they turn on the chords; at --fit-tolerance 0.1 they "
             "are held as circles") in capsys.readouterr().out
-    coarse = json.loads((out / "plan.json").read_text())["coarse_circles"]
-    assert {pid: c["round_at_fit_mm"] for pid, c in coarse.items()} == {"Teil-3": 0.1,
-                                                                          "p7": 0.1}
+    plan = json.loads((out / "plan.json").read_text())
+    assert {pid: c["round_at_fit_mm"] for pid, c in plan["coarse_circles"].items()} == \
+        {"Teil-3": 0.1, "p7": 0.1}
+    assert sorted(plan["turns_freely"]) == ["Teil-3", "p7"]
 
