@@ -60,6 +60,8 @@ def _centres(shape: ShapelyPolygon) -> list[tuple[float, float]]:
 def _turns_about(shape: ShapelyPolygon, centre: tuple[float, float],
                  pins: list[tuple[tuple[float, float], float]],
                  others: list[ShapelyPolygon]) -> bool:
+    """Whether ``shape`` turns all the way round ``centre`` clear of ``pins`` and
+    ``others`` (the module docstring's annulus test)."""
     c = Point(centre)
     near = shape.distance(c)  # 0 where the centre is in the material
     far = max(math.dist(centre, v) for v in shape.exterior.coords)
@@ -68,7 +70,7 @@ def _turns_about(shape: ShapelyPolygon, centre: tuple[float, float],
         if not (d - r >= far - _TOUCH_MM or d + r <= near + _TOUCH_MM):
             return False
     for other in others:
-        inner = max(math.dist(centre, v) for v in other.exterior.coords)
-        if not (other.distance(c) >= far - _TOUCH_MM or inner <= near + _TOUCH_MM):
+        reach = max(math.dist(centre, v) for v in other.exterior.coords)
+        if not (other.distance(c) >= far - _TOUCH_MM or reach <= near + _TOUCH_MM):
             return False
     return True
