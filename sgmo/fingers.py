@@ -358,14 +358,13 @@ def toward_looser(problem: FingerProblem, held: FingerSolution, loose: FingerSol
         near = tightest(problem, held, **limits, max_play=limit, at_most=at_most, jobs=jobs,
                         clock=clock)
         if near.within:
-            near = _loose(problem, replace(near, proven=False), **limits, max_play=max_play)
-            return min(loose, near, key=FingerSolution.rank)
+            return _tighter(problem, loose, near, **limits, max_play=max_play)
     return loose
 
 
 def closest_within(problem: FingerProblem, held: FingerSolution, loose: FingerSolution, *,
-             clearance: float, corner: float, max_play: float, at_most: int | None,
-             jobs: int, clock: SafetyClock | None) -> FingerSolution:
+                   clearance: float, corner: float, max_play: float, at_most: int | None,
+                   jobs: int, clock: SafetyClock | None) -> FingerSolution:
     """The better by :meth:`FingerSolution.rank` of ``loose`` (``held``, out of reach of
     ``max_play``, marked so) and ``held`` tightened toward the closest limit in reach
     (:func:`sgmo.tighten.closest_reach`), judged against ``max_play`` (:func:`_loose`)."""
@@ -375,7 +374,15 @@ def closest_within(problem: FingerProblem, held: FingerSolution, loose: FingerSo
         return loose
     near = tightest(problem, held, **limits, max_play=reach, at_most=at_most, jobs=jobs,
                     clock=clock)
-    near = _loose(problem, replace(near, proven=False), **limits, max_play=max_play)
+    return _tighter(problem, loose, near, **limits, max_play=max_play)
+
+
+def _tighter(problem: FingerProblem, loose: FingerSolution, near: FingerSolution, *,
+             clearance: float, corner: float, max_play: float) -> FingerSolution:
+    """The better by :meth:`FingerSolution.rank` of ``loose`` and ``near`` (tightened to a
+    looser limit than ``max_play``), ``near`` judged against ``max_play``."""
+    near = _loose(problem, replace(near, proven=False), clearance=clearance, corner=corner,
+                  max_play=max_play)
     return min(loose, near, key=FingerSolution.rank)
 
 

@@ -73,21 +73,19 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
     graph = contact_graph(ids, best.contacts)
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
-    shapes = {pid: ShapelyPolygon(poly.vertices, [pose.apply(h) for h in part.holes])
-              for pid, part, pose, poly in zip(ids, object_set.parts, best.poses,
-                                               best.polygons, strict=True)}
-    reach_out = options.finger_radius + options.clearance
-    pins = [((f.point[0] - reach_out * f.normal[0], f.point[1] - reach_out * f.normal[1]),
+    placed = tuple(_placed(part, pose, poly, own, k in problem.round_bodies)
+                   for k, (part, pose, poly, own) in enumerate(
+                       zip(object_set.parts, best.poses, best.polygons, parts, strict=True)))
+    # a pin stands options.reach off its contact, against the inward normal
+    pins = [((f.point[0] - options.reach * f.normal[0], f.point[1] - options.reach * f.normal[1]),
              options.finger_radius) for f in fingers]
-    turning = free_turns(shapes, pins, skip={ids[k] for k in problem.round_bodies}) \
-        if verdict.immobilized else {}
+    turning = free_turns({o.id: ShapelyPolygon(o.vertices, o.holes) for o in placed}, pins,
+                         skip={o.id for o in placed if o.round}) if verdict.immobilized else {}
     per_part = {pid: (math.inf, math.inf) for pid in ids} if slack is None else {
         pid: (float(t), float(r)) for pid, (t, r) in zip(ids, slack, strict=True)}
     return Plan(
         name=object_set.name,
-        objects=tuple(_placed(part, pose, poly, own, k in problem.round_bodies)
-                      for k, (part, pose, poly, own) in enumerate(
-                          zip(object_set.parts, best.poses, best.polygons, parts, strict=True))),
+        objects=placed,
         contacts=tuple(_contact_record(c, ids) for c in best.contacts),
         fingers=fingers,
         finger_radius=options.finger_radius,
