@@ -48,6 +48,7 @@ import struct
 import zipfile
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
 import shapely
 import trimesh
@@ -306,40 +307,37 @@ def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
 
 
 def _fused(bodies: list[trimesh.Trimesh], *, healed: list[str]) -> list[trimesh.Trimesh]:
-    """``bodies`` with each run of closed bodies whose solids overlap (by more than
-    :data:`_OVERLAP_REL` of the smaller) replaced by their union (manifold3d), in place of
-    its first; open bodies and bodies that only touch are kept as they are."""
-    solids = [_solid(b) for b in bodies]
+    """``bodies`` with each group of closed bodies whose solids overlap (by more than
+    :data:`_OVERLAP_REL` of the smaller, pairwise, transitively) replaced by their union
+    (manifold3d), in place of its first; open bodies and bodies that only touch are kept
+    as they are. Solids are made only for bodies whose boxes overlap another's."""
     boxes = [b.bounds for b in bodies]
-    group = list(range(len(bodies)))  # union-find: each body's representative
+    solids: dict[int, Manifold | None] = {}
 
-    def root(k: int) -> int:
-        while group[k] != k:
-            k = group[k]
-        return k
+    def solid(k: int) -> Manifold | None:
+        if k not in solids:
+            solids[k] = _solid(bodies[k])
+        return solids[k]
 
+    overlaps = nx.Graph()
+    overlaps.add_nodes_from(range(len(bodies)))
     for i, j in itertools.combinations(range(len(bodies)), 2):
-        a, b = solids[i], solids[j]
-        if a is None or b is None or root(i) == root(j):
-            continue
         if np.any(boxes[i][1] <= boxes[j][0]) or np.any(boxes[j][1] <= boxes[i][0]):
             continue  # boxes apart or touching: no shared solid
-        shared = (a ^ b).volume()
-        if shared > _OVERLAP_REL * min(a.volume(), b.volume()):
-            group[root(j)] = root(i)
-    runs: dict[int, list[int]] = {}
-    for k in range(len(bodies)):
-        runs.setdefault(root(k), []).append(k)
+        a, b = solid(i), solid(j)
+        if a is not None and b is not None and \
+                (a ^ b).volume() > _OVERLAP_REL * min(a.volume(), b.volume()):
+            overlaps.add_edge(i, j)
     out = []
-    for members in runs.values():
-        if len(members) == 1:
-            out.append(bodies[members[0]])
+    for group in sorted((sorted(g) for g in nx.connected_components(overlaps)),
+                        key=lambda g: g[0]):
+        if len(group) == 1:
+            out.append(bodies[group[0]])
             continue
-        union = Manifold.batch_boolean([solids[k] for k in members], OpType.Add)
-        mesh = union.to_mesh()
-        out.append(trimesh.Trimesh(np.asarray(mesh.vert_properties)[:, :3],
-                                   np.asarray(mesh.tri_verts), process=False))
-        healed.append(f"fused {len(members)} overlapping bodies into one part, as a slicer "
+        union = Manifold.batch_boolean([solids[k] for k in group], OpType.Add).to_mesh()
+        out.append(trimesh.Trimesh(np.asarray(union.vert_properties)[:, :3],
+                                   np.asarray(union.tri_verts), process=False))
+        healed.append(f"fused {len(group)} overlapping bodies into one part, as a slicer "
                       "prints them")
     return out
 
