@@ -62,7 +62,7 @@ from .rings import (
     ignored_note,
     sample_curve,
 )
-from .svgtree import as_browsers_draw, move_to_defs, tag_name
+from .svgtree import as_browsers_draw, tag_name
 
 __all__ = ["read_svg"]
 
@@ -203,9 +203,9 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
     holding a copy of the symbol's content, placed as :func:`_symbol_transform` says:
     svgelements places such a symbol's content unscaled, so its parts would come out the
     wrong size, silently (a 20 mm symbol drawn in a 10-unit box read as 10 mm). Uses
-    inside symbols are replaced too, in the copies as in the definitions. The symbols
-    placed are moved into a ``<defs>`` when outside one (svgelements draws a ``<symbol>``
-    itself, which a browser never does).
+    inside symbols are replaced too, in the copies as in the definitions. Every symbol
+    is in a ``<defs>`` already (:func:`~sgmo.inputs.svgtree.as_browsers_draw`:
+    svgelements draws a ``<symbol>`` itself, which a browser never does).
 
     Returns
     -------
@@ -243,7 +243,6 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
             group = _instance(child, boxed[ref], ref=ref, source=source)
             element[index] = group
             stack.append((group, (*chain, ref)))
-    move_to_defs(root, [boxed[ref] for ref in placed])
     return bool(placed)
 
 

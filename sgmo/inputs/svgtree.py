@@ -19,7 +19,7 @@ import re
 from collections import Counter
 from xml.etree import ElementTree
 
-__all__ = ["as_browsers_draw", "move_to_defs", "tag_name"]
+__all__ = ["as_browsers_draw", "tag_name"]
 
 #: Elements whose content is drawn only where something refers to it.
 _NEVER_DRAWN = frozenset({"symbol", "mask", "marker", "pattern", "clipPath"})
@@ -40,11 +40,10 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
     whether anything changed, and what is now not drawn, ``{kind: count}`` (a reader's
     "ignored" note)."""
     changed: Counter[str] = Counter()
-    undrawn = [el for el in root.iter() if tag_name(el) in _NEVER_DRAWN]
-    for element in undrawn:
-        # a symbol is a template, drawn where a <use> places it: moving it drops nothing
-        if move_to_defs(root, [element]) and tag_name(element) != "symbol":
-            changed[f"<{tag_name(element)}> outside <defs>"] += 1
+    moved = _move_to_defs(root, [el for el in root.iter() if tag_name(el) in _NEVER_DRAWN])
+    # a symbol is a template, drawn where a <use> places it: moving it drops nothing
+    changed.update(f"<{tag_name(el)}> outside <defs>" for el in moved
+                   if tag_name(el) != "symbol")
     parent = {child: el for el in root.iter() for child in el}
     restyled = False
     for element in list(root.iter()):
@@ -65,14 +64,16 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
         if name == "style" and element.text and _IMPORTANT.search(element.text):
             element.text = _IMPORTANT.sub("", element.text)
             restyled = True
-    return restyled or bool(changed) or bool(undrawn), changed
+    return restyled or bool(changed) or bool(moved), changed
 
 
-def move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]) -> int:
+def _move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]
+                  ) -> list[ElementTree.Element]:
     """Move those of ``elements`` not inside a ``<defs>`` into a new one at the end of
-    ``root`` (ids stay resolvable; nothing there is drawn); returns how many moved."""
+    ``root`` (ids stay resolvable; nothing there is drawn); returns those moved (one
+    inside another moved goes with it, and is not counted)."""
     parent = {child: el for el in root.iter() for child in el}
-    defs, moved = None, 0
+    defs, moved = None, []
     for element in elements:
         up = parent[element]
         while up is not root and tag_name(up) != "defs":
@@ -84,7 +85,7 @@ def move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element])
         parent[element].remove(element)
         parent[element] = defs
         defs.append(element)
-        moved += 1
+        moved.append(element)
     return moved
 
 
