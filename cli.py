@@ -140,18 +140,14 @@ class _Parser(argparse.ArgumentParser):
 
     _given: tuple[str, ...] = ()
 
-    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
-                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None
+                         ) -> tuple[argparse.Namespace, list[str]]:
+        # what was given, for error(): parse_args and parse_intermixed_args both come here
+        # (the second pass of the intermixed parse, with the positionals left, can raise
+        # no error about an option's value)
         self._given = tuple(sys.argv[1:] if args is None else args)
-        return super().parse_args(args, namespace)
-
-    def parse_intermixed_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
-                              namespace: argparse.Namespace | None = None
-                              ) -> argparse.Namespace:
-        """Files after options too (``make-gripper a.json --quiet b.json``), as a CAD
-        tool's command line takes them."""
-        self._given = tuple(sys.argv[1:] if args is None else args)
-        return super().parse_intermixed_args(args, namespace)
+        return super().parse_known_args(args, namespace)
 
     def error(self, message: str) -> NoReturn:
         missing = re.fullmatch(r"argument (--[\w-]+): expected one argument", message)
@@ -664,6 +660,7 @@ def _simulation_line(simulation: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the tool; returns the exit code (see the module docstring)."""
     parser = build_parser()
+    # files after options too (make-gripper a.stl --quiet b.dxf), as CAD tools take them
     args = parser.parse_intermixed_args(argv)
     say = (lambda text: None) if args.quiet else print
     if args.list_sets:

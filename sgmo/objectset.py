@@ -412,11 +412,8 @@ def _is_number(value: Any) -> bool:
 def _length(value: Any, scale: float, what: str, *, source: str, object_id: str | None,
             signed: bool = False) -> float:
     """A finite length in the input's unit, converted to mm and bounded by 10 m."""
-    if not _is_number(value):
-        raise InputError(f"{what} must be a finite number, got {value!r}", source=source,
-                         object_id=object_id)
     try:
-        number = float(value)
+        number = float(value) if _is_number(value) else math.nan
     except OverflowError:  # an integer of hundreds of digits, which JSON allows
         raise InputError(f"{what} ({len(str(abs(value)))} digits) is beyond 10 m; check "
                          "'units'", source=source, object_id=object_id) from None
