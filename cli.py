@@ -33,7 +33,7 @@ from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
 from sgmo.lanes import LANES, Beside, default_jobs
 from sgmo.objectset import ObjectSet, Part
-from sgmo.planner import VERTEX_WORK, PlanOptions, plan_object_set
+from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import (
     DEFAULT_FIT_MM,
@@ -384,6 +384,9 @@ def _ours(out: Path) -> bool:
 def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> int:
     progress = _progress(not args.quiet and sys.stderr.isatty())
     with _output_worker() as worker:
+        # imported here, once the output worker has started importing its own beside it
+        from sgmo.planner import plan_object_set
+
         plan = plan_object_set(objects, options=plan_options(args), progress=progress,
                                jobs=args.jobs or default_jobs())
         if progress is not None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-__all__ = ["SafetyClock"]
+__all__ = ["SafetyClock", "add_iterations", "iterations"]
 
 
 @dataclass
@@ -31,3 +31,22 @@ class SafetyClock:
         if self.left() <= 0.0:
             self.hit = True
         return self.hit
+
+
+#: Simplex iterations of every solve in this process so far (:func:`iterations`).
+_iterations = 0
+
+
+def iterations() -> int:
+    """Simplex iterations (LPs, and the LPs inside MILPs) this process has done: the
+    planner's measure of work, the same on every machine and under any load (HiGHS is
+    deterministic on one thread), unlike seconds."""
+    return _iterations
+
+
+def add_iterations(count: int) -> None:
+    """Count ``count`` simplex iterations: a solve's in this process (:mod:`sgmo.lp`), or
+    those a forked worker did for it (:func:`sgmo.lanes.run_lanes`), so that
+    :func:`iterations` is the same whether work ran here or there."""
+    global _iterations
+    _iterations += count

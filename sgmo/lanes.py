@@ -21,8 +21,7 @@ from typing import TypeVar
 
 from threadpoolctl import threadpool_limits
 
-from .lp import add_iterations, iterations
-from .search import LANE_STARTS
+from .effort import add_iterations, iterations
 
 __all__ = ["LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge", "run_lanes"]
 
@@ -30,10 +29,12 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 #: Lanes of the search: one for each way :class:`sgmo.search.ArrangementSearch` starts
-#: (the greedy, its compact twin, every move, restarts alone). Four keep two cores busy
-#: with lanes of unequal length, and more would mostly repeat the restarts lane with
-#: another seed; the number is fixed so that the plan never depends on the core count.
-LANES = len(LANE_STARTS)
+#: (:data:`sgmo.search.LANE_STARTS`: the greedy, its compact twin, every move, restarts
+#: alone). Four keep two cores busy with lanes of unequal length, and more would mostly
+#: repeat the restarts lane with another seed; the number is fixed so that the plan never
+#: depends on the core count. A number here, not the length of that tuple, so that the
+#: CLI can name it without importing the search (tests/test_lanes.py checks they agree).
+LANES = 4
 
 #: Lanes run in a pool only for sets of at least this many vertices in all: starting a
 #: forked worker and sending it three lanes costs 40-60 ms (2 busy cores; the parts and
@@ -66,7 +67,7 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
     still share the cores. Otherwise all run here, in order. ``done(result)`` is called
     for each result in that order as it is in (for progress only). An exception in a lane
     is raised here, once the pool is shut down. The workers' simplex iterations are
-    added to this process's (:func:`sgmo.lp.iterations`), as if they had run here.
+    added to this process's (:func:`sgmo.effort.iterations`), as if they had run here.
     """
     tell = done or (lambda result: None)
     out: list[R] = []
@@ -93,7 +94,7 @@ class Beside:
     needed, or that this process would otherwise do after its own (the report's PDF
     beside its SVG): :meth:`result` waits for it, :meth:`cancel` stops it; ``nice``: at the
     lowest priority, so that it takes only a core the others leave idle. Its simplex
-    iterations are not added to this process's (:func:`sgmo.lp.iterations`): work beside
+    iterations are not added to this process's (:func:`sgmo.effort.iterations`): work beside
     the search is not the search's. An exception in ``call`` is raised by
     :meth:`result`. Use it as a context manager, so that a process not waited for is
     stopped."""

@@ -20,10 +20,11 @@ import highspy
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from .effort import add_iterations
 from .errors import SolverError
 
 __all__ = ["INFEASIBLE", "LIMIT", "OPTIMAL", "TIME_LIMIT", "UNBOUNDED", "LPResult",
-           "LinearProgram", "add_iterations", "iterations"]
+           "LinearProgram"]
 
 OPTIMAL, INFEASIBLE, UNBOUNDED = "optimal", "infeasible", "unbounded"
 #: A MILP stopped at its work limit (nodes): deterministic, the same on any machine.
@@ -56,25 +57,6 @@ _DUAL, _PRIMAL = 1, 4
 
 
 _banner_done = False
-
-#: Simplex iterations of every solve in this process so far (:func:`iterations`).
-_iterations = 0
-
-
-def iterations() -> int:
-    """Simplex iterations (LPs, and the LPs inside MILPs) this process has done: the
-    planner's measure of work, the same on every machine and under any load (HiGHS is
-    deterministic on one thread), unlike seconds."""
-    return _iterations
-
-
-def add_iterations(count: int) -> None:
-    """Count ``count`` simplex iterations that a forked worker did for this process
-    (:func:`sgmo.lanes.run_lanes`), so that :func:`iterations` is the same whether work
-    ran here or there."""
-    global _iterations
-    _iterations += count
-
 
 @contextlib.contextmanager
 def _stdout_closed_once() -> Iterator[None]:
@@ -246,13 +228,11 @@ class LinearProgram:
             for k, v in saved.items():
                 self._h.setOptionValue(k, v)
 
-
     def _solve(self) -> None:
-        global _iterations
         self._h.run()
         info = self._info = self._h.getInfo()  # the last solve's, for minimize()
-        _iterations += max(int(info.simplex_iteration_count), 0) + max(
-            int(info.ipm_iteration_count), 0)
+        add_iterations(max(int(info.simplex_iteration_count), 0)
+                       + max(int(info.ipm_iteration_count), 0))
 
 
 def _rows(a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

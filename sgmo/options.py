@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from .errors import InputError
 from .tolerance import DEFAULT_FIT_MM, DEFAULT_MAX_PLAY_MM
 
-__all__ = ["PLACED_PARTS", "PLACEMENTS", "PlanOptions"]
+__all__ = ["PLACED_PARTS", "PLACEMENTS", "VERTEX_WORK", "PlanOptions"]
 
 #: Placements of a kept arrangement's pins that are tightened to a finite play limit,
 #: each from its own seed (the option's, the next, ...), the best kept
@@ -20,6 +20,13 @@ __all__ = ["PLACED_PARTS", "PLACEMENTS", "PlanOptions"]
 #: laid apart takes them in a set of up to 10 parts, or where it is one part
 #: (:func:`sgmo.groups._placements`).
 PLACEMENTS, PLACED_PARTS = 2, 6
+
+#: Work units of laying one vertex of a part (:attr:`PlanOptions.budget`): placing a
+#: triangle costs about as much time as 100 simplex iterations (0.1 ms each), and the cost
+#: grows with the part's vertices (a 96-gon: 30 times a triangle's). A step that an
+#: earlier candidate of the lane took comes from its memo and costs nothing
+#: (:class:`sgmo.arrangement.StepMemo`).
+VERTEX_WORK = 30
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,7 +44,7 @@ class PlanOptions:
         touch; the gap they leave stays in the play.
     budget : work of each lane of the arrangement search (:mod:`sgmo.lanes`), in work
         units: one for each simplex iteration of its LPs and MILPs
-        (:func:`sgmo.lp.iterations`), and :data:`VERTEX_WORK` for each vertex of each part
+        (:func:`sgmo.effort.iterations`), and :data:`VERTEX_WORK` for each vertex of each part
         laid, new arrangement or repeat (a step an earlier candidate took is not laid
         again). A lane stops once it has spent the budget (the
         greedy arrangement, which every lane starts from, is always scored).

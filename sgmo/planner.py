@@ -23,7 +23,7 @@ from threadpoolctl import threadpool_limits
 
 from .arrangement import footprint
 from .candidates import Holes
-from .effort import SafetyClock
+from .effort import SafetyClock, iterations
 from .errors import InfeasibleError, InvalidPolygonError, SearchLimitError, SolverError
 from .evaluation import (
     Evaluation,
@@ -37,9 +37,8 @@ from .fingers import FingerSolution, closest_within, minimum_fingers, toward_loo
 from .geometry import Polygon, Pose, clean_vertices
 from .groups import grouped, laid_apart, lift
 from .lanes import LANES, POOL_VERTICES, Beside, merge, run_lanes
-from .lp import iterations
 from .objectset import ObjectSet
-from .options import PlanOptions
+from .options import VERTEX_WORK, PlanOptions
 from .plan import Plan, SearchStats
 from .problem import FingerProblem
 from .quality import body_qualities
@@ -377,13 +376,6 @@ _GROUPS = (6, 3)
 
 #: The search stops after this many candidates (all sets here converge well before).
 _MAX_CANDIDATES = 400
-
-#: Work units of laying one vertex of a part (:attr:`PlanOptions.budget`): placing a
-#: triangle costs about as much time as 100 simplex iterations (0.1 ms each), and the cost
-#: grows with the part's vertices (a 96-gon: 30 times a triangle's). A step that an
-#: earlier candidate of the lane took comes from its memo and costs nothing
-#: (:class:`sgmo.arrangement.StepMemo`).
-VERTEX_WORK = 30
 
 
 def plan_object_set(object_set: ObjectSet, *, options: PlanOptions | None = None,

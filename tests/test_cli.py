@@ -170,6 +170,23 @@ def test_as_a_subprocess(tmp_path):
     assert (tmp_path / "o" / "plate.stl").exists()
 
 
+def test_the_planner_is_imported_only_to_plan():
+    """Reading the input and refusing it need numpy and shapely only: the planner's
+    scipy, networkx and HiGHS are imported once the output worker has been started
+    (cli._write_all), so that both import at once; and every name of sgmo's contract is
+    there, imported on first use."""
+    script = ("import sys, cli, sgmo\n"
+              "assert cli.main(['2-squares', '--bed', '10x10']) == cli.EXIT_USAGE\n"
+              "heavy = {'sgmo.planner', 'scipy', 'networkx', 'highspy'} & set(sys.modules)\n"
+              "assert not heavy, heavy\n"
+              "assert set(sgmo.__all__) == set(sgmo._HOME)\n"
+              "assert all(getattr(sgmo, name) is not None for name in sgmo.__all__)\n"
+              "assert 'sgmo.planner' in sys.modules\n")
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, cwd=Path(__file__).parent.parent)
+    assert run.returncode == 0, run.stderr
+
+
 def test_a_reader_that_closes_the_pipe_early_ends_the_run_quietly():
     """``make-gripper --list-sets | head -1``: the reader is gone before the list is
     written (closed here before the command has even imported its modules): exit 141,
@@ -392,12 +409,12 @@ def test_a_plate_thinner_than_its_engraving_is_refused_before_planning(tmp_path,
                                                                         monkeypatch):
     """--plate-thickness 0.3 with the 0.4 mm engraving: one line saying how to fix it, and
     no planning (it was refused only once the plan was made)."""
-    import cli
+    import sgmo.planner
 
     def planned(*args, **kwargs):
         raise AssertionError("planned before the options were checked")
 
-    monkeypatch.setattr(cli, "plan_object_set", planned)
+    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
     code = main(["2-squares", "--out", str(tmp_path / "out"), "--plate-thickness", "0.3"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_USAGE and len(err) == 1

@@ -11,10 +11,10 @@ import pytest
 
 import sgmo.evaluation as evaluation
 import sgmo.planner as planner
+from sgmo.effort import iterations
 from sgmo.lanes import LANES, Beside, merge, run_lanes
-from sgmo.lp import iterations
 from sgmo.planner import PlanOptions, plan_object_set
-from sgmo.search import ArrangementSearch
+from sgmo.search import LANE_STARTS, ArrangementSearch
 from sgmo.sets import builtin_set
 
 from .verify import without_timings
@@ -30,6 +30,11 @@ def test_run_lanes_keeps_lane_order_in_a_pool_and_here():
     assert [t for t, _ in pooled] == list(range(12))
     assert all(pid != here for _, pid in pooled)  # in the workers
     assert run_lanes(_pid, [0, 1, 2], jobs=1) == [(t, here) for t in range(3)]
+
+
+def test_one_lane_for_each_way_a_search_starts():
+    # LANES is a number of its own so that the CLI names it without importing the search
+    assert len(LANE_STARTS) == LANES
 
 
 def test_merge_takes_the_least_key_then_the_lowest_lane():
