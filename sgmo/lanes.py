@@ -11,8 +11,10 @@ is the same for any ``jobs``, on any machine and under any load.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -105,10 +107,20 @@ class Beside:
             fork = multiprocessing.get_context("fork")
             self._pipe, child = fork.Pipe(duplex=False)
             # not a daemon, so that it may start processes of its own (the report's PDF
-            # beside its SVG, both beside the solids); it is stopped on leaving the `with`
+            # beside its SVG, both beside the solids; the groups held apart beside the
+            # search, with their pool); it is stopped on leaving the `with`
             self._process = fork.Process(target=_send, args=(child, call, nice))
             self._process.start()
             child.close()
+            # the first Beside of a process tree leads a process group of its own, which
+            # every process it starts joins (its pools' workers, a Beside within it), so
+            # that stopping it stops them all: stopping the process alone left a pool's
+            # workers running on as orphans. Set here and in the child (_send), so that
+            # whichever runs first, the group exists before it can be stopped.
+            self._group = not _in_beside
+            if self._group:
+                with contextlib.suppress(ProcessLookupError):  # it has ended already
+                    os.setpgid(self._process.pid, self._process.pid)
 
     def result(self) -> R:
         if self._process is None:
@@ -126,7 +138,11 @@ class Beside:
 
     def cancel(self) -> None:
         if self._process is not None:
-            self._process.terminate()
+            if self._group:
+                with contextlib.suppress(ProcessLookupError):  # all ended already
+                    os.killpg(self._process.pid, signal.SIGTERM)
+            else:
+                self._process.terminate()
             self._process.join()
             self._pipe.close()
             self._process = None
@@ -138,8 +154,17 @@ class Beside:
         self.cancel()
 
 
+#: Whether this process is a :class:`Beside` process or one started within one (fork
+#: copies it): it is then in the process group of the first.
+_in_beside = False
+
+
 def _send(pipe: Connection, call: Callable[[], R], nice: bool) -> None:
     """A :class:`Beside` process: ``call()`` on one BLAS thread, sent back."""
+    global _in_beside
+    if not _in_beside:
+        os.setpgid(0, 0)
+        _in_beside = True
     if nice:
         os.nice(19)  # the lowest priority: only what the other processes leave idle
     with threadpool_limits(limits=1, user_api="blas"):

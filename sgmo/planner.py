@@ -38,7 +38,7 @@ from .geometry import Polygon, Pose, clean_vertices
 from .groups import grouped, laid_apart, lift
 from .lanes import LANES, POOL_VERTICES, Beside, merge, run_lanes
 from .objectset import ObjectSet
-from .options import VERTEX_WORK, PlanOptions
+from .options import PLACED_PARTS, VERTEX_WORK, PlanOptions
 from .plan import Plan, SearchStats
 from .problem import FingerProblem
 from .quality import body_qualities
@@ -69,9 +69,11 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     start = time.monotonic()
     vertices = sum(len(p) for p in parts)
     first = _Lane(parts, holes, tol, options, clock, lane=0)
-    with _Again(options, clock, jobs=jobs) as again:
+    with _Ahead(parts, holes, tol, options, clock, jobs=jobs) as ahead, \
+            _Again(options, clock, jobs=jobs) as again:
         first.run(progress=progress, until_scored=True, jobs=jobs, posed=again.start)
         shared = first.result()
+        ahead.greedy_scored(shared.best)
         # the greedy's cost is the lanes' own where its arrangement fits, else spent on top
         budget = options.budget + (0 if shared.best.fits else shared.spent)
         first.budget = budget
@@ -90,19 +92,17 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
         won, best = merge([(r.lane, r.best.key(), r.best) for r in results
                            if r.best is not None])
         best = _placed_again(best, options, clock, jobs, again=again)
-    evaluated = totals.evaluated
-    for size in _fallback_sizes(best, shared.best, len(parts), options):
-        try:
-            # each part alone is the last resort: as tight as its pins can make it
-            spread = grouped(parts, holes, tol, options, clock, size, jobs=jobs,
-                             closest=size == 1)
-        except InfeasibleError:
-            continue
-        evaluated += 1
-        if spread.key() < best.key():
-            best = spread
-        if best.fits and best.solution is not None and best.solution.within:
-            break  # smaller groups need more pins
+        evaluated = totals.evaluated
+        for size in _fallback_sizes(best, shared.best, len(parts), options):
+            try:
+                spread = ahead.grouped(size)
+            except InfeasibleError:
+                continue
+            evaluated += 1
+            if spread.key() < best.key():
+                best = spread
+            if best.fits and best.solution is not None and best.solution.within:
+                break  # smaller groups need more pins
     stats = SearchStats(totals.generated, evaluated, options.budget, totals.spent,
                         time.monotonic() - start, all(r.exhausted for r in results),
                         best.label, clock.hit or any(r.capped for r in results),
@@ -295,6 +295,56 @@ def _placed_again(best: Evaluation, options: PlanOptions, clock: SafetyClock, jo
         return best
     return replace(best, solution=other,
                    quality=float(body_qualities(best.problem.matrix(other.picks)).min()))
+
+
+class _Ahead:
+    """The groups held apart (:func:`sgmo.groups.grouped`) of the first size
+    :func:`_fallback_sizes` gives where the greedy is looser than the play limit, started
+    with the search in a process beside it at the lowest priority
+    (:class:`sgmo.lanes.Beside`), on sets of more than
+    :data:`~sgmo.options.PLACED_PARTS` parts, which are not placed again (:class:`_Again`
+    takes the idle core on the others): there the greedy's evaluation, and lane 0 after
+    it where no other lane runs, keep one core only (50 mixed parts: 13 s), and the groups
+    are most often tried after (at 1 mm: 10 and 20 triangles, the mixed sets). Stopped
+    once the greedy is held within the limit and fits (the groups are then not tried).
+    Its answer is the one :func:`grouped` gives here, so the
+    plan is the same for any ``jobs``; with ``jobs`` 1, or no play limit, nothing starts.
+    A context manager: what is not taken is stopped at its end."""
+
+    def __init__(self, parts: list[Polygon], holes: Holes, tol: Tolerances,
+                 options: PlanOptions, clock: SafetyClock, *, jobs: int):
+        self.parts, self.options, self.jobs = parts, options, jobs
+        self.solve = partial(grouped, parts, holes, tol, options, clock, jobs=jobs)
+        self.size = [*(g for g in _GROUPS if g < len(parts)), 1][0]
+        worth = jobs > 1 and math.isfinite(options.max_play) and len(parts) > PLACED_PARTS
+        self.beside = Beside(partial(self.solve, self.size, closest=self.size == 1),
+                             nice=True) if worth else None
+
+    def greedy_scored(self, greedy: Evaluation) -> None:
+        """Stop where the ``greedy`` (lane 0's first) shows that no groups will be tried:
+        it is held within the limit and fits, and so is the search's best
+        (:func:`_fallback_sizes`). A greedy no pin holds goes on: lane 0 may yet find
+        one held, and then the groups are tried (50 mixed parts)."""
+        if self.beside is not None and not _fallback_sizes(greedy, greedy, len(self.parts),
+                                                           self.options):
+            self.beside.cancel()
+            self.beside = None
+
+    def grouped(self, size: int) -> Evaluation:
+        """:func:`sgmo.groups.grouped` for groups of ``size``: taken from beside where it
+        was started for them (each part alone, the last resort, is tightened as close to
+        the limit as its pins can make it)."""
+        if self.beside is not None and size == self.size:
+            beside, self.beside = self.beside, None
+            return beside.result()
+        return self.solve(size, closest=size == 1)
+
+    def __enter__(self) -> _Ahead:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.beside is not None:
+            self.beside.cancel()
 
 
 class _Again:

@@ -3,8 +3,10 @@
 import json
 import math
 import os
+import sys
 import time
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -234,6 +236,63 @@ def test_beside_is_stopped_at_its_end_unasked():
         process = beside._process
         assert process.is_alive()
     assert not process.is_alive()  # stopped, not waited for
+
+
+def _pid_then_sleep(path: Path) -> None:
+    path.write_text(str(os.getpid()))
+    time.sleep(60)
+
+
+def _a_pool_that_sleeps(folder: Path) -> None:
+    run_lanes(_pid_then_sleep, [folder / "a", folder / "b"], jobs=2)
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"  # a zombie has ended, whoever is yet to reap it
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Beside forks on Linux only")
+def test_stopping_a_process_beside_stops_every_process_it_started(tmp_path):
+    """The groups held apart run beside the search with a pool of their own: stopping
+    them must stop the pool's workers too (they ran on as orphans, and a run whose
+    output was piped never ended)."""
+    with Beside(partial(_a_pool_that_sleeps, tmp_path)) as beside:
+        for _ in range(600):
+            if all((tmp_path / name).exists() for name in "ab"):
+                break
+            time.sleep(0.05)
+        workers = [int((tmp_path / name).read_text()) for name in "ab"]
+        assert all(_running(pid) for pid in workers)
+        beside.cancel()
+    for _ in range(100):
+        if not any(_running(pid) for pid in workers):
+            break
+        time.sleep(0.05)
+    assert not any(_running(pid) for pid in workers)
+
+
+def test_the_groups_of_six_run_beside_the_search(monkeypatch):
+    """20 triangles at 1 mm are held in groups of six (the greedy is looser than the
+    limit): with two jobs they were held apart beside the greedy's evaluation, so this
+    process never lays them, and the plan has the 37 pins that one job gives
+    (tests/test_corpus.py plans it so, and the plans' bits are compared in
+    benchmarks/cli.py's runs against --jobs 1)."""
+    asked = []
+    real = planner.grouped
+
+    def counted(*args, **kwargs):
+        asked.append(os.getpid())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "grouped", counted)
+    two = plan_object_set(builtin_set("20-triangles"), options=PlanOptions(), jobs=2)
+    assert asked == []  # it came from the process beside
+    assert two.search.best.startswith("groups of 6") and two.tight
+    assert len(two.fingers) == 37
 
 
 def test_the_greedys_other_placement_runs_beside_it(monkeypatch):
