@@ -136,6 +136,11 @@ class Beside:
             raise value
         return value
 
+    def ready(self) -> bool:
+        """Whether :meth:`result` would return at once: the answer is in (or it runs
+        here, at :meth:`result`)."""
+        return self._process is None or self._pipe.poll()
+
     def cancel(self) -> None:
         if self._process is not None:
             if self._group:

@@ -36,7 +36,7 @@ from .evaluation import (
 from .fingers import FingerSolution, closest_within, minimum_fingers, toward_looser
 from .geometry import Polygon, Pose, clean_vertices
 from .groups import grouped, laid_apart, lift
-from .lanes import LANES, POOL_VERTICES, Beside, merge, run_lanes
+from .lanes import LANES, POOL_VERTICES, Beside, forks, merge, run_lanes
 from .objectset import ObjectSet
 from .options import PLACED_PARTS, VERTEX_WORK, PlanOptions
 from .plan import Plan, SearchStats
@@ -303,20 +303,22 @@ class _Ahead:
     with the search in a process beside it at the lowest priority
     (:class:`sgmo.lanes.Beside`), on sets of more than
     :data:`~sgmo.options.PLACED_PARTS` parts, which are not placed again (:class:`_Again`
-    takes the idle core on the others): there the greedy's evaluation, and lane 0 after
-    it where no other lane runs, keep one core only (50 mixed parts: 13 s), and the groups
-    are most often tried after (at 1 mm: 10 and 20 triangles, the mixed sets). Stopped
-    once the greedy is held within the limit and fits (the groups are then not tried).
-    Its answer is the one :func:`grouped` gives here, so the
-    plan is the same for any ``jobs``; with ``jobs`` 1, or no play limit, nothing starts.
-    A context manager: what is not taken is stopped at its end."""
+    takes the idle core on the others). There the greedy's evaluation, and lane 0 after
+    it where no other lane runs, keep one core (50 mixed parts: 13 s), and the groups are
+    most often tried after (at 1 mm: 10 and 20 triangles, the mixed sets). Stopped once
+    the greedy is held within the limit and fits (no groups are tried then); taken if done
+    when the groups are tried, else solved then (:meth:`grouped`). Its answer is the one
+    :func:`grouped` gives there, so the plan is the same for any ``jobs``; with ``jobs``
+    1, off Linux, or with no play limit, nothing starts. A context manager: what is not
+    taken is stopped at its end."""
 
     def __init__(self, parts: list[Polygon], holes: Holes, tol: Tolerances,
                  options: PlanOptions, clock: SafetyClock, *, jobs: int):
         self.parts, self.options, self.jobs = parts, options, jobs
         self.solve = partial(grouped, parts, holes, tol, options, clock, jobs=jobs)
         self.size = [*(g for g in _GROUPS if g < len(parts)), 1][0]
-        worth = jobs > 1 and math.isfinite(options.max_play) and len(parts) > PLACED_PARTS
+        worth = jobs > 1 and forks() and math.isfinite(options.max_play) \
+            and len(parts) > PLACED_PARTS
         self.beside = Beside(partial(self.solve, self.size, closest=self.size == 1),
                              nice=True) if worth else None
 
@@ -332,11 +334,15 @@ class _Ahead:
 
     def grouped(self, size: int) -> Evaluation:
         """:func:`sgmo.groups.grouped` for groups of ``size``: taken from beside where it
-        was started for them (each part alone, the last resort, is tightened as close to
-        the limit as its pins can make it)."""
-        if self.beside is not None and size == self.size:
-            beside, self.beside = self.beside, None
+        was started for them and is done; else solved here, at the normal priority (each
+        part alone, the last resort, is tightened as close to the limit as its pins can
+        make it). Not waited for: on a loaded machine a process at the lowest priority
+        gets next to no time, and this one would wait on it for minutes."""
+        beside, self.beside = self.beside, None
+        if beside is not None and size == self.size and beside.ready():
             return beside.result()
+        if beside is not None:
+            beside.cancel()
         return self.solve(size, closest=size == 1)
 
     def __enter__(self) -> _Ahead:

@@ -7,13 +7,14 @@ import sys
 import time
 from functools import partial
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import sgmo.evaluation as evaluation
 import sgmo.planner as planner
-from sgmo.effort import iterations
+from sgmo.effort import SafetyClock, iterations
 from sgmo.lanes import LANES, Beside, merge, run_lanes
 from sgmo.planner import PlanOptions, plan_object_set
 from sgmo.search import LANE_STARTS, ArrangementSearch
@@ -275,24 +276,53 @@ def test_stopping_a_process_beside_stops_every_process_it_started(tmp_path):
     assert not any(_running(pid) for pid in workers)
 
 
-def test_the_groups_of_six_run_beside_the_search(monkeypatch):
-    """20 triangles at 1 mm are held in groups of six (the greedy is looser than the
-    limit): with two jobs they were held apart beside the greedy's evaluation, so this
-    process never lays them, and the plan has the 37 pins that one job gives
-    (tests/test_corpus.py plans it so, and the plans' bits are compared in
-    benchmarks/cli.py's runs against --jobs 1)."""
-    asked = []
-    real = planner.grouped
+def _groups_here_or_slowly(parent: int, parts, holes, tol, options, clock, size, *, jobs,
+                           closest):
+    """A stand-in for sgmo.groups.grouped: where it ran; beside ``parent``, slowly for
+    seven parts."""
+    if os.getpid() != parent and len(parts) == 7:
+        time.sleep(60)
+    return size, closest, os.getpid()
 
-    def counted(*args, **kwargs):
-        asked.append(os.getpid())
-        return real(*args, **kwargs)
 
-    monkeypatch.setattr(planner, "grouped", counted)
-    two = plan_object_set(builtin_set("20-triangles"), options=PlanOptions(), jobs=2)
-    assert asked == []  # it came from the process beside
-    assert two.search.best.startswith("groups of 6") and two.tight
-    assert len(two.fingers) == 37
+def _ahead(monkeypatch, parts: int) -> planner._Ahead:
+    monkeypatch.setattr(planner, "grouped", partial(_groups_here_or_slowly, os.getpid()))
+    return planner._Ahead([None] * parts, [], None, PlanOptions(), SafetyClock(60), jobs=2)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Beside forks on Linux only")
+def test_the_groups_are_held_apart_beside_the_search_and_taken_when_done(monkeypatch):
+    """On a set of more than six parts the groups of six are held apart beside the
+    search from its start: taken from there once they are done, and solved here where
+    they are not (a process at the lowest priority is not waited for: on a loaded
+    machine it would take minutes), or for another size."""
+    here = os.getpid()
+    with _ahead(monkeypatch, 20) as ahead:
+        assert ahead.size == 6
+        for _ in range(600):
+            if ahead.beside.ready():
+                break
+            time.sleep(0.05)
+        size, closest, pid = ahead.grouped(6)
+        assert (size, closest) == (6, False) and pid != here  # from beside
+        assert ahead.grouped(6) == (6, False, here)  # taken once: asked again, solved here
+        assert ahead.grouped(1) == (1, True, here)
+    with _ahead(monkeypatch, 7) as ahead:
+        started = time.monotonic()
+        assert ahead.grouped(6) == (6, False, here)  # still running beside: solved here
+        assert time.monotonic() - started < 30 and ahead.beside is None
+    with _ahead(monkeypatch, 6) as ahead:
+        assert ahead.beside is None  # six parts are placed again instead (_Again)
+
+
+def test_the_groups_beside_stop_once_the_greedy_is_held_within_the_limit(monkeypatch):
+    within = SimpleNamespace(solution=SimpleNamespace(within=True), fingers=30, fits=True)
+    loose = SimpleNamespace(solution=SimpleNamespace(within=False), fingers=30, fits=True)
+    unheld = SimpleNamespace(solution=None, fingers=math.inf, fits=True)
+    for greedy, goes_on in ((within, False), (loose, True), (unheld, True)):
+        with _ahead(monkeypatch, 20) as ahead:
+            ahead.greedy_scored(greedy)
+            assert (ahead.beside is not None) == goes_on
 
 
 def test_the_greedys_other_placement_runs_beside_it(monkeypatch):
