@@ -133,7 +133,8 @@ def test_ids_in_scripts_the_fonts_lack_print_no_warning_under_quiet(tmp_path, ca
     """Ids such as 部品 are drawn as boxes in the report (plan.json names them in full):
     --quiet prints nothing, where matplotlib warned once for each missing glyph. The
     report is drawn in this process (as off Linux, where nothing forks), where the
-    warnings can be seen."""
+    warnings can be seen. The plate and the part are engraved with the part's number in
+    the report's table instead (#1), which plan.json records."""
     import sgmo.lanes
 
     monkeypatch.setattr(sgmo.lanes, "forks", lambda: False)
@@ -147,8 +148,9 @@ def test_ids_in_scripts_the_fonts_lack_print_no_warning_under_quiet(tmp_path, ca
                      "--max-play", "inf"]) == EXIT_OK
     assert not [w for w in caught if "Glyph" in str(w.message)]
     assert capsys.readouterr().err == ""
-    ids = [o["id"] for o in json.loads((tmp_path / "o" / "plan.json").read_text())["objects"]]
-    assert ids == ["部品🙂", "Größe"]
+    plan = json.loads((tmp_path / "o" / "plan.json").read_text())
+    assert [o["id"] for o in plan["objects"]] == ["部品🙂", "Größe"]
+    assert plan["fixture"]["labels"] == {"部品🙂": "#1", "Größe": "Größe"}
 
 
 def test_rerun_replaces_files(run_cli):

@@ -12,6 +12,7 @@ import trimesh
 from fixtures import FixtureError, FixtureOptions, build_fixture
 from fixtures.export import read_back, write_3mf, write_stl
 from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
+from fixtures.text import engraved_labels, text_size
 from sgmo.objectset import ObjectSet
 
 from . import slicer
@@ -207,3 +208,12 @@ def test_pins_for_a_part_thinner_than_their_chamfer_build_the_plate_predicted():
     assert plan.fingers
     fixture = build_fixture(plan)
     assert fixture.plate.is_watertight
+
+
+def test_an_id_the_engraving_font_cannot_draw_is_engraved_as_its_number():
+    """DejaVu Sans draws Latin, Greek and Cyrillic; 部品 would be cut as boxes, so its
+    part number in the report's table is cut instead."""
+    ids = ["A-1", "部品", "Ж-2", "x y", "Größe", "θ", "🙂"]
+    assert engraved_labels(ids) == {"A-1": "A-1", "部品": "#2", "Ж-2": "Ж-2", "x y": "x y",
+                                    "Größe": "Größe", "θ": "θ", "🙂": "#7"}
+    assert text_size("#2")[0] > 0
