@@ -170,6 +170,9 @@ def _send(pipe: Connection, call: Callable[[], R], nice: bool) -> None:
     if not _in_beside:
         os.setpgid(0, 0)
         _in_beside = True
+        # out of the terminal's foreground group: a terminal set to `stty tostop` would
+        # stop the group at its first warning written, and the run would wait on it
+        signal.signal(signal.SIGTTOU, signal.SIG_IGN)
     if nice:
         os.nice(19)  # the lowest priority: only what the other processes leave idle
     with threadpool_limits(limits=1, user_api="blas"):
