@@ -314,7 +314,7 @@ class _Ahead:
 
     def __init__(self, parts: list[Polygon], holes: Holes, tol: Tolerances,
                  options: PlanOptions, clock: SafetyClock, *, jobs: int):
-        self.parts, self.options, self.jobs = parts, options, jobs
+        self.parts, self.options = parts, options
         self.solve = partial(grouped, parts, holes, tol, options, clock, jobs=jobs)
         self.size = [*(g for g in _GROUPS if g < len(parts)), 1][0]
         worth = jobs > 1 and forks() and math.isfinite(options.max_play) \
