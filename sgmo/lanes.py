@@ -25,7 +25,8 @@ from threadpoolctl import threadpool_limits
 
 from .effort import add_iterations, iterations
 
-__all__ = ["LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge", "run_lanes"]
+__all__ = ["FAIR_SHARE", "LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge",
+           "run_lanes"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -136,10 +137,22 @@ class Beside:
             raise value
         return value
 
-    def ready(self) -> bool:
-        """Whether :meth:`result` would return at once: the answer is in (or it runs
-        here, at :meth:`result`)."""
-        return self._process is None or self._pipe.poll()
+    def result_or(self, here: Callable[[], R]) -> R:
+        """The answer, waited for while the processes beside get at least
+        :data:`FAIR_SHARE` of a core between them; where they get less (a loaded machine
+        gives a process at the lowest priority next to no time, and the wait would be
+        minutes) they are stopped and ``here()`` answers instead, at this process's
+        priority: the same answer, where ``here`` is the same call. Where, and so how
+        soon, an answer is found never changes which answer it is."""
+        if self._process is None:
+            return self._call()
+        spent = _group_cpu_s(self._process.pid)
+        while not self._pipe.poll(_PATIENCE_S):
+            before, spent = spent, _group_cpu_s(self._process.pid)
+            if spent - before < FAIR_SHARE * _PATIENCE_S:
+                self.cancel()
+                return here()
+        return self.result()
 
     def cancel(self) -> None:
         if self._process is not None:
@@ -162,6 +175,32 @@ class Beside:
 #: Whether this process is a :class:`Beside` process or one started within one (fork
 #: copies it): it is then in the process group of the first.
 _in_beside = False
+
+#: :meth:`Beside.result_or` waits on processes beside that get at least this share of a
+#: core (checked every :data:`_PATIENCE_S` seconds): on an idle machine, once this
+#: process waits, they get whole cores; a loaded one leaves a process at the lowest
+#: priority about 1.5 % of one.
+FAIR_SHARE, _PATIENCE_S = 0.5, 0.25
+
+
+def _group_cpu_s(leader: int) -> float:
+    """CPU seconds the process group of ``leader`` has used: its live members' own, and
+    what their ended children used (a pool's workers, once reaped, count in their
+    parent's; ``/proc``, Linux: where Beside forks)."""
+    ticks = 0
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            with open(os.path.join(entry.path, "stat"), "rb") as stat:
+                # after the command name (in parentheses, which may hold spaces): state,
+                # ppid, pgrp, ... utime and stime at 11 and 12, cutime and cstime after
+                fields = stat.read().rsplit(b")", 1)[1].split()
+        except OSError:  # ended while listed
+            continue
+        if int(fields[2]) == leader:
+            ticks += sum(int(f) for f in fields[11:15])  # utime stime cutime cstime
+    return ticks / os.sysconf("SC_CLK_TCK")
 
 
 def _send(pipe: Connection, call: Callable[[], R], nice: bool) -> None:

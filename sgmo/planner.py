@@ -289,8 +289,8 @@ def _placed_again(best: Evaluation, options: PlanOptions, clock: SafetyClock, jo
     found = best.solution
     if found is None or not places_again(best.problem, options, found):
         return best
-    other = again.result() if again.started_for(best.polygons) else other_placement(
-        best.problem, options, clock=clock, jobs=jobs)
+    here = partial(other_placement, best.problem, options, clock=clock, jobs=jobs)
+    other = again.result_or(here) if again.started_for(best.polygons) else here()
     if other is None or other.rank() >= found.rank():
         return best
     return replace(best, solution=other,
@@ -306,8 +306,7 @@ class _Ahead:
     takes the idle core on the others). There the greedy's evaluation, and lane 0 after
     it where no other lane runs, keep one core (50 mixed parts: 13 s), and the groups are
     most often tried after (at 1 mm: 10 and 20 triangles, the mixed sets). Stopped once
-    the greedy is held within the limit and fits (no groups are tried then); taken if done
-    when the groups are tried, else solved then (:meth:`grouped`). Its answer is the one
+    the greedy is held within the limit and fits (no groups are tried then). Its answer is the one
     :func:`grouped` gives there, so the plan is the same for any ``jobs``; with ``jobs``
     1, off Linux, or with no play limit, nothing starts. A context manager: what is not
     taken is stopped at its end."""
@@ -333,17 +332,17 @@ class _Ahead:
             self.beside = None
 
     def grouped(self, size: int) -> Evaluation:
-        """:func:`sgmo.groups.grouped` for groups of ``size``: taken from beside where it
-        was started for them and is done; else solved here, at the normal priority (each
-        part alone, the last resort, is tightened as close to the limit as its pins can
-        make it). Not waited for: on a loaded machine a process at the lowest priority
-        gets next to no time, and this one would wait on it for minutes."""
+        """:func:`sgmo.groups.grouped` for groups of ``size``: from beside where it was
+        started for them (while it gets its share of the cores,
+        :meth:`sgmo.lanes.Beside.result_or`), else solved here (each part alone, the last
+        resort, is tightened as close to the limit as its pins can make it)."""
+        here = partial(self.solve, size, closest=size == 1)
         beside, self.beside = self.beside, None
-        if beside is not None and size == self.size and beside.ready():
-            return beside.result()
+        if beside is not None and size == self.size:
+            return beside.result_or(here)
         if beside is not None:
             beside.cancel()
-        return self.solve(size, closest=size == 1)
+        return here()
 
     def __enter__(self) -> _Ahead:
         return self
@@ -379,9 +378,10 @@ class _Again:
         """Whether it was started for the arrangement of ``polygons``."""
         return self.beside is not None and signature(polygons) == self.shape
 
-    def result(self) -> FingerSolution | None:
-        """Its answer, once it is done."""
-        return self.beside.result()
+    def result_or(self, here: Callable[[], FingerSolution | None]) -> FingerSolution | None:
+        """Its answer, or ``here()``'s where it is starved
+        (:meth:`sgmo.lanes.Beside.result_or`)."""
+        return self.beside.result_or(here)
 
     def __enter__(self) -> _Again:
         return self

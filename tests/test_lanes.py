@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import sgmo.evaluation as evaluation
+import sgmo.lanes as lanes
 import sgmo.planner as planner
 from sgmo.effort import SafetyClock, iterations
 from sgmo.lanes import LANES, Beside, merge, run_lanes
@@ -232,6 +233,52 @@ def test_beside_gives_its_answer_raises_its_error_and_is_not_counted():
     assert iterations() == before  # its simplex iterations are not this process's
 
 
+def _where() -> tuple[str, int]:
+    return "beside", os.getpid()
+
+
+def _spin(seconds: float) -> float:
+    end, x = time.process_time() + seconds, 0.0
+    while time.process_time() < end:
+        x += 1.0
+    return x
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Beside forks on Linux only")
+def test_an_answer_beside_is_waited_for_only_while_it_gets_a_share_of_a_core():
+    """A process beside that gets no CPU (one at the lowest priority on a loaded machine;
+    here one that sleeps) is stopped after a quarter of a second and the answer found
+    here; one whose answer is in gives it."""
+    here = ("here", os.getpid())
+    with Beside(partial(time.sleep, 60)) as beside:
+        started = time.monotonic()
+        assert beside.result_or(lambda: here) == here
+        assert time.monotonic() - started < 30 and beside._process is None  # stopped
+    with Beside(_where) as beside:
+        beside._process.join(timeout=60)
+        where, pid = beside.result_or(lambda: here)
+        assert where == "beside" and pid != os.getpid()
+
+
+def _pool_then_sleep() -> None:
+    run_lanes(_spin, [0.4, 0.4], jobs=2)
+    time.sleep(60)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux's")
+def test_the_cpu_a_process_group_used_counts_its_pools_workers():
+    """A process beside whose two pool workers spin 0.4 s of CPU each, then sleeps: as a
+    group it has used 0.8 s (a tick of 10 ms less, at most), the workers' time counted
+    once they have ended too, so that a group waiting on its pool is not taken for a
+    starved one."""
+    with Beside(_pool_then_sleep) as beside:
+        deadline, spent = time.monotonic() + 60, 0.0
+        while spent < 0.78 and time.monotonic() < deadline:
+            time.sleep(0.05)
+            spent = lanes._group_cpu_s(beside._process.pid)
+    assert 0.78 <= spent < 5.0
+
+
 def test_beside_is_stopped_at_its_end_unasked():
     with Beside(partial(time.sleep, 60)) as beside:
         process = beside._process
@@ -293,23 +340,20 @@ def _ahead(monkeypatch, parts: int) -> planner._Ahead:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Beside forks on Linux only")
 def test_the_groups_are_held_apart_beside_the_search_and_taken_when_done(monkeypatch):
     """On a set of more than six parts the groups of six are held apart beside the
-    search from its start: taken from there once they are done, and solved here where
-    they are not (a process at the lowest priority is not waited for: on a loaded
-    machine it would take minutes), or for another size."""
+    search from its start: taken from there, and solved here where the process beside
+    gets no share of a core (a process at the lowest priority on a loaded machine: the
+    stand-in sleeps), or for another size."""
     here = os.getpid()
     with _ahead(monkeypatch, 20) as ahead:
         assert ahead.size == 6
-        for _ in range(600):
-            if ahead.beside.ready():
-                break
-            time.sleep(0.05)
+        ahead.beside._process.join(timeout=60)  # done: its answer waits in the pipe
         size, closest, pid = ahead.grouped(6)
         assert (size, closest) == (6, False) and pid != here  # from beside
         assert ahead.grouped(6) == (6, False, here)  # taken once: asked again, solved here
         assert ahead.grouped(1) == (1, True, here)
     with _ahead(monkeypatch, 7) as ahead:
         started = time.monotonic()
-        assert ahead.grouped(6) == (6, False, here)  # still running beside: solved here
+        assert ahead.grouped(6) == (6, False, here)  # starved beside: solved here
         assert time.monotonic() - started < 30 and ahead.beside is None
     with _ahead(monkeypatch, 6) as ahead:
         assert ahead.beside is None  # six parts are placed again instead (_Again)
@@ -337,6 +381,9 @@ def test_the_greedys_other_placement_runs_beside_it(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(planner, "other_placement", counted)
+    # waited for however busy the machine running the tests is (where it gets less than
+    # this share of a core, it is placed here instead: the same plan, found here)
+    monkeypatch.setattr(lanes, "FAIR_SHARE", 0.0)
     s, opts = builtin_set("three-hexagons"), PlanOptions()
     one = plan_object_set(s, options=opts, jobs=1)
     assert asked == [os.getpid()]
