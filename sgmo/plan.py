@@ -132,6 +132,11 @@ class FingerRecord:
         first = PinContact(self.object, self.edge, self.s, self.point, self.normal, self.hole)
         return (first,) if self.notch is None else (first, self.notch)
 
+    def centre(self, reach: float) -> tuple[float, float]:
+        """The pin's centre, mm: ``reach`` (its radius plus the clearance) off its contact,
+        against the inward normal."""
+        return (self.point[0] - reach * self.normal[0], self.point[1] - reach * self.normal[1])
+
     @property
     def region_length(self) -> float:
         if self.region is None:

@@ -76,9 +76,7 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
     placed = tuple(_placed(part, pose, poly, own, k in problem.round_bodies)
                    for k, (part, pose, poly, own) in enumerate(
                        zip(object_set.parts, best.poses, best.polygons, parts, strict=True)))
-    # a pin stands options.reach off its contact, against the inward normal
-    pins = [((f.point[0] - options.reach * f.normal[0], f.point[1] - options.reach * f.normal[1]),
-             options.finger_radius) for f in fingers]
+    pins = [(f.centre(options.reach), options.finger_radius) for f in fingers]
     turning = free_turns({o.id: ShapelyPolygon(o.vertices, o.holes) for o in placed}, pins,
                          skip={o.id for o in placed if o.round}) if verdict.immobilized else {}
     per_part = {pid: (math.inf, math.inf) for pid in ids} if slack is None else {
