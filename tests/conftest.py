@@ -47,6 +47,17 @@ def problem_of(polys, options: PlanOptions | None = None):
     return contacts, problem, tol
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _outputs_imported():
+    """The output worker's imports (matplotlib, trimesh, manifold3d: about a second of CPU)
+    made once in each test process. Every in-process CLI run forks its output worker from
+    here (cli._output_worker), so the suite's 150-odd runs do not each import them again;
+    what a fresh process imports, and when, is tested in subprocesses (tests/test_cli.py)."""
+    from cli import _import_outputs
+
+    _import_outputs()
+
+
 @pytest.fixture(scope="session")
 def default_plan():
     """The plan of the built-in default set, made once per test session."""

@@ -240,6 +240,37 @@ def test_any_turned_box_lies_on_its_largest_face(tmp_path_factory, extents, quat
 
 
 @settings(max_examples=6, deadline=None)
+@given(quaternion=st.tuples(*[st.floats(-1.0, 1.0)] * 4).filter(lambda q: np.linalg.norm(q) > 0.1))
+def test_a_ring_lies_on_its_side_however_turned(tmp_path_factory, quaternion):
+    """A torus (48 mm across, 8 mm tube) touches a table along a circle only, and each flat
+    facet round its tube is a face it could stand on (1.4 degrees from toppling): turned
+    any way in the file, it is laid on its side, an annulus 8 mm tall."""
+    ring = trimesh.creation.torus(major_radius=20.0, minor_radius=4.0)
+    ring.apply_transform(trimesh.transformations.quaternion_matrix(quaternion))
+    (outline,) = read_mesh(write(ring, tmp_path_factory.mktemp("ring") / "ring.stl")).outlines
+    assert outline.height == pytest.approx(8.0, rel=1e-4)
+    assert len(outline.holes) == 1
+    area = area_and_perimeter(outline.exterior, outline.holes)[0]
+    assert area == pytest.approx(math.pi * (24.0**2 - 16.0**2), rel=0.01)
+
+
+def test_a_bar_lies_on_its_side_and_a_rod_and_a_ball_roll_to_rest(tmp_path):
+    """A bar 100 mm long could stand on its 10 x 10 mm end (5.7 degrees from toppling); of
+    the faces it rests on, its largest is taken, so it lies on its side. A 4 mm rod of 128
+    facets round it rests steadily on none (its end: 2.3 degrees; a facet: 2.8) and its
+    end is its largest face: it rolls to where its centre of mass is lowest, onto its side.
+    A ball, steady on no facet, is a circle."""
+    (bar,) = read_mesh(write(box((10.0, 10.0, 100.0)), tmp_path / "bar.stl")).outlines
+    assert bar.height == pytest.approx(10.0)
+    rod = trimesh.creation.cylinder(radius=2.0, height=100.0, sections=128)
+    (lying,) = read_mesh(write(rod, tmp_path / "rod.stl")).outlines
+    assert lying.height == pytest.approx(4.0, rel=1e-3)
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=10.0)
+    (round_,) = read_mesh(write(ball, tmp_path / "ball.stl")).outlines
+    assert round_.circle is not None and round_.height == pytest.approx(20.0, rel=0.02)
+
+
+@settings(max_examples=6, deadline=None)
 @given(seed=st.integers(0, 2**16),
        quaternion=st.tuples(*[st.floats(-1.0, 1.0)] * 4).filter(lambda q: np.linalg.norm(q) > 0.1),
        shift=st.tuples(*[st.floats(-800.0, 800.0)] * 3))

@@ -10,8 +10,11 @@ the same way is a body of its own. Closed bodies of one mesh whose solids overla
 part, their union, as a slicer prints them (Tinkercad and SketchUp export a part built of
 overlapping shapes so); bodies that only touch stay apart. A part is laid on its largest
 resting face: coplanar faces are grouped by plane, and of the planes that support the convex
-hull (the part can stand on them) the one touched by the largest mesh area wins;
-``up='x'|'y'|'z'`` instead turns that axis of the file upwards. The part is then moved so
+hull where the part rests steadily (its centre of mass over the support, a tilt of
+:data:`TIP_ANGLE` short of toppling it) the one touched by the largest mesh area wins, ties
+(a ring's flat sides, touched along a circle only) going to the plane the file rests on;
+a part steady on no plane (a ball, a finely faceted rod) rolls to where its centre of mass
+is lowest. ``up='x'|'y'|'z'`` instead turns that axis of the file upwards. The part is then moved so
 that it rests on z = 0.
 
 Its outline is the silhouette seen from above, the union of the projected triangles, so a
@@ -46,6 +49,7 @@ import itertools
 import math
 import struct
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import networkx as nx
@@ -68,6 +72,7 @@ __all__ = [
     "MIN_CIRCLE_VERTICES",
     "REL_ROUNDOFF",
     "SOFT_TURN",
+    "TIP_ANGLE",
     "fit_circle",
     "read_mesh",
 ]
@@ -88,6 +93,14 @@ REL_ROUNDOFF = 1e-6
 #: splits a flat face into triangles whose normals differ by round-off (~1e-6 rad for thin
 #: float32 triangles); a designed draft angle is above 0.1 degree (1.7e-3 rad).
 _PLANE_ANGLE = 1e-4
+
+#: A part rests on a plane only where a tilt of this angle (rad, 5 degrees) does not topple
+#: it: its centre of mass projects that far inside the support, at its height. Physical, not
+#: numerical: a table or a print bed is not level to better, nor is a part set down more
+#: gently. A ring of 64 flat facets round its tube stands on one (1.4 degrees for a 48 mm
+#: ring of 8 mm tube) and lies on its side; a box stands on its smallest face (a 100 x 10 x
+#: 10 mm bar: 5.7 degrees).
+TIP_ANGLE = math.radians(5.0)
 
 #: A point is inside a closed shell that winds around it more often than this (the winding
 #: number is 0 outside and +-1 inside; round-off moves it by far less).
@@ -457,25 +470,72 @@ def _lay_flat_rotation(body: trimesh.Trimesh, *, size: float, flat: float) -> np
     the largest hull area down until none can win.
     """
     hull = body.convex_hull
+    on_plane_tol = max(REL_ROUNDOFF * size, flat)
+    normals, areas, labels = _hull_planes(hull)
+    # an open mesh encloses no mass of its own: its hull's stands in for it
+    centre = np.asarray(body.center_mass if body.is_volume else hull.center_mass)
+    order = np.argsort(-areas, kind="stable")
+    planes = [(normals[i], float(areas[i])) for i in order]
+    # the exact test only where the bound lets a plane pass (a ball's 10000 facets: none)
+    bound, height = _tip_bound(hull, normals, labels, centre)
+    steady = (plane for plane, i in zip(planes, order, strict=True)
+              if bound[i] >= TIP_ANGLE
+              and _tip_angle(hull, plane[0], centre, tol=on_plane_tol) >= TIP_ANGLE)
+    normal = _most_touched(body, steady, tol=on_plane_tol)
+    if normal is None:
+        # nothing rests steadily: it rolls to where its centre of mass is lowest (a ball
+        # anywhere, a rod of 128 facets round it onto its side, not its 2 degree end);
+        # heights within round-off tie, and go to the larger plane
+        low = height[order] <= height.min() + on_plane_tol
+        normal = planes[int(np.argmax(low))][0]
+    return trimesh.geometry.align_vectors(normal, [0.0, 0.0, -1.0])[:3, :3]
+
+
+def _most_touched(body: trimesh.Trimesh, planes: Iterable[tuple[np.ndarray, float]], *,
+                  tol: float) -> np.ndarray | None:
+    """The outward normal of the plane (of ``planes``, largest hull area first) that the
+    most mesh area lies in, within ``tol`` mm; ``None`` where there are no planes."""
     vertices, faces = body.vertices, body.faces
     face_areas = body.area_faces
-    on_plane_tol = max(REL_ROUNDOFF * size, flat)
-    best_contact, best_normal = -1.0, np.array([0.0, 0.0, -1.0])
-    for normal, hull_area in _hull_planes(hull):
+    best_contact, best_normal = -1.0, None
+    for normal, hull_area in planes:
         if hull_area < best_contact * (1.0 - REL_ROUNDOFF):
             break
         heights = matvec(vertices, normal)
-        on_plane = heights >= heights.max() - on_plane_tol
+        on_plane = heights >= heights.max() - tol
         contact = float(face_areas[on_plane[faces].all(axis=1)].sum())
         # areas within round-off are a tie, which goes to the plane most like the file's bottom
         tie = abs(contact - best_contact) <= REL_ROUNDOFF * max(contact, best_contact)
         if (normal[2] < best_normal[2]) if tie else contact > best_contact:
             best_contact, best_normal = contact, normal
-    return trimesh.geometry.align_vectors(best_normal, [0.0, 0.0, -1.0])[:3, :3]
+    return best_normal
 
 
-def _hull_planes(hull: trimesh.Trimesh) -> list[tuple[np.ndarray, float]]:
-    """The hull's face planes as (outward unit normal, area), largest area first.
+def _tip_angle(hull: trimesh.Trimesh, normal: np.ndarray, centre: np.ndarray, *,
+               tol: float) -> float:
+    """The tilt (rad) that topples a part resting on the hull's plane of outward ``normal``
+    with its centre of mass at ``centre``: atan of how far inside the support polygon (the
+    hull's vertices within ``tol`` of the plane) the centre projects, over its height;
+    negative where it projects outside."""
+    heights = matvec(hull.vertices, normal)
+    top = heights.max()
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= math.hypot(*u)
+    w = np.cross(normal, u)
+    support = hull.vertices[heights >= top - tol]
+    polygon = shapely.MultiPoint(np.column_stack([matvec(support, u), matvec(support, w)]))
+    polygon = polygon.convex_hull
+    if not isinstance(polygon, ShapelyPolygon):
+        return -math.pi / 2  # an edge or a point: no support
+    over = shapely.Point(float(matvec(centre, u)), float(matvec(centre, w)))
+    inside = polygon.exterior.distance(over)
+    return math.atan2(inside if polygon.contains(over) else -inside,
+                      top - float(matvec(centre, normal)))
+
+
+def _hull_planes(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hull's face planes: their outward unit normals ``(k, 3)``, areas ``(k,)`` and
+    each hull triangle's plane ``(faces,)``.
 
     On a convex hull the triangles of one plane are edge-connected, so a plane is a connected
     component of the adjacency graph cut at edges that bend by :data:`_PLANE_ANGLE` or more.
@@ -485,8 +545,32 @@ def _hull_planes(hull: trimesh.Trimesh) -> list[tuple[np.ndarray, float]]:
     areas = np.bincount(labels, weights=hull.area_faces)
     weighted = hull.face_normals * hull.area_faces[:, None]
     sums = np.column_stack([np.bincount(labels, weights=weighted[:, i]) for i in range(3)])
-    normals = sums / np.linalg.norm(sums, axis=1, keepdims=True)
-    return [(normals[i], float(areas[i])) for i in np.argsort(-areas)]
+    normals = sums / np.sqrt((sums * sums).sum(axis=1, keepdims=True))
+    return normals, areas, labels
+
+
+def _tip_bound(hull: trimesh.Trimesh, normals: np.ndarray, labels: np.ndarray,
+               centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each hull plane, an upper bound of :func:`_tip_angle` and the height (mm) of
+    ``centre`` above it, from the plane's triangles: where the centre projects into none
+    of them, the plane does not support it (-pi / 2); elsewhere its support reaches no
+    farther than its farthest vertex."""
+    corners = hull.vertices[hull.faces] - centre  # (faces, 3, 3)
+    n = normals[labels]
+    along = (corners * n[:, None, :]).sum(axis=-1)
+    across = np.sqrt(np.maximum((corners * corners).sum(axis=-1) - along * along, 0.0))
+    # the centre's projection is inside a triangle where it is on the inner side of each
+    # edge: (b - a) x (p - a) . n >= 0 for p = 0 moved onto the plane, i.e. for 0 itself
+    # (moving along n changes no such product); round-off lets it sit on an edge
+    edges = np.roll(corners, -1, axis=1) - corners
+    turns = (np.cross(edges, -corners) * n[:, None, :]).sum(axis=-1)
+    scale = (edges * edges).sum(axis=-1).max(axis=1)
+    inside = (turns >= -REL_ROUNDOFF * scale[:, None]).all(axis=1)
+    reach, height = np.full(len(normals), -np.inf), np.zeros(len(normals))
+    np.maximum.at(reach, labels, np.where(inside, across.max(axis=1), -np.inf))
+    np.maximum.at(height, labels, along.max(axis=1))
+    bound = np.where(np.isfinite(reach), np.arctan2(np.maximum(reach, 0.0), height), -np.pi / 2)
+    return bound, height
 
 
 def _silhouette(vertices: np.ndarray, faces: np.ndarray, *, closed: bool, chord_error: float,
