@@ -14,8 +14,8 @@ hull where the part rests steadily (its centre of mass over the support, a tilt 
 :data:`TIP_ANGLE` short of toppling it) the one touched by the largest mesh area wins, ties
 (a ring's flat sides, touched along a circle only) going to the plane the file rests on;
 a part steady on no plane (a ball, a finely faceted rod) rolls to where its centre of mass
-is lowest. ``up='x'|'y'|'z'`` instead turns that axis of the file upwards. The part is then moved so
-that it rests on z = 0.
+is lowest. ``up='x'|'y'|'z'`` instead turns that axis of the file upwards. The part is then
+moved so that it rests on z = 0.
 
 Its outline is the silhouette seen from above, the union of the projected triangles, so a
 through-hole is a hole of the outline and a blind hole is not. Gaps narrower than the chord
@@ -462,19 +462,20 @@ def _lay_flat_rotation(body: trimesh.Trimesh, *, size: float, flat: float) -> np
     """The rotation that turns the body's largest resting face down onto z = 0.
 
     Candidate planes are the convex hull's faces grouped by normal (a part can only rest on a
-    supporting plane). A plane scores the area of the mesh faces lying in it, within
-    ``flat`` mm (the chord error: a scan's or an export's face is flat to that, not to
-    float32; at round-off, 1e-4 mm of noise on a plate's top let its 8 mm side win and the
-    plan held a part that does not exist), ties going to the plane the file already rests
-    on. A hull plane holds at most its own area of mesh faces, so planes are scored from
-    the largest hull area down until none can win.
+    supporting plane) on which it rests steadily (:data:`TIP_ANGLE`; where it rests steadily
+    on none, the plane under which its centre of mass is lowest). A plane scores the area
+    of the mesh faces lying in it, within ``flat`` mm (the chord error: a scan's or an
+    export's face is flat to that, not to float32; at round-off, 1e-4 mm of noise on a
+    plate's top let its 8 mm side win and the plan held a part that does not exist), ties
+    going to the plane the file already rests on. A hull plane holds at most its own area
+    of mesh faces, so planes are scored from the largest hull area down until none can win.
     """
     hull = body.convex_hull
     on_plane_tol = max(REL_ROUNDOFF * size, flat)
     normals, areas, labels = _hull_planes(hull)
     # an open mesh encloses no mass of its own: its hull's stands in for it
     centre = np.asarray(body.center_mass if body.is_volume else hull.center_mass)
-    order = np.argsort(-areas, kind="stable")
+    order = np.argsort(-areas)
     planes = [(normals[i], float(areas[i])) for i in order]
     # the exact test only where the bound lets a plane pass (a ball's 10000 facets: none)
     bound, height = _tip_bound(hull, normals, labels, centre)
@@ -545,7 +546,7 @@ def _hull_planes(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndar
     areas = np.bincount(labels, weights=hull.area_faces)
     weighted = hull.face_normals * hull.area_faces[:, None]
     sums = np.column_stack([np.bincount(labels, weights=weighted[:, i]) for i in range(3)])
-    normals = sums / np.sqrt((sums * sums).sum(axis=1, keepdims=True))
+    normals = sums / np.linalg.norm(sums, axis=1, keepdims=True)
     return normals, areas, labels
 
 
