@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import json
 import math
 import multiprocessing
@@ -347,14 +348,18 @@ def _check_room(objects: ObjectSet, args: argparse.Namespace) -> None:
 
 
 def _check_out(out: Path, sources: list[str]) -> None:
-    """Refuse an output folder whose replacing would lose what is not ours: a file, a
-    folder holding an input, or a non-empty folder that no run wrote (``--out .`` or
-    ``--out ~/parts`` would delete the user's files).
+    """Refuse, before planning, an output folder that cannot be written (a file where a
+    folder would have to be, a folder this user may not write in), or whose replacing
+    would lose what is not ours: a file, a folder holding an input, or a non-empty folder
+    that no run wrote (``--out .`` or ``--out ~/parts`` would delete the user's files).
 
     Raises
     ------
+    OSError
+        Where the folder it is written beside cannot be made or written in.
     InputError
         Naming the folder and what it holds."""
+    _check_writable(out.parent)
     if not out.exists():
         return
     if not out.is_dir():
@@ -370,6 +375,17 @@ def _check_out(out: Path, sources: list[str]) -> None:
         raise InputError(f"holds files that no make-gripper run wrote ({shown}), which "
                          "writing there would delete; give a new or empty folder",
                          source=str(out))
+
+
+def _check_writable(folder: Path) -> None:
+    """Raise the error that making ``folder`` and writing in it would meet, found from its
+    nearest existing ancestor without touching the disk (the output is staged there)."""
+    while not folder.exists():  # "." and "/" exist
+        folder = folder.parent
+    if not folder.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(folder))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(folder))
 
 
 def _ours(out: Path) -> bool:

@@ -156,7 +156,7 @@ def test_ids_in_scripts_the_fonts_lack_print_no_warning_under_quiet(tmp_path, ca
 def test_rerun_replaces_files(run_cli):
     _, out = run_cli
     (out / "stale.txt").write_text("old")
-    assert main(["2-triangles", "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
+    assert main(["2-squares", "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
     assert not (out / "stale.txt").exists()
     assert (out / "plan.json").exists()
 
@@ -340,14 +340,23 @@ def test_out_that_is_a_file_is_refused_and_kept(tmp_path, capsys):
     assert target.read_text() == "mine"
 
 
-def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys):
+def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch):
+    """A file where a folder would have to be: one line naming the folder asked for,
+    said before planning (it came after six seconds of it), the file untouched."""
+    import sgmo.planner
+
+    def planned(*args, **kwargs):
+        raise AssertionError("planned before the output folder was checked")
+
+    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
     blocker = tmp_path / "blocker"
     blocker.write_text("a file where a folder would have to be")
-    code = main(["2-triangles", "--out", str(blocker / "o"), "--budget", "4"])
+    code = main(["2-triangles", "--out", str(blocker / "deeper" / "o"), "--budget", "4"])
     assert code == EXIT_USAGE
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert f"cannot write {blocker / 'o'}:" in err  # the folder asked for, not a staging one
+    # the folder asked for, not a staging one
+    assert f"cannot write {blocker / 'deeper' / 'o'}: Not a directory" in err
     assert blocker.read_text().startswith("a file")
 
 
