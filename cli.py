@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import importlib.util
 import json
 import math
 import multiprocessing
@@ -28,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 import sgmo.lanes
-from fixtures.errors import FixtureError
+from fixtures.errors import NO_MUJOCO, FixtureError
 from fixtures.names import file_name
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
@@ -689,6 +690,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     try:
         fixture_options(args)  # refuses an option the plate cannot meet before planning
+        if args.simulate and importlib.util.find_spec("mujoco") is None:
+            raise FixtureError(NO_MUJOCO)  # not after the plan, as the simulation would
         objects = load_input(args.input, args)
         _check_room(objects, args)
         # a set's name is a name, not a path: "../../x" must not write outside out/

@@ -416,6 +416,27 @@ def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "plan.json"]
 
 
+def test_simulate_without_mujoco_is_refused_before_planning(tmp_path, capsys, monkeypatch):
+    """``--simulate`` where MuJoCo is not installed: one line saying how to install it,
+    before planning (it came once the plan was made), nothing written."""
+    import importlib.util
+
+    import sgmo.planner
+
+    def planned(*args, **kwargs):
+        raise AssertionError("planned before the simulation was checked")
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "mujoco" else find_spec(name, *a))
+    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
+    code = main(["2-squares", "--out", str(tmp_path / "out"), "--simulate"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_USAGE and len(err) == 1
+    assert "the simulation needs MuJoCo: pip install '.[sim]'" in err[0]
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_plate_thinner_than_its_engraving_is_refused_before_planning(tmp_path, capsys,
                                                                         monkeypatch):
     """--plate-thickness 0.3 with the 0.4 mm engraving: one line saying how to fix it, and
