@@ -314,11 +314,11 @@ class _Ahead:
     def __init__(self, parts: list[Polygon], holes: Holes, tol: Tolerances,
                  options: PlanOptions, clock: SafetyClock, *, jobs: int):
         self.parts, self.options = parts, options
-        self.solve = partial(grouped, parts, holes, tol, options, clock, jobs=jobs)
-        self.size = [*(g for g in _GROUPS if g < len(parts)), 1][0]
+        self._grouped = partial(grouped, parts, holes, tol, options, clock, jobs=jobs)
+        self.size = _group_sizes(len(parts))[0]
         worth = jobs > 1 and forks() and math.isfinite(options.max_play) \
             and len(parts) > PLACED_PARTS
-        self.beside = Beside(partial(self.solve, self.size, closest=self.size == 1),
+        self.beside = Beside(partial(self._solve, self.size),
                              nice=True) if worth else None
 
     def greedy_scored(self, greedy: Evaluation) -> None:
@@ -336,13 +336,17 @@ class _Ahead:
         started for them (while it gets its share of the cores,
         :meth:`sgmo.lanes.Beside.result_or`), else solved here (each part alone, the last
         resort, is tightened as close to the limit as its pins can make it)."""
-        here = partial(self.solve, size, closest=size == 1)
+        here = partial(self._solve, size)
         beside, self.beside = self.beside, None
         if beside is not None and size == self.size:
             return beside.result_or(here)
         if beside is not None:
             beside.cancel()
         return here()
+
+    def _solve(self, size: int) -> Evaluation:
+        # each part alone, the last resort, as tight as its pins can make it
+        return self._grouped(size, closest=size == 1)
 
     def __enter__(self) -> _Ahead:
         return self
@@ -422,7 +426,13 @@ def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanO
     if best.solution is None or best.fingers > 4 * n:
         return [1]
     tight = not math.isfinite(options.max_play) or (_within(best) and _within(greedy))
-    return [] if best.fits and tight else [g for g in _GROUPS if g < n] + [1]
+    return [] if best.fits and tight else _group_sizes(n)
+
+
+def _group_sizes(n: int) -> list[int]:
+    """The group sizes tried on ``n`` parts, largest first: :data:`_GROUPS` smaller than
+    the set, then each part on its own."""
+    return [g for g in _GROUPS if g < n] + [1]
 
 
 #: Group sizes tried where the best arrangement is looser than the play limit
