@@ -137,8 +137,12 @@ class Tolerances:
 
     @property
     def area(self) -> float:
-        """Overlap areas below this (mm^2) are touching, not overlapping."""
-        return self.distance * self.length
+        """Overlap areas below this (mm^2) are touching, not overlapping: a region no
+        thicker than the fit anywhere (no disc of the fit's diameter inside) may be
+        larger, a region thicker somewhere is not smaller. Two gear teeth crossed by
+        0.04 mm at their corners overlap 0.0027 mm^2, under the 0.003 mm^2 of a sliver of
+        round-off along a whole part (``distance * length``), which this once was."""
+        return math.pi * (0.5 * self.fit) ** 2
 
 #: Least weight of a fixed row in the allowed-region LPs, relative to the moving finger's
 #: unit weight. The exact region asks for weights > 0; 1e-6 shrinks it by ~1e-6 of an edge.

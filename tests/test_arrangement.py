@@ -32,14 +32,20 @@ def _check_arrangement(object_set: ObjectSet, poses) -> None:
     placed = [p.moved(q) for p, q in zip(parts, poses, strict=True)]
     for i in range(len(placed)):
         for j in range(i):
-            overlap = placed[i].shape.intersection(placed[j].shape).area
-            assert overlap <= tol.area, (i, j, overlap)
+            assert _no_thicker_than_the_fit(placed[i], placed[j], tol), (i, j)
     for p, q, pose in zip(parts, placed, poses, strict=True):
         expected = p.vertices @ rotation(pose.theta).T + [pose.x, pose.y]
         assert np.allclose(q.vertices, expected)
         assert q.area == pytest.approx(p.area)  # a rigid move, never a mirror
     graph = contact_graph([str(k) for k in range(len(placed))], find_contacts(placed, tol))
     assert nx.is_connected(graph)
+
+
+def _no_thicker_than_the_fit(a, b, tol) -> bool:
+    """Whether ``a`` and ``b`` overlap nowhere by more than the fit: their intersection
+    holds no disc of the fit's diameter (an inward offset of half the fit leaves nothing),
+    the test of tests/verify.py."""
+    return a.shape.intersection(b.shape).buffer(-0.5 * tol.fit).is_empty
 
 
 @pytest.mark.parametrize("name", builtin_set_names())
@@ -100,7 +106,7 @@ def test_every_move_places_without_overlap_and_touching(object_set):
     parts = [p.polygon for p in object_set.parts]
     tol = object_set.tol
     for cand in placements(parts[1], [parts[0]], tol, every_move=True):
-        assert cand.polygon.shape.intersection(parts[0].shape).area <= tol.area
+        assert _no_thicker_than_the_fit(cand.polygon, parts[0], tol)
         assert shared_length(cand.polygon, parts[0], tol) > tol.distance
         assert cand.polygon.area == pytest.approx(parts[1].area)
 
@@ -141,6 +147,23 @@ def test_a_square_pushed_into_another_surely_overlaps_only_when_deep(push, sure,
     assert found[0] == sure
     assert _overlaps(shapely.intersection(np.array([a.shape]), b.moved(pose).shape),
                      tol) == exact
+
+
+@pytest.mark.parametrize(("depth", "overlaps"), [(0.04, True), (0.004, False)])
+def test_a_blunt_tip_in_a_large_set_overlaps_by_its_depth_not_its_area(depth, overlaps):
+    """A tip ``depth`` mm into a 100 mm square, 3 ``depth`` wide where it enters: at 0.04
+    mm the region is 0.0024 mm^2 and 0.036 mm thick (the inscribed circle's diameter), an
+    overlap of more than the 0.01 mm fit, however small beside a round-off sliver along a
+    part of the set (0.0034 mm^2 here), which let two gear teeth cross so; at 0.004 mm it
+    is a fit."""
+    s = ObjectSet.from_vertices("tip", {
+        "a": np.array([[0, 0], [100, 0], [100, 100], [0, 100]]),
+        "b": np.array([[100 - depth, 50], [100, 50 - 1.5 * depth], [150, 30], [150, 70],
+                       [100, 50 + 1.5 * depth]])})
+    a, b = (p.polygon for p in s.parts)
+    region = shapely.intersection(np.array([a.shape]), b.shape)
+    assert shapely.area(region)[0] == pytest.approx(1.5 * depth ** 2)
+    assert _overlaps(region, s.tol) == overlaps
 
 
 def test_tip_to_tip_overlaps_a_tenth_of_the_edge():
