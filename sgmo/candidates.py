@@ -18,15 +18,18 @@ into the material, as the outline's does: one convention, ``normal`` into the pa
 pin's centre at ``p - reach n`` inside the hole. A pin's centre inside a hole is walled off
 from every other edge by that hole's ring (no part lies in another's hole: the arrangement
 keeps outlines apart), so the ring's own edges are the only ones that can block it; the
-"outside every part" test uses the parts with their holes. A hole too narrow for a pin
-gets none, and no pin ever covers it: a pin clear of the material is clear of it.
+"outside every part" test of a hole's pin uses the parts with their holes, that of an
+outline's pin their outlines filled: a pin on one part's edge can stand a reach from a
+neighbour's outline, the two flush or tangent, with its centre over the neighbour's hole
+and its disc in the neighbour's wall. A hole too narrow for a pin gets none, and no pin
+ever covers it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cache, cached_property
+from functools import cache, cached_property, partial
 
 import numpy as np
 import shapely
@@ -157,11 +160,13 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
     list of Segment, in body then edge order (a body's holes after the outlines of all);
     stretches shorter than ``tol.distance`` dropped.
     """
-    union = _material(polygons, holes) if reach > 0 else None
     rings = [_Ring(b, None, p.vertices) for b, p in enumerate(polygons)]
-    out = _stretches(rings, reach=reach, end_margin=end_margin, tol=tol, union=union)
-    for ring in _hole_rings(holes, reach=reach, tol=tol):
-        out += _stretches([ring], reach=reach, end_margin=end_margin, tol=tol, union=union)
+    out = _stretches(rings, reach=reach, end_margin=end_margin, tol=tol,
+                     union=_material(polygons, None) if reach > 0 else None)
+    hole_rings = _hole_rings(holes, reach=reach, tol=tol)
+    material = _material(polygons, holes) if hole_rings else None
+    for ring in hole_rings:
+        out += _stretches([ring], reach=reach, end_margin=end_margin, tol=tol, union=material)
     return out
 
 
@@ -213,7 +218,9 @@ class _Ring:
 
 
 def _material(polygons: list[Polygon], holes: Holes | None) -> shapely.Geometry:
-    """The parts' material: their union with their holes open."""
+    """The parts' material: their union with their holes open (``None``: the outlines
+    filled, where a pin on an outline must not stand: it is in no part's hole, which only
+    a pin on that hole's own ring may be, however wide the hole)."""
     return shapely.union_all(_shapes(polygons, holes))
 
 
@@ -297,19 +304,23 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
     rings = [_Ring(b, None, p.vertices) for b, p in enumerate(polygons)]
 
     @cache
-    def material() -> tuple[shapely.Geometry, np.ndarray]:
+    def material(outlines: bool) -> tuple[shapely.Geometry, np.ndarray]:
         # only where some ring has a smooth run: most sets have none
         shapes = _shapes(polygons, holes)
-        return shapely.union_all(shapes), shapely.boundary(np.array(shapes, dtype=object))
+        return (_material(polygons, None if outlines else holes),
+                shapely.boundary(np.array(shapes, dtype=object)))
 
-    def free(centre: np.ndarray) -> bool:
-        union, boundaries = material()
-        return not shapely.contains_xy(union, centre[0], centre[1]) and float(
+    def free(centre: np.ndarray, *, outlines: bool) -> bool:
+        # an outline's pin in no part's outline, a hole's in no part's material
+        # (pin_segments); clear of every outline and hole
+        inside, boundaries = material(outlines)
+        return not shapely.contains_xy(inside, centre[0], centre[1]) and float(
             shapely.distance(boundaries, shapely.Point(centre)).min()) >= reach - tol.fit
 
     out = []
     for ring in rings + _hole_rings(holes, reach=reach, tol=tol):
-        for e in _curve_points(ring, reach=reach, end_margin=end_margin, free=free):
+        for e in _curve_points(ring, reach=reach, end_margin=end_margin,
+                               free=partial(free, outlines=ring.hole is None)):
             mid = 0.5 * (ring.vertices[e] + ring.ends[e])
             out.append(Segment(ring.body, e, 0.5, 0.5, mid, mid, ring.curve_normal(e),
                                ring.hole))

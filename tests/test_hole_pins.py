@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import shapely
 from shapely.geometry import Polygon as ShapelyPolygon
 
@@ -134,3 +135,28 @@ def test_a_hole_too_small_is_never_used_nor_covered(tmp_path):
     outline = ShapelyPolygon(plan["objects"][0]["vertices"])
     assert all(not outline.contains(shapely.Point(p["center"]))
                for p in plan["fixture"]["pins"])
+
+
+@pytest.mark.parametrize("hole", [
+    np.array([[21.5, 8.5], [21.5, 11.5], [24.0, 11.5], [24.0, 8.5]]),  # narrower than a pin
+    np.array([[21.0, 1.0], [21.0, 19.0], [39.0, 19.0], [39.0, 1.0]]),  # a frame's opening
+], ids=["narrow hole", "wide hole"])
+def test_no_pin_stands_over_a_neighbours_hole_where_it_lies_flush(hole):
+    """A square and a neighbour flush along its right edge, with a hole (clockwise) under
+    the line where a pin on that edge would stand: the edge is a contact, not a place for
+    a pin. The neighbour's outline is only a pin's reach from that line, so no edge of it
+    blocks the pin, and its material there is the hole: a pin 'outside every part' stood
+    there, its disc in the neighbour's wall (a washer tangent to a star's edge, one pin
+    2.4 mm into it, planned and printed)."""
+    square = np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float)
+    neighbour = np.array([[20, 0], [40, 0], [40, 20], [20, 20]], float)
+    polygons = [Polygon(square), Polygon(neighbour)]
+    tol = Tolerances.for_polygons([p.vertices for p in polygons])
+    kwargs = {"reach": REACH, "end_margin": 1.0, "tol": tol, "holes": [(), (hole,)]}
+    segs = pin_segments(polygons, **kwargs) + curve_pins(polygons, **kwargs)
+    outline = ShapelyPolygon(neighbour)
+    for s in segs:
+        for p in (s.p0, 0.5 * (s.p0 + s.p1), s.p1):
+            assert not outline.contains(shapely.Point(p - REACH * s.normal)) or \
+                s.body == 1, (s.body, s.edge, s.hole)
+    assert not [s for s in segs if s.body == 0 and s.edge == 1]
