@@ -179,6 +179,22 @@ def test_pose_maps_input_in_cm_onto_placed_vertices():
     assert verify_plan(plan, input_set=given).pose_mismatches
 
 
+def test_pose_takes_a_vertex_dropped_within_the_fit_of_a_tiny_part():
+    """A 2 mm^2 part whose vertex 0.005 mm off the line through its neighbours is
+    dropped (round-off, within the 0.01 mm fit) changes its area by 0.12 %, over the
+    relative bound but within half the fit along its outline; the same vertex 0.05 mm
+    off, dropped, is a changed part."""
+    def given(off: float) -> dict:
+        return {"objects": [{"id": "A", "vertices": [[0, 0], [1, -off], [2, 0], [2, 1],
+                                                     [0, 1]]}]}
+
+    placed = {"id": "A", "vertices": [[0, 0], [2, 0], [2, 1], [0, 1]],
+              "pose": {"x": 0, "y": 0, "theta_deg": 0}}
+    plan = dict(plan_of({}, []), objects=[placed], fit_tolerance_mm=0.01)
+    assert verify_plan(plan, input_set=given(0.005)).pose_mismatches == []
+    assert verify_plan(plan, input_set=given(0.05)).pose_mismatches
+
+
 # --- the corpus through the CLI -----------------------------------------------------------
 
 

@@ -388,6 +388,7 @@ def _pin_problems(plan: dict, polys: dict[str, ShapelyPolygon]) -> tuple[list[st
 def _pose_problems(plan: dict, input_set: dict) -> list[str]:
     """The poses map the input outlines (converted to mm) onto the placed vertices."""
     scale = UNITS_MM[input_set.get("units", "mm")]
+    fit = float(plan.get("fit_tolerance_mm") or DEFAULT_FIT_MM)
     given = {o["id"]: np.asarray(o["vertices"], float) * scale for o in input_set["objects"]}
     placed = {o["id"]: o for o in plan["objects"]}
     found = []
@@ -399,8 +400,12 @@ def _pose_problems(plan: dict, input_set: dict) -> list[str]:
         rot = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
         moved = given[pid] @ rot.T + [pose["x"], pose["y"]]
         out = np.asarray(placed[pid]["vertices"], float)
-        a_in, a_out = ShapelyPolygon(moved).area, ShapelyPolygon(out).area
-        if abs(a_out - a_in) > AREA_REL * a_in:
+        shape_in = ShapelyPolygon(moved)
+        a_in, a_out = shape_in.area, ShapelyPolygon(out).area
+        # a vertex within the fit of the line through its neighbours is dropped (round-
+        # off): each changes the area by at most half its base times the fit, so a 2 mm^2
+        # part may change by more than AREA_REL and stay within the fit all round
+        if abs(a_out - a_in) > max(AREA_REL * a_in, 0.5 * fit * shape_in.length):
             found.append(f"{pid}: placed area {a_out:.4f} mm^2, input {a_in:.4f} mm^2")
         gaps = np.linalg.norm(out[:, None, :] - moved[None, :, :], axis=2).min(axis=1)
         if gaps.max() > VERTEX_MM:
