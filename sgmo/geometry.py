@@ -115,6 +115,7 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
     Every vertex dropped lies within ``distance_tol`` of the outline kept, however finely
     the ring was sampled (:func:`_straightened`); a repeat merged into the next vertex
     (:func:`_without_repeats`, rings sampled finer than ``distance_tol``) within twice it.
+    A subnormal coordinate is 0.
 
     Parameters
     ----------
@@ -141,6 +142,9 @@ def clean_vertices(points: np.ndarray, *, distance_tol: float, simple: bool = Tr
         raise InvalidPolygonError("needs at least 3 vertices [x, y]")
     if not np.all(np.isfinite(pts)):
         raise InvalidPolygonError("has a NaN or infinite coordinate")
+    # a subnormal coordinate (under 2.2e-308 mm) is 0: GEOS's simplify did not return on
+    # a quadrilateral with a corner at x = 1e-322, and no outline has a feature that small
+    pts = np.where(np.abs(pts) < np.finfo(float).tiny, 0.0, pts)
     pts = _straightened(_without_repeats(pts, distance_tol), distance_tol)
     if len(pts) < 3:
         raise InvalidPolygonError("has fewer than 3 distinct, non-collinear vertices")

@@ -115,3 +115,18 @@ def test_a_tolerance_wider_than_the_outline_is_an_invalid_polygon(tol):
     with pytest.raises(InvalidPolygonError, match="fewer than 3"):
         clean_vertices(np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 40.0], [0.0, 40.0]]),
                        distance_tol=tol)
+
+
+def test_a_subnormal_coordinate_is_zero_and_the_part_is_laid():
+    """A quadrilateral with a corner at x = 1e-322 (hypothesis drew it, as 0.0 times a
+    float can give): read as 0, and a triangle is laid against it; GEOS's simplify never
+    returned on it (the arrangement test ran for an hour)."""
+    from sgmo.arrangement import placements
+    from sgmo.objectset import ObjectSet
+
+    quad = np.array([[0, 0], [20, 0], [20, 16.6552482], [9.88131292e-323, 16.6552482]])
+    assert clean_vertices(quad, distance_tol=1e-6)[3].tolist() == [0.0, 16.6552482]
+    s = ObjectSet.from_vertices("two", {"quad": quad, "tri": np.array(
+        [[0, 0], [25.65658026, 0], [8.199419, 32.81215601]])})
+    quad_part, tri = (p.polygon for p in s.parts)
+    assert placements(tri, [quad_part], s.tol, every_move=True)
