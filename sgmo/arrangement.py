@@ -493,9 +493,9 @@ def _surely_overlapping(points: np.ndarray, clear: np.ndarray, tree: shapely.STR
 
 def _deep(tol: Tolerances) -> float:
     """A disc wider than this (radius, mm) in an intersection makes it an overlap by
-    :func:`_overlaps` with room to spare: twice the half fit it offsets by, and an area
-    above the touching area."""
-    return max(tol.fit, math.sqrt(tol.area / math.pi))
+    :func:`_overlaps` with room to spare: twice the half fit it offsets by (its area,
+    four times :attr:`~sgmo.tolerance.Tolerances.area`, is above the touching area)."""
+    return tol.fit
 
 
 #: Fractions of the way from each vertex to the middle where :func:`_deep_points` looks.
