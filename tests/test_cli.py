@@ -23,6 +23,18 @@ FILES = ["plan.json", "plate.stl", "gripper.3mf", "report.svg", "report.pdf"]
 SET = "3-squares"
 
 
+@pytest.fixture
+def no_planning(monkeypatch):
+    """The planner patched to fail: a refusal said before planning passes, one said once
+    the plan is made fails the test. ``monkeypatch.undo()`` plans again."""
+    import sgmo.planner
+
+    def planned(*args, **kwargs):
+        raise AssertionError("planned before the refusal")
+
+    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
+
+
 @pytest.fixture(scope="module")
 def run_cli(tmp_path_factory):
     out = tmp_path_factory.mktemp("cli") / "three"
@@ -340,15 +352,9 @@ def test_out_that_is_a_file_is_refused_and_kept(tmp_path, capsys):
     assert target.read_text() == "mine"
 
 
-def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch):
+def test_out_that_cannot_be_made_is_one_line(tmp_path, capsys, no_planning):
     """A file where a folder would have to be: one line naming the folder asked for,
     said before planning (it came after six seconds of it), the file untouched."""
-    import sgmo.planner
-
-    def planned(*args, **kwargs):
-        raise AssertionError("planned before the output folder was checked")
-
-    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
     blocker = tmp_path / "blocker"
     blocker.write_text("a file where a folder would have to be")
     code = main(["2-triangles", "--out", str(blocker / "deeper" / "o"), "--budget", "4"])
@@ -416,20 +422,15 @@ def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "plan.json"]
 
 
-def test_simulate_without_mujoco_is_refused_before_planning(tmp_path, capsys, monkeypatch):
+def test_simulate_without_mujoco_is_refused_before_planning(tmp_path, capsys, monkeypatch,
+                                                             no_planning):
     """``--simulate`` where MuJoCo is not installed: one line saying how to install it,
     before planning (it came once the plan was made), nothing written."""
     import importlib.util
 
-    import sgmo.planner
-
-    def planned(*args, **kwargs):
-        raise AssertionError("planned before the simulation was checked")
-
     find_spec = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "mujoco" else find_spec(name, *a))
-    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
     code = main(["2-squares", "--out", str(tmp_path / "out"), "--simulate"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_USAGE and len(err) == 1
@@ -438,15 +439,10 @@ def test_simulate_without_mujoco_is_refused_before_planning(tmp_path, capsys, mo
 
 
 def test_a_plate_thinner_than_its_engraving_is_refused_before_planning(tmp_path, capsys,
-                                                                        monkeypatch):
+                                                                        monkeypatch,
+                                                                        no_planning):
     """--plate-thickness 0.3 with the 0.4 mm engraving: one line saying how to fix it, and
     no planning (it was refused only once the plan was made)."""
-    import sgmo.planner
-
-    def planned(*args, **kwargs):
-        raise AssertionError("planned before the options were checked")
-
-    monkeypatch.setattr(sgmo.planner, "plan_object_set", planned)
     code = main(["2-squares", "--out", str(tmp_path / "out"), "--plate-thickness", "0.3"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_USAGE and len(err) == 1
