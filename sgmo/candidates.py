@@ -303,19 +303,20 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
         return []
     rings = [_Ring(b, None, p.vertices) for b, p in enumerate(polygons)]
 
+    # each made where some ring has a smooth run only: most sets have none
     @cache
-    def material(outlines: bool) -> tuple[shapely.Geometry, np.ndarray]:
-        # only where some ring has a smooth run: most sets have none
-        shapes = _shapes(polygons, holes)
-        return (_material(polygons, None if outlines else holes),
-                shapely.boundary(np.array(shapes, dtype=object)))
+    def inside(outlines: bool) -> shapely.Geometry:
+        # an outline's pin in no part's outline, a hole's in no part's material
+        # (pin_segments)
+        return _material(polygons, None if outlines else holes)
+
+    @cache
+    def boundaries() -> np.ndarray:
+        return shapely.boundary(np.array(_shapes(polygons, holes), dtype=object))
 
     def free(centre: np.ndarray, *, outlines: bool) -> bool:
-        # an outline's pin in no part's outline, a hole's in no part's material
-        # (pin_segments); clear of every outline and hole
-        inside, boundaries = material(outlines)
-        return not shapely.contains_xy(inside, centre[0], centre[1]) and float(
-            shapely.distance(boundaries, shapely.Point(centre)).min()) >= reach - tol.fit
+        return not shapely.contains_xy(inside(outlines), centre[0], centre[1]) and float(
+            shapely.distance(boundaries(), shapely.Point(centre)).min()) >= reach - tol.fit
 
     out = []
     for ring in rings + _hole_rings(holes, reach=reach, tol=tol):
