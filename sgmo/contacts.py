@@ -162,17 +162,20 @@ def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
     # both ends within eps of the line already bound the angle; this only keeps short
     # edges at a clear slant out
     anti = dp[..., 0, None] * dq[:, 0] + dp[..., 1, None] * dq[:, 1] < -math.cos(_FLUSH_ANGLE)
-    # each ``(..., n, m)`` from x and y apart: the arithmetic of cross2 and of a dot
-    # product over (..., n, m, 2) arrays, without making them
-    qx, qy, ux, uy = q.vertices[:, 0], q.vertices[:, 1], dq[:, 0], dq[:, 1]
-    x0, y0 = vertices[..., :, 0, None] - qx, vertices[..., :, 1, None] - qy
-    x1, y1 = ends[..., :, 0, None] - qx, ends[..., :, 1, None] - qy
+    # the rest only where the edges are antiparallel, a few pairs in a hundred: a stack of
+    # placements of a 48-gon beside another is ten arrays of a million entries otherwise
+    *at, j = np.nonzero(anti)
+    qx, qy, ux, uy = q.vertices[j, 0], q.vertices[j, 1], dq[j, 0], dq[j, 1]
+    x0, y0 = vertices[(*at, 0)] - qx, vertices[(*at, 1)] - qy
+    x1, y1 = ends[(*at, 0)] - qx, ends[(*at, 1)] - qy
     across = np.maximum(np.abs(ux * y0 - uy * x0), np.abs(ux * y1 - uy * x1))
     t0, t1 = x0 * ux + y0 * uy, x1 * ux + y1 * uy
-    lo = np.maximum(0.0, np.minimum(t0, t1))
-    hi = np.minimum(q.edge_lengths, np.maximum(t0, t1))
-    flush = anti & (across <= eps)
-    return np.where(flush, lo, 0.0), np.where(flush, hi, 0.0)
+    flush = across <= eps
+    where = (*(a[flush] for a in at), j[flush])
+    lo, hi = np.zeros(anti.shape), np.zeros(anti.shape)
+    lo[where] = np.maximum(0.0, np.minimum(t0, t1))[flush]
+    hi[where] = np.minimum(q.edge_lengths[j], np.maximum(t0, t1))[flush]
+    return lo, hi
 
 
 def _vertex_on_edges(

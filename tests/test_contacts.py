@@ -1,8 +1,17 @@
 import numpy as np
 import pytest
 import shapely
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
-from sgmo.contacts import EDGE_EDGE, VERTEX_EDGE, VERTEX_INNER_VERTEX, contact_graph, find_contacts
+from sgmo.contacts import (
+    EDGE_EDGE,
+    VERTEX_EDGE,
+    VERTEX_INNER_VERTEX,
+    contact_graph,
+    find_contacts,
+    shared_length,
+)
 from sgmo.geometry import Pose
 from sgmo.tolerance import Tolerances
 
@@ -69,3 +78,31 @@ def test_room_of_a_vertex_on_an_edge_reaches_the_edge_ends():
     tri = polygon([[0, 3], [4, 3], [2, 0]]).moved(Pose(-1.0, 10.0))
     (c,) = _contacts([square(), tri])
     assert sorted(c.room) == pytest.approx([1.0, 9.0])
+
+
+@given(side=st.floats(5.0, 50.0), shifts=st.lists(st.floats(-60.0, 60.0), min_size=1,
+                                                   max_size=8),
+       fits=st.floats(-4.0, 4.0), turn=st.floats(-0.01, 0.01))
+def test_shared_length_of_a_square_on_another_is_their_overlap(side, shifts, fits, turn):
+    """A 10 mm square on top of a ``side`` square, slid ``shift`` along it, lifted
+    ``fits`` times the fit and turned ``turn`` (rad) about its first corner: flush where
+    both ends of its bottom edge are within the fit (0.01 mm) of the base's top edge,
+    along ``min(side, shift + 10 cos) - max(0, shift)`` where that is longer than the
+    fit; else 0. A stack of the slid squares gives each one's own length."""
+    tol = Tolerances.for_polygons([square(side).vertices], fit=0.01)
+    lift = fits * tol.fit
+    base = square(side)
+    c, s = np.cos(turn), np.sin(turn)
+    turned = [(square(10.0).vertices @ np.array([[c, s], [-s, c]])) + [x, side + lift]
+              for x in shifts]
+    heights = np.array([lift, lift + 10.0 * s])
+    # off the thresholds by more than round-off: there either answer is right
+    assume(abs(np.abs(heights).max() - tol.fit) > 1e-9)
+    flush = np.abs(heights).max() <= tol.fit
+    stack = shared_length(np.array(turned), base, tol)
+    for x, outline, got in zip(shifts, turned, stack, strict=True):
+        overlap = min(side, x + 10.0 * c) - max(0.0, x)
+        assume(abs(overlap - tol.fit) > 1e-9)
+        assert got == pytest.approx(overlap if flush and overlap > tol.fit else 0.0,
+                                    abs=1e-9)
+        assert shared_length(polygon(outline), base, tol) == got
