@@ -163,7 +163,7 @@ def _overlap_spans(vertices: np.ndarray, q: Polygon, eps: float
     # edges at a clear slant out
     anti = dp[..., 0, None] * dq[:, 0] + dp[..., 1, None] * dq[:, 1] < -math.cos(_FLUSH_ANGLE)
     # the rest only where the edges are antiparallel, a few pairs in a hundred: a stack of
-    # placements of a 48-gon beside another is ten arrays of a million entries otherwise
+    # placements of a 48-gon beside another is ten arrays of 100 000s of entries otherwise
     *at, j = np.nonzero(anti)
     qx, qy, ux, uy = q.vertices[j, 0], q.vertices[j, 1], dq[j, 0], dq[j, 1]
     x0, y0 = vertices[(*at, 0)] - qx, vertices[(*at, 1)] - qy
