@@ -34,7 +34,7 @@ from fixtures.names import file_name
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
 from sgmo.lanes import LANES, Beside, default_jobs
-from sgmo.objectset import ObjectSet, Part
+from sgmo.objectset import UNITS_TO_MM, ObjectSet, Part
 from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.tolerance import (
@@ -180,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--up", choices=["x", "y", "z"], default=None,
                    help="for meshes: the axis pointing up (default: the part lies on its "
                         "largest flat face)")
+    p.add_argument("--units", choices=list(UNITS_TO_MM), default="mm",
+                   help="unit of CAD files that state none: STL, OBJ, PLY, a DXF without "
+                        "$INSUNITS (default: mm; 3MF, STEP, SVG and a JSON set state theirs)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default: out/<set name>/)")
     p.add_argument("--list-sets", action="store_true", help="print the built-in sets and exit")
@@ -251,7 +254,8 @@ def load_input(sources: list[str], args: argparse.Namespace) -> ObjectSet:
             raise InputError(f"no such file or built-in set (built-in: {known})", source=name)
         objects = builtin_set(name)
     else:
-        objects = load_object_set(sources, chord_error=args.chord_error, up=args.up)
+        objects = load_object_set(sources, chord_error=args.chord_error, up=args.up,
+                                  units=args.units)
     if args.height is None:
         return objects
     # a height asked for makes every part a prism of that height, a mesh's too

@@ -297,6 +297,24 @@ def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     assert any("$INSUNITS" in note and "mm" in note for note in result.healed)
 
 
+@pytest.mark.parametrize(("units", "mm"), [("in", 25.4), ("cm", 10.0), ("mm", 1.0)])
+def test_a_unitless_drawing_is_read_in_the_units_asked_and_a_stated_unit_wins(
+        tmp_path, units, mm):
+    """``units``: the unit of a drawing with no ``$INSUNITS`` (R12 has none), said in
+    ``healed``; a drawing that states mm stays mm whatever is asked."""
+    def draw(msp):
+        msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)
+
+    result = read_dxf(dxf_file(tmp_path, draw, version="R12", units=None), chord_error=FINE,
+                      units=units)
+    (part,) = result.outlines
+    check_outline(part, area_mm2=STADIUM_AREA * mm**2, perimeter_mm=STADIUM_PERIMETER * mm)
+    assert f"no drawing units ($INSUNITS): read as {units}" in result.healed
+    (stated,) = read_dxf(dxf_file(tmp_path, draw, units=4), chord_error=FINE,
+                         units=units).outlines
+    check_outline(stated, area_mm2=STADIUM_AREA, perimeter_mm=STADIUM_PERIMETER)
+
+
 @pytest.mark.parametrize(("code", "mm"), [(1, 25.4), (2, 304.8), (5, 10.0), (6, 1000.0)])
 def test_insunits_scale_to_mm(tmp_path, code, mm):
     def draw(msp):

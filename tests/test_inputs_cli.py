@@ -395,3 +395,27 @@ def test_files_may_come_after_options(tmp_path):
                  "--out", str(out)]) == EXIT_OK
     plan = json.loads((out / "plan.json").read_text())
     assert [o["id"] for o in plan["objects"]] == ["nut", "disc"]
+
+
+def test_units_apply_to_the_files_that_state_none(tmp_path, capsys):
+    """``--units in``: an STL of a 3 x 2 box, in inches, is planned as 76.2 x 50.8 mm,
+    and a unit no reader knows is refused by the command line in one line."""
+    stl = tmp_path / "plate.stl"
+    trimesh.creation.box(extents=(3.0, 2.0, 0.5)).export(stl)
+    out = tmp_path / "o"
+    assert main([str(stl), "--units", "in", "--out", str(out), "--quiet"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    (part,) = plan["objects"]
+    xy = np.array(part["vertices"])
+    # its area and perimeter: the pose may turn it
+    nxt = np.roll(xy, -1, axis=0)
+    edges = np.linalg.norm(nxt - xy, axis=1)
+    area = 0.5 * abs(np.sum(xy[:, 0] * nxt[:, 1] - xy[:, 1] * nxt[:, 0]))
+    assert (area, edges.sum()) == pytest.approx((76.2 * 50.8, 2 * (76.2 + 50.8)), rel=1e-9)
+    assert verify_plan(plan).immobilized
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stop:
+        build_parser().parse_args([str(stl), "--units", "ft"])
+    assert stop.value.code == EXIT_USAGE
+    said = capsys.readouterr().err.strip().splitlines()
+    assert len(said) == 1 and "--units" in said[0] and "'ft'" in said[0], said

@@ -458,3 +458,23 @@ def test_two_flat_faces_are_no_part_and_say_so(tmp_path):
     path = write(trimesh.Trimesh(mesh.vertices, mesh.faces[flat]), tmp_path / "lids.stl")
     with pytest.raises(InputError, match="has no volume"):
         read_mesh(path)
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".obj", ".ply"])
+def test_a_mesh_without_units_is_read_in_the_units_asked(tmp_path, suffix):
+    """STL, OBJ and PLY state no unit: a box of 3 x 2 x 1 read with ``units='in'`` is
+    76.2 x 50.8 mm and 25.4 mm tall, and ``healed`` says how it was read."""
+    result = read_mesh(write(box((3.0, 2.0, 1.0)), tmp_path / f"box{suffix}"), units="in")
+    (part,) = result.outlines
+    lo, hi = np.min(part.exterior, axis=0), np.max(part.exterior, axis=0)
+    assert hi - lo == pytest.approx([76.2, 50.8], abs=1e-6)
+    assert part.height == pytest.approx(25.4)
+    assert "no units in the file: read as in" in result.healed
+
+
+def test_a_3mf_states_its_unit_whatever_is_asked(tmp_path):
+    """A 3MF names its unit (millimetre here): ``units`` is not applied to it."""
+    (part,) = read_mesh(write(box((30.0, 20.0, 10.0)), tmp_path / "box.3mf"),
+                        units="in").outlines
+    lo, hi = np.min(part.exterior, axis=0), np.max(part.exterior, axis=0)
+    assert hi - lo == pytest.approx([30.0, 20.0], abs=1e-6)

@@ -48,7 +48,7 @@ CAD_SUFFIXES = (".dxf", ".svg", ".stl", ".3mf", ".obj", ".ply", ".step", ".stp")
 
 
 def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAULT_CHORD_MM,
-                    up: str | None = None) -> ObjectSet:
+                    up: str | None = None, units: str = "mm") -> ObjectSet:
     """The object set of ``sources``: one JSON file, or CAD files as ``FILE[:COUNT]``.
 
     Parameters
@@ -58,6 +58,10 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         Curves are sampled to this.
     up : {'x', 'y', 'z'} or None
         For meshes: the axis that points up (default: the part lies on its largest face).
+    units : {'mm', 'cm', 'in'}
+        The unit of CAD files that state none: STL, OBJ and PLY, and a DXF without
+        ``$INSUNITS``. A 3MF, STEP, a DXF with ``$INSUNITS`` and an SVG (CSS units) state
+        theirs, and a JSON set its ``units``.
 
     Raises
     ------
@@ -68,7 +72,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
     if not sources:
         raise InputError("no input given")
     if len(sources) == 1 and Path(sources[0]).suffix.lower() == ".json":
-        return _from_json(Path(sources[0]), chord_error=chord_error, up=up)
+        return _from_json(Path(sources[0]), chord_error=chord_error, up=up, units=units)
     objects, healed = [], []
     seen: dict[Path, int] = {}  # each file given, and how many copies
     for spec in sources:
@@ -80,7 +84,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         if path.suffix.lower() == ".json":
             raise InputError("a JSON set is read alone: name the other files in its "
                              "objects' 'file' entries, or give only CAD files", source=spec)
-        result = read_file(path, chord_error=chord_error, up=up)
+        result = read_file(path, chord_error=chord_error, up=up, units=units)
         healed += [f"{path.name}: {h}" for h in result.healed]
         objects += _entries(result.outlines, path.stem, count, scale=1.0)
         check_part_count(len(objects), source=", ".join(sources))
@@ -91,15 +95,19 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
                      healed=tuple(healed))
 
 
-def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | None = None
-              ) -> ReadResult:
-    """Every outline in one CAD file, by its suffix.
+def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | None = None,
+              units: str = "mm") -> ReadResult:
+    """Every outline in one CAD file, by its suffix; ``units`` as :func:`load_object_set`'s.
 
     Raises
     ------
     InputError
-        A missing file, a suffix no reader takes, or what the reader refuses.
+        A missing file, a suffix no reader takes, an unknown unit, or what the reader
+        refuses.
     """
+    if units not in UNITS_TO_MM:
+        raise InputError(f"units {units!r} unknown (use one of {', '.join(UNITS_TO_MM)})",
+                         source=str(path))
     if path.is_dir():
         raise InputError("is a folder, not a file", source=str(path))
     if not path.is_file():
@@ -111,7 +119,7 @@ def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | No
     if suffix not in CAD_SUFFIXES:
         raise InputError(f"unsupported format {path.suffix or '(none)'!r} (use JSON or one of "
                          f"{', '.join(CAD_SUFFIXES)})", source=str(path))
-    return _reader(suffix)(path, chord_error=chord_error, up=up)
+    return _reader(suffix)(path, chord_error=chord_error, up=up, units=units)
 
 
 def _reader(suffix: str) -> Callable[..., ReadResult]:
@@ -120,11 +128,13 @@ def _reader(suffix: str) -> Callable[..., ReadResult]:
     if suffix == ".dxf":
         from .dxf import read_dxf
 
-        return lambda path, *, chord_error, up: read_dxf(path, chord_error=chord_error)
+        return lambda path, *, chord_error, up, units: read_dxf(
+            path, chord_error=chord_error, units=units)
     if suffix == ".svg":
         from .svg import read_svg
 
-        return lambda path, *, chord_error, up: read_svg(path, chord_error=chord_error)
+        # an SVG's lengths are CSS's, user units too (96 px an inch): none is unstated
+        return lambda path, *, chord_error, up, units: read_svg(path, chord_error=chord_error)
     from .mesh import read_mesh
 
     return read_mesh
@@ -196,7 +206,7 @@ def _entries(outlines: tuple[Outline, ...], stem: str, count: int, *, scale: flo
     return out
 
 
-def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
+def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) -> ObjectSet:
     """A JSON set; objects that name a ``file`` are read and put in as vertices."""
     data = read_json(path)
     objects = data.get("objects") if isinstance(data, dict) else None
@@ -211,7 +221,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None) -> ObjectSet:
             continue
         target, count = _file_entry(obj, path)
         try:
-            result = read_file(target, chord_error=chord_error, up=up)
+            result = read_file(target, chord_error=chord_error, up=up, units=units)
         except InputError as err:
             # the set, its object, then the file: the line a user follows to the fix
             raise InputError(f"{err.source or target}: {err.problem}", source=str(path),

@@ -45,6 +45,7 @@ from ezdxf.math import (
 from ezdxf.units import unit_name
 
 from ..errors import InputError
+from ..objectset import UNITS_TO_MM
 from .outline import ReadResult
 from .rings import (
     Piece,
@@ -69,7 +70,7 @@ PLANAR_TOL = 1e-9
 SPLINE_MIN_SEGMENTS = 4
 
 
-def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
+def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> ReadResult:
     """Read every part in a DXF file's modelspace.
 
     Parameters
@@ -77,6 +78,8 @@ def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     path : Path
     chord_error : float, mm
         The most a sampled curve may deviate from its chords.
+    units : {'mm', 'cm', 'in'}
+        The drawing's unit where it names none (no ``$INSUNITS``, or 0).
 
     Returns
     -------
@@ -93,7 +96,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     source = str(path)
     doc = _open(path)
     scale, healed = _unit_scale(doc, declared=b"$INSUNITS" in path.read_bytes(),
-                                source=source)
+                                source=source, assumed=units)
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
     hidden = _Hidden(doc)
@@ -147,14 +150,15 @@ def _open(path: Path) -> ezdxf.document.Drawing:
         raise InputError(f"broken DXF structure ({exc})", source=source) from None
 
 
-def _unit_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str
+def _unit_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str, assumed: str
                 ) -> tuple[float, list[str]]:
-    """mm per drawing unit, and a note when the drawing gives no unit. ``declared``: the
-    file itself names ``$INSUNITS``; a file with no HEADER gets ezdxf's own default
-    header, whose ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
+    """mm per drawing unit, and a note when the drawing gives no unit (read in ``assumed``,
+    a key of :data:`~sgmo.objectset.UNITS_TO_MM`). ``declared``: the file itself names
+    ``$INSUNITS``; a file with no HEADER gets ezdxf's own default header, whose
+    ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
     code = int(doc.header.get("$INSUNITS", 0)) if declared else 0
     if code == 0:
-        return 1.0, ["no drawing units ($INSUNITS): read as mm"]
+        return UNITS_TO_MM[assumed], [f"no drawing units ($INSUNITS): read as {assumed}"]
     if code not in INSUNITS_TO_MM:
         raise InputError(f"unsupported drawing units $INSUNITS = {code} ({unit_name(code)}); "
                          "use mm, cm, m, inches or feet", source=source)

@@ -64,6 +64,7 @@ from shapely.geometry.polygon import orient
 
 from ..errors import InputError
 from ..geometry import atan2, cross2, dot2, matvec
+from ..objectset import UNITS_TO_MM
 from .outline import Outline, ReadResult
 
 __all__ = [
@@ -141,7 +142,8 @@ _READ_ERRORS = (ValueError, LookupError, OSError, struct.error, zipfile.BadZipFi
 _SAFE_XML = etree.XMLParser(resolve_entities=False, no_network=True)
 
 
-def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -> ReadResult:
+def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01,
+              units: str = "mm") -> ReadResult:
     """Read every body of a mesh or STEP file as a part lying flat.
 
     Parameters
@@ -152,6 +154,8 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -
         The file's axis that points up; ``None`` lays each part on its largest resting face.
     chord_error : float, mm
         Largest distance from the outline to the silhouette, and the STEP tessellation error.
+    units : {'mm', 'cm', 'in'}
+        The unit of a file that states none (STL, OBJ, PLY; a 3MF and STEP state theirs).
 
     Returns
     -------
@@ -173,11 +177,12 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -
     if suffix in (".step", ".stp"):
         from .step import tessellate_step  # imports OpenCASCADE only when STEP is read
 
-        geometries = tessellate_step(path, chord_error=chord_error)
+        geometries, stated = tessellate_step(path, chord_error=chord_error), True
     else:
-        geometries = _load_meshes(path)
+        geometries, stated = _load_meshes(path, units=units)
 
-    healed: list[str] = []
+    healed: list[str] = [] if stated or units == "mm" else [
+        f"no units in the file: read as {units}"]
     outlines: list[Outline] = []
     flat_bodies = 0
     for name, mesh in geometries:
@@ -198,8 +203,10 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01) -
     return ReadResult(outlines=tuple(outlines), healed=tuple(healed))
 
 
-def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
-    """Every triangle mesh of the file placed in the file's frame, mm, unprocessed."""
+def _load_meshes(path: Path, *, units: str
+                 ) -> tuple[list[tuple[str | None, trimesh.Trimesh]], bool]:
+    """Every triangle mesh of the file placed in the file's frame, mm, unprocessed, and
+    whether the file states its unit (else it is ``units``)."""
     source = str(path)
     try:
         # an OBJ's `o` objects are parts of their own (trimesh merges them by material),
@@ -208,8 +215,9 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
         options = ({"split_objects": True, "group_material": False}
                    if path.suffix.lower() == ".obj" else {})
         scene = trimesh.load(path, force="scene", process=False, **options)
-        # 3MF states its unit; STL, OBJ and PLY state none and are taken as mm
-        scale = 1.0 if scene.units is None else trimesh.units.unit_conversion(scene.units, "mm")
+        # 3MF states its unit; STL, OBJ and PLY state none and are read in ``units``
+        scale = UNITS_TO_MM[units] if scene.units is None else \
+            trimesh.units.unit_conversion(scene.units, "mm")
     except _READ_ERRORS as exc:
         if path.suffix.lower() == ".3mf" and _places_nothing(path):
             # trimesh fails on it with KeyError('world'), which names nothing of the file
@@ -237,7 +245,7 @@ def _load_meshes(path: Path) -> list[tuple[str | None, trimesh.Trimesh]]:
         meshes = _stl_names(path, meshes)
     if not meshes:
         raise InputError("has no triangles (empty or not a mesh file)", source=source)
-    return meshes
+    return meshes, scene.units is not None
 
 
 def _stl_names(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
