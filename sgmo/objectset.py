@@ -42,10 +42,25 @@ __all__ = [
     "object_count",
     "parse_object_set",
     "read_json",
+    "unit_mm",
 ]
 
 #: Unit names accepted in the input and their size in mm.
 UNITS_TO_MM = {"mm": 1.0, "cm": 10.0, "in": 25.4}
+
+
+def unit_mm(units: object, *, source: str | None) -> float:
+    """The size in mm of a unit of :data:`UNITS_TO_MM`.
+
+    Raises
+    ------
+    InputError
+        Another unit, named with ``source``.
+    """
+    if units not in UNITS_TO_MM:
+        raise InputError(f"units {units!r} unknown (use one of {', '.join(UNITS_TO_MM)})",
+                         source=source)
+    return UNITS_TO_MM[units]
 
 #: Part height when neither the object nor the set gives one, mm.
 DEFAULT_HEIGHT_MM = 10.0
@@ -184,11 +199,7 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     if not isinstance(data, dict):
         raise InputError("the top level must be an object with an 'objects' list", source=source)
     check_keys(data, SET_KEYS, source=source, object_id=None)
-    units = data.get("units", "mm")
-    if units not in UNITS_TO_MM:
-        raise InputError(f"units {units!r} unknown (use one of {', '.join(UNITS_TO_MM)})",
-                         source=source)
-    scale = UNITS_TO_MM[units]
+    scale = unit_mm(data.get("units", "mm"), source=source)
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name.strip():
         raise InputError("'name' must be a non-empty string", source=source)

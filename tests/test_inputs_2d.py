@@ -313,6 +313,8 @@ def test_a_unitless_drawing_is_read_in_the_units_asked_and_a_stated_unit_wins(
     (stated,) = read_dxf(dxf_file(tmp_path, draw, units=4), chord_error=FINE,
                          units=units).outlines
     check_outline(stated, area_mm2=STADIUM_AREA, perimeter_mm=STADIUM_PERIMETER)
+    with pytest.raises(InputError, match=r"part\.dxf: units 'ft' unknown"):
+        read_dxf(dxf_file(tmp_path, draw, units=4), units="ft")
 
 
 @pytest.mark.parametrize(("code", "mm"), [(1, 25.4), (2, 304.8), (5, 10.0), (6, 1000.0)])

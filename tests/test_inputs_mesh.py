@@ -478,3 +478,5 @@ def test_a_3mf_states_its_unit_whatever_is_asked(tmp_path):
                         units="in").outlines
     lo, hi = np.min(part.exterior, axis=0), np.max(part.exterior, axis=0)
     assert hi - lo == pytest.approx([30.0, 20.0], abs=1e-6)
+    with pytest.raises(InputError, match=r"box\.3mf: units 'ft' unknown \(use one of mm, cm, in\)"):
+        read_mesh(tmp_path / "box.3mf", units="ft")

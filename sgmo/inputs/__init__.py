@@ -34,6 +34,7 @@ from ..objectset import (
     object_count,
     parse_object_set,
     read_json,
+    unit_mm,
 )
 from .outline import Outline, ReadResult
 
@@ -105,9 +106,7 @@ def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | No
         A missing file, a suffix no reader takes, an unknown unit, or what the reader
         refuses.
     """
-    if units not in UNITS_TO_MM:
-        raise InputError(f"units {units!r} unknown (use one of {', '.join(UNITS_TO_MM)})",
-                         source=str(path))
+    unit_mm(units, source=str(path))
     if path.is_dir():
         raise InputError("is a folder, not a file", source=str(path))
     if not path.is_file():

@@ -45,7 +45,7 @@ from ezdxf.math import (
 from ezdxf.units import unit_name
 
 from ..errors import InputError
-from ..objectset import UNITS_TO_MM
+from ..objectset import unit_mm
 from .outline import ReadResult
 from .rings import (
     Piece,
@@ -94,6 +94,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
     """
     check_chord_error(chord_error)
     source = str(path)
+    unit_mm(units, source=source)
     doc = _open(path)
     scale, healed = _unit_scale(doc, declared=b"$INSUNITS" in path.read_bytes(),
                                 source=source, assumed=units)
@@ -153,12 +154,13 @@ def _open(path: Path) -> ezdxf.document.Drawing:
 def _unit_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str, assumed: str
                 ) -> tuple[float, list[str]]:
     """mm per drawing unit, and a note when the drawing gives no unit (read in ``assumed``,
-    a key of :data:`~sgmo.objectset.UNITS_TO_MM`). ``declared``: the file itself names
+    a key of :data:`~sgmo.objectset.UNITS_TO_MM`, else refused). ``declared``: the file itself names
     ``$INSUNITS``; a file with no HEADER gets ezdxf's own default header, whose
     ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
     code = int(doc.header.get("$INSUNITS", 0)) if declared else 0
     if code == 0:
-        return UNITS_TO_MM[assumed], [f"no drawing units ($INSUNITS): read as {assumed}"]
+        return unit_mm(assumed, source=source), [
+            f"no drawing units ($INSUNITS): read as {assumed}"]
     if code not in INSUNITS_TO_MM:
         raise InputError(f"unsupported drawing units $INSUNITS = {code} ({unit_name(code)}); "
                          "use mm, cm, m, inches or feet", source=source)

@@ -64,7 +64,7 @@ from shapely.geometry.polygon import orient
 
 from ..errors import InputError
 from ..geometry import atan2, cross2, dot2, matvec
-from ..objectset import UNITS_TO_MM
+from ..objectset import unit_mm
 from .outline import Outline, ReadResult
 
 __all__ = [
@@ -168,6 +168,7 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01,
     if suffix not in MESH_SUFFIXES:
         raise InputError(f"unsupported extension {path.suffix!r} (use one of "
                          f"{', '.join(MESH_SUFFIXES)})", source=source)
+    unit_mm(units, source=source)
     if up is not None and up not in _UP_ROTATIONS:
         raise InputError(f"up must be one of x, y, z, not {up!r}", source=source)
     if not (chord_error > 0 and math.isfinite(chord_error)):
@@ -216,7 +217,7 @@ def _load_meshes(path: Path, *, units: str
                    if path.suffix.lower() == ".obj" else {})
         scene = trimesh.load(path, force="scene", process=False, **options)
         # 3MF states its unit; STL, OBJ and PLY state none and are read in ``units``
-        scale = UNITS_TO_MM[units] if scene.units is None else \
+        scale = unit_mm(units, source=source) if scene.units is None else \
             trimesh.units.unit_conversion(scene.units, "mm")
     except _READ_ERRORS as exc:
         if path.suffix.lower() == ".3mf" and _places_nothing(path):
