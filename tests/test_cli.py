@@ -1,6 +1,7 @@
 """End to end: the CLI writes the files of its contract, and refuses bad input cleanly."""
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -8,6 +9,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import PIL.Image
 import pytest
 import trimesh
 
@@ -230,6 +232,25 @@ def test_a_set_that_cannot_be_held_exits_3_with_files(tmp_path):
     plan = json.loads((out / "plan.json").read_text())
     assert plan["immobilized"] is False and plan["free_motion"] is not None
     assert "NOT IMMOBILISED" in (out / "report.svg").read_text()
+
+
+def test_pins_that_fuse_into_one_body_are_drawn_in_the_preview(tmp_path):
+    """A disc 1.4 mm across (a 32-gon, found by a random mesh sweep: a part drawn in
+    inches): no pin holds it, and the paper's Algorithm 3 pins, shown to say why, overlap
+    into one body on the plate, so some pin owns none of the plate's triangles; the
+    preview drew such a pin as an empty mesh and the run ended in a traceback (exit 1).
+    Now: exit 3, every file written, the preview not blank."""
+    a = np.linspace(0.0, 2.0 * math.pi, 32, endpoint=False)
+    disc = np.column_stack([0.68 * np.cos(a), 0.68 * np.sin(a)]).round(3)
+    (tmp_path / "speck.json").write_text(json.dumps({"objects": [
+        {"id": "speck", "vertices": disc.tolist(), "height": 0.24}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "speck.json"), "--out", str(out), "--quiet",
+                 "--max-play", "inf"]) == EXIT_NOT_IMMOBILIZED
+    plan = json.loads((out / "plan.json").read_text())
+    assert all((out / name).stat().st_size > 0 for name in plan["files"])
+    pixels = np.asarray(PIL.Image.open(out / "preview.png"))
+    assert pixels.std() > 0
 
 
 def test_a_part_no_pin_holds_is_not_held_though_the_papers_points_hold_it(tmp_path):
