@@ -336,8 +336,8 @@ def _height(value: Any, scale: float, *, source: str, object_id: str | None) -> 
     """A part height (:func:`_length`, mm) of at least :data:`~sgmo.tolerance.MIN_HEIGHT_MM`."""
     height = _length(value, scale, "height", source=source, object_id=object_id)
     if height < MIN_HEIGHT_MM:
-        raise InputError(f"height {value!r} is below the {MIN_HEIGHT_MM:g} mm of one printed "
-                         "layer, which a pin needs to stand on", source=source,
+        raise InputError(f"height {height:.3g} mm is below the {MIN_HEIGHT_MM:g} mm of one "
+                         "printed layer, which a pin needs to stand on", source=source,
                          object_id=object_id)
     return height
 

@@ -305,7 +305,7 @@ BAD = {
     "empty": (json.dumps({"objects": []}), "non-empty"),
     # came out of the STL's float32 as no solid (exit 1)
     "nanometre-height": (json.dumps({"height": 1e-9, "objects": [_obj()]}),
-                         "height 1e-09 is below the 0.1 mm of one printed layer"),
+                         "height 1e-09 mm is below the 0.1 mm of one printed layer"),
 
     # JSON's integers have no bound: float() of one raised OverflowError (exit 1), and a
     # count of a billion filled the memory

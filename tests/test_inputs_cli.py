@@ -419,3 +419,32 @@ def test_units_apply_to_the_files_that_state_none(tmp_path, capsys):
     assert stop.value.code == EXIT_USAGE
     said = capsys.readouterr().err.strip().splitlines()
     assert len(said) == 1 and "--units" in said[0] and "'ft'" in said[0], said
+
+
+def test_a_part_too_thin_is_named_by_the_one_file_it_came_from(tmp_path):
+    """Of two files, the one whose part is too thin to print is the one named, with its
+    height in mm as measured (it named every file given, and 0.04999999888241291)."""
+    trimesh.creation.box(extents=(30.0, 20.0, 10.0)).export(tmp_path / "block.stl")
+    trimesh.creation.box(extents=(30.0, 20.0, 0.05)).export(tmp_path / "foil.stl")
+    with pytest.raises(InputError) as err:
+        load_object_set([str(tmp_path / "block.stl"), str(tmp_path / "foil.stl")])
+    assert str(err.value) == (f"{tmp_path / 'foil.stl'}: object 'foil': height 0.05 mm is "
+                              "below the 0.1 mm of one printed layer, which a pin needs to "
+                              "stand on")
+
+
+def test_parts_of_two_files_that_share_a_name_are_both_planned(tmp_path):
+    """Two 3MF exports of one tool name their objects alike (trimesh: ``geometry_0``):
+    they were refused as "duplicate id"; the later file's part is ``geometry_0-2`` now,
+    the summary says so, and the set is planned and held."""
+    for name, extents in (("lid", (30.0, 20.0, 10.0)), ("base", (25.0, 15.0, 8.0))):
+        trimesh.creation.box(extents=extents).export(tmp_path / f"{name}.3mf")
+    files = [str(tmp_path / "lid.3mf"), str(tmp_path / "base.3mf")]
+    objects = load_object_set(files)
+    assert [p.id for p in objects.parts] == ["geometry_0", "geometry_0-2"]
+    assert objects.healed == ("base.3mf: its part 'geometry_0' is 'geometry_0-2', as an "
+                              "earlier file has one of that name",)
+    out = tmp_path / "o"
+    assert main([*files, "--out", str(out), "--quiet", "--max-play", "inf"]) == EXIT_OK
+    plan = json.loads((out / "plan.json").read_text())
+    assert sorted(plan["part_files"]) == ["geometry_0", "geometry_0-2"]

@@ -76,6 +76,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         return _from_json(Path(sources[0]), chord_error=chord_error, up=up, units=units)
     objects, healed = [], []
     seen: dict[Path, int] = {}  # each file given, and how many copies
+    came: dict[str, list[str]] = {}  # each part id, the files it came from
     for spec in sources:
         path, count = _spec(spec)
         if path.resolve() in seen:
@@ -87,13 +88,43 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
                              "objects' 'file' entries, or give only CAD files", source=spec)
         result = read_file(path, chord_error=chord_error, up=up, units=units)
         healed += [f"{path.name}: {h}" for h in result.healed]
-        objects += _entries(result.outlines, path.stem, count, scale=1.0)
+        entries = _entries(result.outlines, path.stem, count, scale=1.0)
+        healed += _apart(entries, came, path.name)
+        for entry in entries:
+            came.setdefault(entry["id"], []).append(spec)
+        objects += entries
         check_part_count(len(objects), source=", ".join(sources))
     name = "+".join(dict.fromkeys(_spec(s)[0].stem for s in sources))
     doc = {"units": "mm", "name": name, "objects": objects}
-    parsed = parse_object_set(doc, source=", ".join(sources), default_name=name)
+    try:
+        parsed = parse_object_set(doc, source=", ".join(sources), default_name=name)
+    except InputError as err:
+        files = came.get(err.object_id or "", [])
+        if len(sources) == 1 or len(files) != 1:
+            raise
+        # a part's problem (too thin, too large) named by the one file it came from
+        raise InputError(err.problem, source=files[0], object_id=err.object_id) from None
     return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
                      healed=tuple(healed))
+
+
+def _apart(entries: list[dict[str, Any]], taken: dict[str, Any], name: str) -> list[str]:
+    """Rename the ``entries`` of file ``name`` whose ids earlier files took (``taken``),
+    ``id-2``, ``id-3``, ... (two exports of one tool name their objects alike, a 3MF's
+    ``geometry_0``): parts of different files are different parts. Returns what was
+    renamed, for ``healed``."""
+    said = []
+    for entry in entries:
+        own = entry["id"]
+        if own not in taken:
+            continue
+        k = 2
+        while f"{own}-{k}" in taken or any(e["id"] == f"{own}-{k}" for e in entries):
+            k += 1
+        entry["id"] = f"{own}-{k}"
+        said.append(f"{name}: its part {own!r} is {entry['id']!r}, as an earlier file "
+                    "has one of that name")
+    return said
 
 
 def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | None = None,
