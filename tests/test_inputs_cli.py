@@ -436,7 +436,8 @@ def test_a_part_too_thin_is_named_by_the_one_file_it_came_from(tmp_path):
 def test_parts_of_two_files_that_share_a_name_are_both_planned(tmp_path):
     """Two 3MF exports of one tool name their objects alike (trimesh: ``geometry_0``):
     they were refused as "duplicate id"; the later file's part is ``geometry_0-2`` now,
-    the summary says so, and the set is planned and held."""
+    given on the command line or named by a set, the summary says so, and the set is
+    planned and held."""
     for name, extents in (("lid", (30.0, 20.0, 10.0)), ("base", (25.0, 15.0, 8.0))):
         trimesh.creation.box(extents=extents).export(tmp_path / f"{name}.3mf")
     files = [str(tmp_path / "lid.3mf"), str(tmp_path / "base.3mf")]
@@ -448,3 +449,8 @@ def test_parts_of_two_files_that_share_a_name_are_both_planned(tmp_path):
     assert main([*files, "--out", str(out), "--quiet", "--max-play", "inf"]) == EXIT_OK
     plan = json.loads((out / "plan.json").read_text())
     assert sorted(plan["part_files"]) == ["geometry_0", "geometry_0-2"]
+    # the same from a set that names the files (the ids it gives itself are its own)
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [{"file": "lid.3mf"},
+                                                               {"file": "base.3mf"}]}))
+    assert [p.id for p in load_object_set([str(tmp_path / "set.json")]).parts] == \
+        ["geometry_0", "geometry_0-2"]

@@ -262,6 +262,8 @@ def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) ->
                                                                       str(given))
         entries = _entries(outlines, target.stem if given is None else str(given), count,
                            scale=scale)
+        if given is None:  # an id the set gives is the set's to keep apart
+            healed += _apart(entries, {e.get("id"): None for e in expanded}, target.name)
         for entry in entries:
             if "height" in obj:
                 entry["height"] = obj["height"]
