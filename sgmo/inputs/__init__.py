@@ -16,7 +16,7 @@ copies get ``-1``, ``-2``, ... after that; a JSON entry ``{"id": "bracket", "fil
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -76,7 +76,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         return _from_json(Path(sources[0]), chord_error=chord_error, up=up, units=units)
     objects, healed = [], []
     seen: dict[Path, int] = {}  # each file given, and how many copies
-    came: dict[str, list[str]] = {}  # each part id, the files it came from
+    came: dict[str, str] = {}  # each part id, the file it came from (ids kept apart)
     for spec in sources:
         path, count = _spec(spec)
         if path.resolve() in seen:
@@ -90,8 +90,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         healed += [f"{path.name}: {h}" for h in result.healed]
         entries = _entries(result.outlines, path.stem, count, scale=1.0)
         healed += _apart(entries, came, path.name)
-        for entry in entries:
-            came.setdefault(entry["id"], []).append(spec)
+        came.update((entry["id"], spec) for entry in entries)
         objects += entries
         check_part_count(len(objects), source=", ".join(sources))
     name = "+".join(dict.fromkeys(_spec(s)[0].stem for s in sources))
@@ -99,16 +98,16 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
     try:
         parsed = parse_object_set(doc, source=", ".join(sources), default_name=name)
     except InputError as err:
-        files = came.get(err.object_id or "", [])
-        if len(sources) == 1 or len(files) != 1:
+        file = came.get(err.object_id or "")
+        if len(sources) == 1 or file is None:
             raise
         # a part's problem (too thin, too large) named by the one file it came from
-        raise InputError(err.problem, source=files[0], object_id=err.object_id) from None
+        raise InputError(err.problem, source=file, object_id=err.object_id) from None
     return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
                      healed=tuple(healed))
 
 
-def _apart(entries: list[dict[str, Any]], taken: dict[str, Any], name: str) -> list[str]:
+def _apart(entries: list[dict[str, Any]], taken: Collection[str], name: str) -> list[str]:
     """Rename the ``entries`` of file ``name`` whose ids earlier files took (``taken``),
     ``id-2``, ``id-3``, ... (two exports of one tool name their objects alike, a 3MF's
     ``geometry_0``): parts of different files are different parts. Returns what was
@@ -263,7 +262,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) ->
         entries = _entries(outlines, target.stem if given is None else str(given), count,
                            scale=scale)
         if given is None:  # an id the set gives is the set's to keep apart
-            healed += _apart(entries, {e.get("id"): None for e in expanded}, target.name)
+            healed += _apart(entries, {e.get("id") for e in expanded}, target.name)
         for entry in entries:
             if "height" in obj:
                 entry["height"] = obj["height"]

@@ -154,9 +154,9 @@ def _open(path: Path) -> ezdxf.document.Drawing:
 def _unit_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str, assumed: str
                 ) -> tuple[float, list[str]]:
     """mm per drawing unit, and a note when the drawing gives no unit (read in ``assumed``,
-    a key of :data:`~sgmo.objectset.UNITS_TO_MM`, else refused). ``declared``: the file itself names
-    ``$INSUNITS``; a file with no HEADER gets ezdxf's own default header, whose
-    ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
+    a key of :data:`~sgmo.objectset.UNITS_TO_MM`, else refused). ``declared``: the file
+    itself names ``$INSUNITS``; a file with no HEADER gets ezdxf's own default header,
+    whose ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
     code = int(doc.header.get("$INSUNITS", 0)) if declared else 0
     if code == 0:
         return unit_mm(assumed, source=source), [
