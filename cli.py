@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import errno
 import importlib.util
 import json
@@ -260,7 +261,7 @@ def load_input(sources: list[str], args: argparse.Namespace) -> ObjectSet:
         return objects
     # a height asked for makes every part a prism of that height, a mesh's too
     parts = tuple(Part(p.id, p.polygon, args.height, p.holes) for p in objects.parts)
-    return ObjectSet(name=objects.name, parts=parts, note=objects.note, healed=objects.healed)
+    return dataclasses.replace(objects, parts=parts)
 
 
 #: Progress shows once the search has run this long (s): shorter runs print nothing.
@@ -414,7 +415,7 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
             progress.done()
         with _staged(out) as staging:
             doc, shaken_held = _run_on(worker, _outputs, plan, args, staging).result()
-    say(_summary(plan, doc["timings"], out, doc.get("simulation"), objects.healed))
+    say(_summary(plan, doc["timings"], out, doc.get("simulation"), objects, args.units))
     if not (plan.held and shaken_held):
         return EXIT_NOT_IMMOBILIZED
     return EXIT_OK if plan.tight else EXIT_LOOSE
@@ -605,8 +606,9 @@ def _verdict(plan) -> str:
 
 
 def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None,
-             healed: tuple[str, ...] = ()) -> str:
+             objects: ObjectSet, units: str) -> str:
     n = len(plan.objects)
+    healed = objects.healed
     play = plan.max_play
     s = plan.search
     lines = [
@@ -631,6 +633,7 @@ def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None
           if plan.clearance > 0 and math.isfinite(play) and play > _LOOSE * plan.clearance
           else []),
         *_coarse_note(plan),
+        *_units_note(plan, objects.unitless, units),
         f"fit           contacts within {plan.fit_tolerance:g} mm; the largest gap closed "
         f"is {plan.largest_gap:.4f} mm (kept in the play)",
         f"search        {s.evaluated} arrangement{'' if s.evaluated == 1 else 's'} scored, "
@@ -665,6 +668,17 @@ def _coarse_note(plan) -> list[str]:
             f"{max(o for o, _ in coarse.values()):.2g} mm, more than the fit tolerance "
             f"({plan.fit_tolerance:g} mm), so {they} {turn} on the chords; at "
             f"--fit-tolerance {fit:g} {they} {are} held as circles"]
+
+
+def _units_note(plan, unitless: tuple[str, ...], units: str) -> list[str]:
+    """Where parts no pin holds came with files that state no unit of length, read in
+    mm: a part drawn in inches is then 25.4 times too small for any pin (a 3 x 2 in
+    block read as 3 x 2 mm), which only the user can tell."""
+    if not plan.unheld or not unitless or units != "mm":
+        return []
+    state, was = ("states", "was") if len(unitless) == 1 else ("state", "were")
+    return [f"note          {', '.join(unitless)} {state} no unit of length and {was} read "
+            "in mm: if drawn in inches or cm, give --units in or --units cm"]
 
 
 def _simulation_line(simulation: dict) -> str:

@@ -101,12 +101,15 @@ class Part:
 
 @dataclass(frozen=True)
 class ObjectSet:
-    """A validated set of parts; ``tol`` are its size-relative tolerances."""
+    """A validated set of parts; ``tol`` are its size-relative tolerances. ``healed``: what
+    the readers healed, one phrase each; ``unitless``: the files that state no unit of
+    length, read in the one assumed (``--units``)."""
 
     name: str
     parts: tuple[Part, ...]
     note: str = ""
     healed: tuple[str, ...] = ()
+    unitless: tuple[str, ...] = ()
 
     @cached_property
     def tol(self) -> Tolerances:

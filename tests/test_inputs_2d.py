@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from sgmo.errors import InputError
+from sgmo.inputs import read_file
 from sgmo.inputs.dxf import read_dxf
 from sgmo.inputs.rings import arc_points, sample_curve
 from sgmo.inputs.svg import read_svg
@@ -240,6 +241,22 @@ def test_a_drawing_with_no_header_is_read_as_mm(tmp_path):
     (part,) = result.outlines
     assert area(part) == pytest.approx(54.0)
     assert any("no drawing units" in note for note in result.healed)
+
+
+def test_a_drawing_of_mm_whose_header_says_metres_is_refused_as_a_unit_mistake(tmp_path):
+    """A 40 x 30 plate drawn in mm in a file whose $INSUNITS says metres reads as 40 m:
+    refused naming the file's own unit (it named a JSON set's 'units'), and read as it
+    was drawn once the header says mm."""
+    def draw(msp):
+        msp.add_lwpolyline([(0, 0), (40, 0), (40, 30), (0, 30)], close=True)
+
+    with pytest.raises(InputError) as err:
+        read_file(dxf_file(tmp_path, draw, units=6))
+    assert err.value.problem == ("its outlines reach 40 m from its origin, beyond the 10 m "
+                                 "of any part: check the unit of length the file states "
+                                 "(--units is for files that state none)")
+    (part,) = read_file(dxf_file(tmp_path, draw, units=4)).outlines
+    assert area(part) == pytest.approx(1200.0)
 
 
 def test_hidden_entities_are_not_parts(tmp_path):

@@ -5,11 +5,12 @@ import json
 import shutil
 from pathlib import Path
 
+import ezdxf
 import numpy as np
 import pytest
 import trimesh
 
-from cli import EXIT_OK, EXIT_USAGE, build_parser, load_input, main
+from cli import EXIT_NOT_IMMOBILIZED, EXIT_OK, EXIT_USAGE, build_parser, load_input, main
 from sgmo.errors import InputError
 from sgmo.inputs import load_object_set, read_file
 
@@ -419,6 +420,25 @@ def test_units_apply_to_the_files_that_state_none(tmp_path, capsys):
     assert stop.value.code == EXIT_USAGE
     said = capsys.readouterr().err.strip().splitlines()
     assert len(said) == 1 and "--units" in said[0] and "'ft'" in said[0], said
+
+
+def test_parts_too_small_from_a_file_without_units_suggest_units(tmp_path, capsys):
+    """An STL of a 3 x 2 box drawn in inches, read as mm: a 3 x 2 mm part that no pin
+    holds (exit 3), which the summary says may be a unit the file did not state, and
+    how to give it; a DXF stating mm, of a part as small, gets no such note."""
+    stl = tmp_path / "plate.stl"
+    trimesh.creation.box(extents=(3.0, 2.0, 0.5)).export(stl)
+    assert main([str(stl), "--out", str(tmp_path / "o")]) == EXIT_NOT_IMMOBILIZED
+    notes = [line for line in capsys.readouterr().out.splitlines() if "--units in" in line]
+    assert notes == ["note          plate.stl states no unit of length and was read in mm: "
+                     "if drawn in inches or cm, give --units in or --units cm"]
+    doc = ezdxf.new("R2010")
+    doc.header["$INSUNITS"] = 4
+    doc.modelspace().add_lwpolyline([(0, 0), (3, 0), (3, 2), (0, 2)], close=True)
+    doc.saveas(tmp_path / "small.dxf")
+    assert main([str(tmp_path / "small.dxf"), "--out", str(tmp_path / "p")]) == \
+        EXIT_NOT_IMMOBILIZED
+    assert "--units" not in capsys.readouterr().out
 
 
 def test_a_part_too_thin_is_named_by_the_one_file_it_came_from(tmp_path):

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..objectset import (
+    MAX_COORDINATE_MM,
     OBJECT_KEYS,
     SOLID_KEY,
     UNITS_TO_MM,
@@ -74,7 +75,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         raise InputError("no input given")
     if len(sources) == 1 and Path(sources[0]).suffix.lower() == ".json":
         return _from_json(Path(sources[0]), chord_error=chord_error, up=up, units=units)
-    objects, healed = [], []
+    objects, healed, unitless = [], [], []
     seen: dict[Path, int] = {}  # each file given, and how many copies
     came: dict[str, str] = {}  # each part id, the file it came from (ids kept apart)
     for spec in sources:
@@ -88,6 +89,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
                              "objects' 'file' entries, or give only CAD files", source=spec)
         result = read_file(path, chord_error=chord_error, up=up, units=units)
         healed += [f"{path.name}: {h}" for h in result.healed]
+        unitless += [path.name] if result.unitless else []
         entries = _entries(result.outlines, path.stem, count, scale=1.0)
         healed += _apart(entries, came, path.name)
         came.update((entry["id"], spec) for entry in entries)
@@ -104,7 +106,7 @@ def load_object_set(sources: Sequence[str | Path], *, chord_error: float = DEFAU
         # a part's problem (too thin, too large) named by the one file it came from
         raise InputError(err.problem, source=file, object_id=err.object_id) from None
     return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
-                     healed=tuple(healed))
+                     healed=tuple(healed), unitless=tuple(unitless))
 
 
 def _apart(entries: list[dict[str, Any]], taken: Collection[str], name: str) -> list[str]:
@@ -148,7 +150,21 @@ def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | No
     if suffix not in CAD_SUFFIXES:
         raise InputError(f"unsupported format {path.suffix or '(none)'!r} (use JSON or one of "
                          f"{', '.join(CAD_SUFFIXES)})", source=str(path))
-    return _reader(suffix)(path, chord_error=chord_error, up=up, units=units)
+    result = _reader(suffix)(path, chord_error=chord_error, up=up, units=units)
+    _check_reach(result, source=str(path))
+    return result
+
+
+def _check_reach(result: ReadResult, *, source: str) -> None:
+    """Refuse a file whose outlines reach beyond :data:`~sgmo.objectset.MAX_COORDINATE_MM`
+    from its origin: a unit mistake (a DXF of mm whose header says metres), named as one
+    of the file's unit, not of a JSON set's ``units``."""
+    reach = max((float(np.abs(ring).max()) for o in result.outlines
+                 for ring in (o.exterior, *o.holes)), default=0.0)
+    if reach > MAX_COORDINATE_MM:
+        raise InputError(f"its outlines reach {reach / 1000:.4g} m from its origin, beyond "
+                         "the 10 m of any part: check the unit of length the file states "
+                         "(--units is for files that state none)", source=source)
 
 
 def _reader(suffix: str) -> Callable[..., ReadResult]:
@@ -243,7 +259,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) ->
                                                 for o in objects):
         return parse_object_set(data, source=str(path), default_name=path.stem)
     scale = UNITS_TO_MM.get(data.get("units", "mm"), 1.0)  # unknown units: refused below
-    expanded, healed = [], []
+    expanded, healed, unitless = [], [], []
     for obj in objects:
         if not (isinstance(obj, dict) and "file" in obj):
             expanded.append(obj)
@@ -256,6 +272,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) ->
             raise InputError(f"{err.source or target}: {err.problem}", source=str(path),
                              object_id=str(obj.get("id") or target.stem)) from None
         healed += [f"{target.name}: {h}" for h in result.healed]
+        unitless += [target.name] if result.unitless and target.name not in unitless else []
         given = obj.get("id")
         outlines = result.outlines if given is None else _named_after(result.outlines,
                                                                       str(given))
@@ -271,7 +288,7 @@ def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) ->
     parsed = parse_object_set({**data, "objects": expanded}, source=str(path),
                               default_name=path.stem)
     return ObjectSet(name=parsed.name, parts=parsed.parts, note=parsed.note,
-                     healed=tuple(healed))
+                     healed=tuple(healed), unitless=tuple(unitless))
 
 
 def _file_entry(obj: dict[str, Any], path: Path) -> tuple[Path, int]:

@@ -98,6 +98,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
     doc = _open(path)
     scale, healed = _unit_scale(doc, declared=b"$INSUNITS" in path.read_bytes(),
                                 source=source, assumed=units)
+    unitless = bool(healed)  # its one note so far: no drawing units, read in ``units``
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
     hidden = _Hidden(doc)
@@ -129,7 +130,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
         what = f" (only {', '.join(sorted(ignored))})" if ignored else ""
         raise InputError(f"no outline entities in the modelspace{what}", source=source)
     outlines, joined = assemble(pieces, source=source, open_chains="error")
-    return ReadResult(outlines, tuple(healed) + joined)
+    return ReadResult(outlines, tuple(healed) + joined, unitless=unitless)
 
 
 def _open(path: Path) -> ezdxf.document.Drawing:

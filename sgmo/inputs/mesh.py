@@ -201,7 +201,7 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01,
     if flat_bodies:
         healed.append(f"dropped {flat_bodies} flat bod{'y' if flat_bodies == 1 else 'ies'} "
                       "with no volume")
-    return ReadResult(outlines=tuple(outlines), healed=tuple(healed))
+    return ReadResult(outlines=tuple(outlines), healed=tuple(healed), unitless=not stated)
 
 
 def _load_meshes(path: Path, *, units: str

@@ -55,7 +55,10 @@ class Outline:
 @dataclass(frozen=True)
 class ReadResult:
     """Every part found in one file, and what was healed on the way (one short phrase each,
-    e.g. ``"joined 3 chain ends with gaps up to 0.0016 mm"``, for the CLI summary)."""
+    e.g. ``"joined 3 chain ends with gaps up to 0.0016 mm"``, for the CLI summary);
+    ``unitless``: the file states no unit of length and was read in the one assumed (an
+    STL, OBJ or PLY, a DXF without ``$INSUNITS``)."""
 
     outlines: tuple[Outline, ...]
     healed: tuple[str, ...] = field(default=())
+    unitless: bool = False
