@@ -35,7 +35,7 @@ import numpy as np
 import shapely
 
 from .geometry import Polygon, atan2, cross2, dot2, norm2
-from .tolerance import ANGLE_TOL, Tolerances
+from .tolerance import ANGLE_TOL, RADIAL_NORMAL_TOL, Tolerances
 
 __all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments", "round_centre"]
 
@@ -160,7 +160,7 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
     list of Segment, in body then edge order (a body's holes after the outlines of all);
     stretches shorter than ``tol.distance`` dropped.
     """
-    rings = [_Ring(b, None, p.vertices) for b, p in enumerate(polygons)]
+    rings = _outline_rings(polygons, tol=tol)
     out = _stretches(rings, reach=reach, end_margin=end_margin, tol=tol,
                      union=_material(polygons, None) if reach > 0 else None)
     hole_rings = _hole_rings(holes, reach=reach, tol=tol)
@@ -170,11 +170,23 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
     return out
 
 
+def _outline_rings(polygons: list[Polygon], *, tol: Tolerances) -> list[_Ring]:
+    """The parts' outlines as rings, a round one's (:meth:`Polygon.is_round`) with its
+    centre."""
+    return [_Ring(b, None, p.vertices, p.centroid if p.is_round(tol.fit) else None)
+            for b, p in enumerate(polygons)]
+
+
 @dataclass(frozen=True, eq=False)
 class _Ring:
     """A closed ring of body ``body`` (``hole`` ``None``: its outline, counter-clockwise;
     else that hole, clockwise), with its edges: on either, the left normal points into
-    the material. ``centre``: a round hole's centre (mm), else ``None``."""
+    the material. ``centre``: the centre (mm) of a ring that is a circle within the fit
+    tolerance, else ``None``. A round ring's chords are no flats: a pin stands at a
+    chord's middle and pushes through the centre (:func:`curve_pins`), never on a
+    stretch beside it (:func:`pin_segments`), whose lever arm about the centre no
+    clearance wider than the chord's sagitta leaves (a 48-gon of 20 mm turned a full
+    circle between pins on its 2.6 mm chords, held to first order by those arms)."""
 
     body: int
     hole: int | None
@@ -199,15 +211,19 @@ class _Ring:
 
     def curve_normal(self, e: int) -> np.ndarray:
         """The normal of a pin at the middle of chord ``e`` on a smooth run: the chord's,
-        or, in a round hole, exactly away from its centre. Pins in a round hole then push
-        through its centre to round-off (1e-16), not to the noise of its vertices (a
-        mesh's float32 section, 1e-7 mm), which would make a hole's pins seem to stop
-        the part's turn about the hole, which no pin there can (its margin 1e-6 passed
-        the whole-set LP's 1e-7)."""
+        or, on a round ring where the two agree to round-off
+        (:data:`~sgmo.tolerance.RADIAL_NORMAL_TOL`), exactly along the line through its
+        centre (into the material: away from a hole's centre, toward an outline's). Pins
+        on a round ring then push through its centre to round-off (1e-16), not to the
+        noise of its vertices (a mesh's float32 section, 1e-7 mm), which would make a
+        hole's pins seem to stop the part's turn about the hole, which no pin there can
+        (its margin 1e-6 passed the whole-set LP's 1e-7)."""
+        chord = self.normals[e]
         if self.centre is None:
-            return self.normals[e]
+            return chord
         out = 0.5 * (self.vertices[e] + self.ends[e]) - self.centre
-        return out / norm2(out)
+        radial = out / (norm2(out) if self.hole is not None else -norm2(out))
+        return radial if norm2(radial - chord) <= RADIAL_NORMAL_TOL else chord
 
     @cached_property
     def turns(self) -> np.ndarray:
@@ -278,6 +294,8 @@ def _stretches(rings: list[_Ring], *, reach: float, end_margin: float, tol: Tole
                 continue
             d = ends[e] - starts[e]
             ring = rings[owner[e]]
+            if ring.centre is not None:
+                continue  # a circle's chord: its pins are curve points
             out.append(Segment(ring.body, int(index[e]), float(s0), float(s1),
                                starts[e] + s0 * d, starts[e] + s1 * d, normals[e], ring.hole))
     return out
@@ -301,7 +319,7 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
     """
     if reach <= 0:
         return []
-    rings = [_Ring(b, None, p.vertices) for b, p in enumerate(polygons)]
+    rings = _outline_rings(polygons, tol=tol)
 
     # each made where some ring has a smooth run only: most sets have none
     @cache
@@ -332,8 +350,9 @@ def _curve_points(ring: _Ring, *, reach: float, end_margin: float,
                   free: Callable[[np.ndarray], bool]) -> list[int]:
     """Edges of ``ring`` on smooth runs whose pin centre is ``free``, each
     :data:`_CURVE_SPACING` reaches along the run from the last (:func:`curve_pins`)."""
-    smooth = np.abs(ring.turns) < SMOOTH_TURN
-    short = ring.lengths < 2.0 * end_margin
+    # every chord of a round ring is on its one smooth run, however long
+    smooth = (np.abs(ring.turns) < SMOOTH_TURN) | (ring.centre is not None)
+    short = (ring.lengths < 2.0 * end_margin) | (ring.centre is not None)
     n = len(ring)
     out, last, run = [], -np.inf, 0.0
     for e in range(n):

@@ -39,6 +39,14 @@ REL_DISTANCE_TOL = 1e-7
 #: near 1e-8 rad; a real design difference is far above 1e-6 rad (0.035 mm over 35 m).
 ANGLE_TOL = 1e-6
 
+#: Numerical, radians: a pin at a chord's middle on a round ring pushes along the line
+#: through the ring's centre where that line is within this of the chord's own normal: the
+#: round-off of a sampled circle's vertices (a mesh's float32 section: 1e-7 to 1e-5), which
+#: would give the pin a lever arm about the centre that is noise. Farther off (a circle's
+#: coordinates rounded to 0.01 mm: 1e-2), the chord is what the pin touches, and the
+#: chord's normal is the contact's.
+RADIAL_NORMAL_TOL = 1e-4
+
 #: LP optimum below this is zero. Rows are unit normals with torque scaled by 1/L, so LP
 #: values are O(1); HiGHS works to a 1e-7 feasibility tolerance, so a margin must clear it.
 LP_TOL = 1e-7

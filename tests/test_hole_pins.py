@@ -4,6 +4,7 @@ is never covered; plan.json, the checker and the printed plate treat them as any
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -95,6 +96,44 @@ def test_a_disc_with_an_off_centre_hole_is_held_by_a_pin_in_the_hole(tmp_path):
     path = write_dxf(tmp_path / "cam.dxf", lambda msp: (msp.add_circle((0, 0), 20.0),
                                              msp.add_circle((8, 0), 6.0)))
     plan = plan_files(tmp_path, path, options=("--max-play", "inf"))
+    assert plan["objects"][0]["held_up_to"] is None
+    assert hole_pins(plan)
+
+
+def test_a_round_outlines_chords_are_points_through_its_centre():
+    """A 48-gon of radius 20 mm (2.6 mm chords, long enough for a stretch) with a 32-gon
+    hole off its centre: no stretch on either ring, only points at chords' middles, each
+    pushing along the line through its ring's centre, into the material; on the outline
+    rounded to 0.01 mm (round within the fit, the chord normals 1e-2 off the radial) the
+    point's normal is its chord's. A stretch on such a chord gave a pin a lever arm the
+    clearance does not leave: held to first order, it turned a full circle."""
+    hole = circle(4.0, (10.0, 0.0), n=32, clockwise=True)
+    for outline, radial in ((circle(20.0, n=48), True), (circle(20.0, n=48).round(2), False)):
+        poly, segs = candidates(outline, [hole])
+        assert segs and all(s.s0 == s.s1 for s in segs)
+        for s in segs:
+            centre = np.zeros(2) if s.hole is None else np.array([10.0, 0.0])
+            inward = (centre - s.p0) @ s.normal > 0
+            assert inward == (s.hole is None)
+            ring = poly.vertices if s.hole is None else hole
+            a, b = ring[s.edge], ring[(s.edge + 1) % len(ring)]
+            chord = np.array([a[1] - b[1], b[0] - a[0]]) / np.linalg.norm(b - a)
+            chord *= 1.0 if s.hole is None else -1.0  # a hole's material is outside it
+            if radial or s.hole is not None:
+                assert abs(float(cross2(s.p0 - centre, s.normal))) < 1e-9
+            else:
+                assert np.allclose(s.normal, chord, atol=1e-12)
+                assert abs(float(cross2(s.p0 - centre, s.normal))) > 1e-4
+
+
+def test_a_coarse_pulley_is_held_by_pins_in_its_hole(tmp_path):
+    """The 48-gon of 20 mm with an 8 mm hole 10 mm off its centre, as JSON: pins on the
+    rim cannot stop its turn, a pin in the hole does; it exited 3, "turns a full circle
+    between its pins", with six pins on the rim's chords."""
+    (tmp_path / "pulley.json").write_text(json.dumps({"objects": [{
+        "id": "pulley", "vertices": circle(20.0, n=48).tolist(),
+        "holes": [circle(4.0, (10.0, 0.0), n=32, clockwise=True).tolist()]}]}))
+    plan = plan_files(tmp_path, tmp_path / "pulley.json", options=("--max-play", "inf"))
     assert plan["objects"][0]["held_up_to"] is None
     assert hole_pins(plan)
 
