@@ -63,9 +63,10 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
     ``parts`` are their fitted outlines and ``holes`` their holes, in their own frames
     (mm); ``tol`` the whole set's tolerances. Each part alone is planned as a set
     (:func:`evaluate`), then told apart: no stretch a pin fits; a disc written coarser
-    than the fit tolerance (with the fit at which it is a circle); pins that hold it only
-    with a contact that slips off a corner within the play; or no choice of pins that
-    stops every motion. Once the safety ``clock`` has run out, no more parts are told
+    than the fit tolerance (with the fit at which it is a circle); a circle whose holes
+    take no pin that stops its turn (a pulley's keyway narrower than the pin); pins that
+    hold it only with a contact that slips off a corner within the play; or no choice of
+    pins that stops every motion. Once the safety ``clock`` has run out, no more parts are told
     apart (an answer it cut short says nothing of the part)."""
     out = {}
     for part, poly, rings in zip(object_set.parts, parts, holes, strict=True):
@@ -88,6 +89,13 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
                             f"the fit tolerance ({options.fit:g} mm), and its short edges "
                             "cannot stop it turning: at a fit tolerance of "
                             f"{circle_fit(off):g} mm it is held as a circle, up to its turn")
+        elif rings and poly.is_round(options.fit):
+            # a circle's pins push through its centre (sgmo.candidates): only a pin in a
+            # hole or a keyway off the centre can stop its turn
+            out[part.id] = ("its outline is a circle, which pins around it cannot stop "
+                            f"turning, and no {2 * options.finger_radius:g} mm pin in its "
+                            "holes does: a thinner pin (--pin-diameter) may fit where one "
+                            "would")
         elif _holds_to_first_order(alone.problem, options):
             out[part.id] = (f"pins on its {stretches} free stretches hold it only with some "
                             f"contact closer than {options.corner_allowance:g} mm to its "

@@ -12,12 +12,14 @@ import pytest
 import shapely
 from shapely.geometry import Polygon as ShapelyPolygon
 
+from cli import EXIT_LOOSE, EXIT_NOT_IMMOBILIZED, EXIT_OK, main
 from sgmo.candidates import curve_pins, pin_segments
 from sgmo.geometry import Polygon, clean_vertices, cross2
 from sgmo.planner import PlanOptions
 from sgmo.tolerance import Tolerances
 
 from .cad import plan_files, write_dxf
+from .verify import verify_plan
 
 REACH = PlanOptions().reach  # 2.7 mm: a 5 mm pin and 0.2 mm clearance
 
@@ -136,6 +138,31 @@ def test_a_coarse_pulley_is_held_by_pins_in_its_hole(tmp_path):
     plan = plan_files(tmp_path, tmp_path / "pulley.json", options=("--max-play", "inf"))
     assert plan["objects"][0]["held_up_to"] is None
     assert hole_pins(plan)
+
+
+def test_a_pulley_whose_keyway_no_pin_fits_is_named_and_held_by_thinner_pins(tmp_path):
+    """A 48-gon pulley of 25 mm with a 6 mm bore and a 3 mm keyway: the rim's pins push
+    through the centre and so do the bore's, and a 5 mm pin fits no keyway, so no pin
+    stops its turn (exit 3), and plan.json says why and what to try; with 2.5 mm pins,
+    one stands in the keyway and the pulley is held."""
+    bore = shapely.Polygon(circle(6.0, n=32)).union(shapely.box(-1.5, 0.0, 1.5, 8.5))
+    shape = shapely.geometry.polygon.orient(shapely.Polygon(circle(25.0, n=48)).difference(bore))
+    (tmp_path / "keyed.json").write_text(json.dumps({"objects": [{
+        "id": "pulley", "vertices": np.asarray(shape.exterior.coords)[:-1].round(4).tolist(),
+        "holes": [np.asarray(r.coords)[:-1].round(4).tolist() for r in shape.interiors]}]}))
+    out = tmp_path / "o"
+    assert main([str(tmp_path / "keyed.json"), "--out", str(out), "--quiet"]) == \
+        EXIT_NOT_IMMOBILIZED
+    why = json.loads((out / "plan.json").read_text())["unheld_parts"]
+    assert why == {"pulley": "its outline is a circle, which pins around it cannot stop "
+                             "turning, and no 5 mm pin in its holes does: a thinner pin "
+                             "(--pin-diameter) may fit where one would"}
+    thin = tmp_path / "thin"
+    code = main([str(tmp_path / "keyed.json"), "--out", str(thin), "--quiet",
+                 "--pin-diameter", "2.5"])
+    plan = json.loads((thin / "plan.json").read_text())
+    assert code in (EXIT_OK, EXIT_LOOSE) and plan["held"]  # 1.75 mm: looser than 1 mm
+    assert verify_plan(plan).immobilized and hole_pins(plan)
 
 
 def test_a_plate_with_two_holes_is_held(tmp_path):
