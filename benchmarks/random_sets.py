@@ -3,17 +3,20 @@ through the whole ``make-gripper`` and its plan.json checked by the independent 
 (tests/verify.py: overlaps, pins clear of every part, poses, the whole-set test again).
 
 Each set mixes a few of: convex and star polygons, rectangles, L, T and U shapes, thin
-bars, gears, slots (round ends of 20 degree chords), discs of 24-96 vertices, washers
-(holes) and parts smaller than a pin; turned, moved up to 500 mm, rounded to 2-6
-decimals, some clockwise, some with a repeated vertex, some in inches. Exit 3 (not held,
-the part named) is an answer here: slots of coarse chords and parts smaller than a pin
-are meant to be unholdable; a verifier problem, exit 1 or a timeout is a defect.
+bars, gears, slots (round ends of 20 degree chords), discs of 24-96 vertices, washers,
+pulleys and flanges (holes) and parts smaller than a pin; turned, moved up to 500 mm,
+rounded to 2-6 decimals, some clockwise, some with a repeated vertex, some in inches.
+Exit 3 (not held, the part named) is an answer here: slots of coarse chords and parts
+smaller than a pin are meant to be unholdable; a verifier problem, exit 1 or a timeout is
+a defect.
 
     python benchmarks/random_sets.py [--seeds 0:20] [--max-play MM]
 
-Three defects were found so (and fixed): two gear teeth crossed 0.04 mm at their corners,
-a pin stood in a washer tangent to a star, and the verifier itself called a 2 mm^2 part
-changed by a vertex dropped within the fit.
+Four defects were found so (and fixed): two gear teeth crossed 0.04 mm at their corners,
+a pin stood in a washer tangent to a star, the verifier itself called a 2 mm^2 part
+changed by a vertex dropped within the fit, and a pulley (a 48-gon with an off-centre
+hole) was held by pins on its chords' lever arms and turned a full circle (the pulley and
+flange kinds came with it).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ sys.path.insert(0, str(ROOT))  # the verifier lives with the tests, which are no
 from tests.verify import verify_plan  # noqa: E402
 
 KINDS = ("convex", "star", "rect", "ell", "tee", "u", "disc", "gear", "slot", "thin", "tiny",
-         "washer")
+         "washer", "pulley", "flange")
 
 
 def _ring(radii: np.ndarray, angles: np.ndarray) -> np.ndarray:
@@ -69,6 +72,16 @@ def _shape(kind: str, s: float, rng: np.random.Generator) -> tuple[np.ndarray, l
         outer = _ring(np.full(48, s / 2), np.linspace(0, 2 * math.pi, 48, endpoint=False))
         hole = _ring(np.full(32, s / 4), np.linspace(0, 2 * math.pi, 32, endpoint=False))
         return outer, [hole[::-1]]
+    if kind == "pulley":  # a coarse circle turned only by the pin in its off-centre hole
+        outer = _ring(np.full(48, s / 2), np.linspace(0, 2 * math.pi, 48, endpoint=False))
+        hole = _ring(np.full(32, s / 8), np.linspace(0, 2 * math.pi, 32, endpoint=False))
+        return outer, [(hole + np.array([s / 4, 0.0]))[::-1]]
+    if kind == "flange":  # a bore and four bolt holes on a pitch circle
+        outer = _ring(np.full(64, s / 2), np.linspace(0, 2 * math.pi, 64, endpoint=False))
+        bore = _ring(np.full(32, s / 6), np.linspace(0, 2 * math.pi, 32, endpoint=False))
+        bolt = _ring(np.full(16, s / 14), np.linspace(0, 2 * math.pi, 16, endpoint=False))
+        pitch = _ring(np.full(4, s / 3), np.linspace(0, 2 * math.pi, 4, endpoint=False))
+        return outer, [bore[::-1], *[(bolt + c)[::-1] for c in pitch]]
     if kind == "gear":
         teeth, r = int(rng.integers(6, 16)), s / 2
         f = np.array([0, 0.25, 0.3, 0.7, 0.75])
@@ -110,9 +123,9 @@ def random_set(seed: int) -> dict:
     if rng.random() < 0.15:
         doc["units"] = "in"
         for obj in objects:
-            for key in ("vertices", "holes"):
-                if key in obj:
-                    obj[key] = (np.array(obj[key]) / 25.4).round(5).tolist()
+            obj["vertices"] = (np.array(obj["vertices"]) / 25.4).round(5).tolist()
+            if "holes" in obj:
+                obj["holes"] = [(np.array(h) / 25.4).round(5).tolist() for h in obj["holes"]]
     return doc
 
 
