@@ -10,13 +10,15 @@ import math
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from cli import EXIT_LOOSE, EXIT_NOT_IMMOBILIZED, EXIT_OK, main
 from sgmo.candidates import curve_pins, pin_segments
 from sgmo.geometry import Polygon, clean_vertices, cross2
 from sgmo.planner import PlanOptions
-from sgmo.tolerance import Tolerances
+from sgmo.tolerance import RADIAL_NORMAL_TOL, Tolerances
 
 from .cad import plan_files, write_dxf
 from .verify import verify_plan
@@ -126,6 +128,28 @@ def test_a_round_outlines_chords_are_points_through_its_centre():
             else:
                 assert np.allclose(s.normal, chord, atol=1e-12)
                 assert abs(float(cross2(s.p0 - centre, s.normal))) > 1e-4
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(16, 96), r=st.floats(6.0, 40.0), turn=st.floats(0.0, 2 * math.pi),
+       x=st.floats(-500.0, 500.0), y=st.floats(-500.0, 500.0), digits=st.integers(2, 9))
+def test_a_circle_turned_moved_and_rounded_gets_points_only(n, r, turn, x, y, digits):
+    """A regular polygon of 16 to 96 vertices, turned, moved up to 500 mm and rounded to
+    2-9 decimals (a circle within the fit): its pins are points at chords' middles, on
+    the chord, each pushing along its chord's normal or through the centre (where the
+    two agree to round-off), never a stretch."""
+    outline = (circle(r, n=n) @ np.array([[math.cos(turn), math.sin(turn)],
+                                           [-math.sin(turn), math.cos(turn)]])
+               + [x, y]).round(digits)
+    poly, segs = candidates(outline, [])
+    assert segs and all(s.s0 == s.s1 == 0.5 for s in segs)
+    for s in segs:
+        a, b = poly.vertices[s.edge], poly.vertices[(s.edge + 1) % len(poly)]
+        chord = np.array([a[1] - b[1], b[0] - a[0]]) / np.linalg.norm(b - a)
+        assert np.allclose(s.p0, 0.5 * (a + b))
+        through = abs(float(cross2(s.p0 - poly.centroid, s.normal))) < 1e-9 * (1 + abs(x) + abs(y))
+        assert np.allclose(s.normal, chord, atol=1e-12) or (
+            through and np.linalg.norm(s.normal - chord) <= RADIAL_NORMAL_TOL)
 
 
 def test_a_coarse_pulley_is_held_by_pins_in_its_hole(tmp_path):
