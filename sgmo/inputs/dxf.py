@@ -94,11 +94,12 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
     """
     check_chord_error(chord_error)
     source = str(path)
-    unit_mm(units, source=source)
+    assumed = unit_mm(units, source=source)
     doc = _open(path)
-    scale, healed = _unit_scale(doc, declared=b"$INSUNITS" in path.read_bytes(),
-                                source=source, assumed=units)
-    unitless = bool(healed)  # its one note so far: no drawing units, read in ``units``
+    stated = _stated_scale(doc, declared=b"$INSUNITS" in path.read_bytes(), source=source)
+    unitless = stated is None
+    scale = assumed if unitless else stated
+    healed = [f"no drawing units ($INSUNITS): read as {units}"] if unitless else []
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
     hidden = _Hidden(doc)
@@ -152,20 +153,19 @@ def _open(path: Path) -> ezdxf.document.Drawing:
         raise InputError(f"broken DXF structure ({exc})", source=source) from None
 
 
-def _unit_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str, assumed: str
-                ) -> tuple[float, list[str]]:
-    """mm per drawing unit, and a note when the drawing gives no unit (read in ``assumed``,
-    a key of :data:`~sgmo.objectset.UNITS_TO_MM`, else refused). ``declared``: the file
-    itself names ``$INSUNITS``; a file with no HEADER gets ezdxf's own default header,
-    whose ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
+def _stated_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str
+                  ) -> float | None:
+    """mm per drawing unit as the drawing states it, ``None`` where it states none (an
+    unsupported unit is refused). ``declared``: the file itself names ``$INSUNITS``; a
+    file with no HEADER gets ezdxf's own default header, whose ``$INSUNITS`` is 6
+    (metres), and was read 1000 times too large."""
     code = int(doc.header.get("$INSUNITS", 0)) if declared else 0
     if code == 0:
-        return unit_mm(assumed, source=source), [
-            f"no drawing units ($INSUNITS): read as {assumed}"]
+        return None
     if code not in INSUNITS_TO_MM:
         raise InputError(f"unsupported drawing units $INSUNITS = {code} ({unit_name(code)}); "
                          "use mm, cm, m, inches or feet", source=source)
-    return INSUNITS_TO_MM[code], []
+    return INSUNITS_TO_MM[code]
 
 
 class _Hidden:
