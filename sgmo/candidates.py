@@ -37,7 +37,8 @@ import shapely
 from .geometry import Polygon, atan2, cross2, dot2, norm2
 from .tolerance import ANGLE_TOL, RADIAL_NORMAL_TOL, Tolerances
 
-__all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments", "round_centre"]
+__all__ = ["Notch", "Segment", "curve_pins", "notch_pins", "pin_segments", "round_centre",
+           "turns_freely"]
 
 #: Holes of each body, placed: per body a tuple of clockwise ``(k, 2)`` rings, mm.
 Holes = list[tuple[np.ndarray, ...]]
@@ -160,7 +161,7 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
     list of Segment, in body then edge order (a body's holes after the outlines of all);
     stretches shorter than ``tol.distance`` dropped.
     """
-    rings = _outline_rings(polygons, tol=tol)
+    rings = _outline_rings(polygons, holes, tol=tol)
     out = _stretches(rings, reach=reach, end_margin=end_margin, tol=tol,
                      union=_material(polygons, None) if reach > 0 else None)
     hole_rings = _hole_rings(holes, reach=reach, tol=tol)
@@ -170,11 +171,18 @@ def pin_segments(polygons: list[Polygon], *, reach: float, end_margin: float,
     return out
 
 
-def _outline_rings(polygons: list[Polygon], *, tol: Tolerances) -> list[_Ring]:
-    """The parts' outlines as rings, a round one's (:meth:`Polygon.is_round`) with its
-    centre."""
-    return [_Ring(b, None, p.vertices, p.centroid if p.is_round(tol.fit) else None)
-            for b, p in enumerate(polygons)]
+def _outline_rings(polygons: list[Polygon], holes: Holes | None, *, tol: Tolerances
+                   ) -> list[_Ring]:
+    """The parts' outlines as rings; a round one (:meth:`Polygon.is_round`) whose turn the
+    pins must stop (its holes off its centre: not :func:`turns_freely`) with its centre.
+    A part held up to its turn (a disc, a washer) keeps its chords as they are: the
+    turn's lever arms on them are not asked of any pin, and radial normals there only
+    made its MILP degenerate (the CAD mix's disc: 1.5 times the planning)."""
+    rings = holes if holes is not None else [()] * len(polygons)
+    return [_Ring(b, None, p.vertices,
+                  p.centroid if p.is_round(tol.fit) and not turns_freely(p, h, tol.fit)
+                  else None)
+            for b, (p, h) in enumerate(zip(polygons, rings, strict=True))]
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +190,8 @@ class _Ring:
     """A closed ring of body ``body`` (``hole`` ``None``: its outline, counter-clockwise;
     else that hole, clockwise), with its edges: on either, the left normal points into
     the material. ``centre``: the centre (mm) of a ring that is a circle within the fit
-    tolerance, else ``None``. A round ring's chords are no flats: a pin stands at a
+    tolerance (a hole; an outline only where pins must stop the part's turn,
+    :func:`_outline_rings`), else ``None``. A round ring's chords are no flats: a pin stands at a
     chord's middle and pushes through the centre (:func:`curve_pins`), never on a
     stretch beside it (:func:`pin_segments`), whose lever arm about the centre no
     clearance wider than the chord's sagitta leaves (a 48-gon of 20 mm turned a full
@@ -259,6 +268,17 @@ def _hole_rings(holes: Holes | None, *, reach: float, tol: Tolerances) -> list[_
     return out
 
 
+def turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -> bool:
+    """The part's turn about its centre moves none of its material: its outline is a
+    circle and so is every hole, about the same centre (a washer; an off-centre hole
+    moves as it turns, and a pin in it can stop the turn)."""
+    if not outline.is_round(fit):
+        return False
+    centres = [round_centre(ring, fit) for ring in holes]
+    return all(c is not None and norm2(c - outline.centroid) <= 2 * fit
+               for c in centres)
+
+
 def round_centre(hole: np.ndarray, fit: float) -> np.ndarray | None:
     """The centre (mm) of a clockwise hole ring that is a circle within ``fit``
     (:meth:`Polygon.is_round`), else ``None``."""
@@ -319,7 +339,7 @@ def curve_pins(polygons: list[Polygon], *, reach: float, end_margin: float, tol:
     """
     if reach <= 0:
         return []
-    rings = _outline_rings(polygons, tol=tol)
+    rings = _outline_rings(polygons, holes, tol=tol)
 
     # each made where some ring has a smooth run only: most sets have none
     @cache

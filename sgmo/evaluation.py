@@ -17,12 +17,12 @@ import networkx as nx
 import numpy as np
 
 from .arrangement import footprint
-from .candidates import Holes, curve_pins, notch_pins, pin_segments, round_centre
+from .candidates import Holes, curve_pins, notch_pins, pin_segments, turns_freely
 from .contacts import Contact, contact_graph, find_contacts
 from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError, SolverError
 from .fingers import FingerSolution, minimum_fingers
-from .geometry import Polygon, Pose, norm2
+from .geometry import Polygon, Pose
 from .options import PLACED_PARTS, PLACEMENTS, PlanOptions
 from .problem import FingerProblem
 from .quality import body_qualities
@@ -100,20 +100,9 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
     hulls = [np.asarray(p.shape.convex_hull.exterior.coords)[:-1] for p in polygons]
     rings = holes if holes is not None else [()] * len(polygons)
     round_bodies = tuple(b for b, (p, h) in enumerate(zip(polygons, rings, strict=True))
-                         if _turns_freely(p, h, tol.fit))
+                         if turns_freely(p, h, tol.fit))
     return contacts, FingerProblem.build(contacts, segments, notches, centroids, tol.length,
                                          components, hulls, round_bodies)
-
-
-def _turns_freely(outline: Polygon, holes: tuple[np.ndarray, ...], fit: float) -> bool:
-    """The part's turn about its centre moves none of its material: its outline is a
-    circle and so is every hole, about the same centre (a washer; an off-centre hole
-    moves as it turns, and a pin in it can stop the turn)."""
-    if not outline.is_round(fit):
-        return False
-    centres = [round_centre(ring, fit) for ring in holes]
-    return all(c is not None and norm2(c - outline.centroid) <= 2 * fit
-               for c in centres)
 
 
 def evaluate(parts: list[Polygon], poses: list[Pose], tol: Tolerances, options: PlanOptions,

@@ -104,6 +104,14 @@ def test_a_disc_with_an_off_centre_hole_is_held_by_a_pin_in_the_hole(tmp_path):
     assert hole_pins(plan)
 
 
+def test_a_disc_held_up_to_its_turn_keeps_its_chords():
+    """A 48-gon of 20 mm without holes is held up to its turn, which no pin is asked to
+    stop: its 2.6 mm chords keep their stretches and normals (its rim's lever arms are
+    moot, and radial normals only made the planning of the CAD mix's disc degenerate)."""
+    _, segs = candidates(circle(20.0, n=48), [])
+    assert segs and all(s.s0 < s.s1 for s in segs)
+
+
 def test_a_round_outlines_chords_are_points_through_its_centre():
     """A 48-gon of radius 20 mm (2.6 mm chords, long enough for a stretch) with a 32-gon
     hole off its centre: no stretch on either ring, only points at chords' middles, each
@@ -134,14 +142,16 @@ def test_a_round_outlines_chords_are_points_through_its_centre():
 @given(n=st.integers(16, 96), r=st.floats(6.0, 40.0), turn=st.floats(0.0, 2 * math.pi),
        x=st.floats(-500.0, 500.0), y=st.floats(-500.0, 500.0), digits=st.integers(2, 9))
 def test_a_circle_turned_moved_and_rounded_gets_points_only(n, r, turn, x, y, digits):
-    """A regular polygon of 16 to 96 vertices, turned, moved up to 500 mm and rounded to
-    2-9 decimals (a circle within the fit): its pins are points at chords' middles, on
-    the chord, each pushing along its chord's normal or through the centre (where the
-    two agree to round-off), never a stretch."""
-    outline = (circle(r, n=n) @ np.array([[math.cos(turn), math.sin(turn)],
-                                           [-math.sin(turn), math.cos(turn)]])
-               + [x, y]).round(digits)
-    poly, segs = candidates(outline, [])
+    """A regular polygon of 16 to 96 vertices with a hole off its centre (so the pins
+    must stop its turn), turned, moved up to 500 mm and rounded to 2-9 decimals (a circle
+    within the fit): its outline's pins are points at chords' middles, on the chord, each
+    pushing along its chord's normal or through the centre (where the two agree to
+    round-off), never a stretch."""
+    frame = np.array([[math.cos(turn), math.sin(turn)], [-math.sin(turn), math.cos(turn)]])
+    outline = (circle(r, n=n) @ frame + [x, y]).round(digits)
+    hole = (circle(r / 5, (r / 2, 0.0), n=24, clockwise=True) @ frame + [x, y]).round(digits)
+    poly, segs = candidates(outline, [hole])
+    segs = [s for s in segs if s.hole is None]
     assert segs and all(s.s0 == s.s1 == 0.5 for s in segs)
     for s in segs:
         a, b = poly.vertices[s.edge], poly.vertices[(s.edge + 1) % len(poly)]
