@@ -13,12 +13,19 @@ stays the optimum for ``S'`` when
 
 Both are exact tests, so a reused value is the LP's optimum for ``S'``, not an estimate; only
 the limits they fail are solved again: on 30 mixed parts at the default 1 mm, four in five
-of the tightening's LPs are reused, and its planning takes 8 s instead of 14 s.
+of the tightening's LPs are reused, and its planning takes 8 s instead of 14 s. Where only
+the first holds, ``q . t*`` is a lower bound of the maximum, and a caller that asks only
+whether a margin is above a floor (:meth:`PlayCache.margins_until`) has its answer where
+that bound already breaks the limit, as a trial of the tightening that fails often does.
+The last :data:`_KEPT` certificates of each limit are tried, not the last one only, since
+the tightening goes back and forth between neighbouring choices: at 1 mm, 25-30% fewer LPs
+on 6 and 20 triangles, 7-28% less planning on 10 and 20 triangles, Fig. 5e, the CAD mix
+and 30 mixed parts (none on 20 squares), the same plans.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,6 +50,8 @@ class _Certificate:
     value: float
     t: np.ndarray
     support: frozenset[Pick]
+    #: Whether ``t`` keeps the rows of a pin not in ``picks``, by pin: found once each.
+    keeps: dict[Pick, bool] = field(default_factory=dict, compare=False, repr=False)
 
 
 class PlayCache:
@@ -74,15 +83,15 @@ class PlayCache:
         self.__dict__.update(state)
         self.restore(self._known)
 
-    def snapshot(self) -> dict[bytes, _Certificate]:
+    def snapshot(self) -> dict[bytes, tuple[_Certificate, ...]]:
         """The certificates known now, for :meth:`restore`."""
         return dict(self._known)
 
-    def restore(self, known: dict[bytes, _Certificate]) -> None:
+    def restore(self, known: dict[bytes, tuple[_Certificate, ...]]) -> None:
         """Know just the certificates of a :meth:`snapshot`, with a new LP (no basis): the
         values to come, to their last bits, then depend on the snapshot and the calls
         alone, not on what was solved in between."""
-        self._known: dict[bytes, _Certificate] = dict(known)
+        self._known: dict[bytes, tuple[_Certificate, ...]] = dict(known)
         # one LP for every choice: each pin ever asked for has its rows, switched on
         # (>= -clearance) or off (free), so each solve starts from the last basis
         self._lp: LinearProgram | None = None
@@ -97,7 +106,8 @@ class PlayCache:
         Once one is at or below ``floor`` the call ends, and the margins not looked at are
         ``nan``: the least margin is then exact above ``floor`` and at most ``floor``
         otherwise, what a comparison with ``floor`` needs. Margins known from certificates
-        are looked at first, so a call may end before any LP.
+        are looked at first, and margins that a certificate's twist shows at or below
+        ``floor`` (module docstring), so a call may end before any LP.
 
         Raises
         ------
@@ -107,15 +117,15 @@ class PlayCache:
         out = np.full(len(queries), np.nan)
         chosen = frozenset(picks)
         keys = [q.tobytes() for q in queries]
-        added: dict[frozenset[Pick], np.ndarray] = {}  # rows of chosen less a base's
-        todo = []
         endless = np.isposinf(rooms)
-        for k, (key, room) in enumerate(zip(keys, rooms, strict=True)):
+        certs = [() if endless[k] else self._known.get(key, ()) for k, key in enumerate(keys)]
+        todo = []
+        for k, room in enumerate(rooms):
             if endless[k]:
                 out[k] = np.inf
                 continue
-            known = self._valid(self._known.get(key), chosen, added)
-            if known is None:
+            exact, known = self._valid(certs[k], chosen)
+            if not exact and room - known > floor:  # a bound that keeps the limit: solve
                 todo.append(k)
                 continue
             out[k] = room - known
@@ -130,21 +140,34 @@ class PlayCache:
                 break
         return out
 
-    def _valid(self, cert: _Certificate | None, chosen: frozenset[Pick],
-               added: dict[frozenset[Pick], np.ndarray]) -> float | None:
-        """The certified value for ``chosen``, or ``None`` to solve it; ``added`` keeps
-        the rows of the pins new since each certificate's choice (many share one)."""
-        if cert is None or not cert.support <= chosen:
-            return None
-        rows = added.get(cert.picks)
-        if rows is None:
-            new = sorted(chosen - cert.picks)
-            rows = added[cert.picks] = np.vstack(
-                [self.pick_rows(pick) for pick in new]) if new else np.zeros((0, len(cert.t)))
-        if np.any(matvec(rows, cert.t) < -self.clearance - LP_TOL):
-            return None
-        self.reused += 1
-        return cert.value
+    def _valid(self, certs: tuple[_Certificate, ...], chosen: frozenset[Pick]
+               ) -> tuple[bool, float]:
+        """``(True, value)`` from the latest of ``certs`` that is valid for ``chosen``,
+        else ``(False, bound)``: the largest value among those whose twist is still in the
+        polytope of ``chosen`` (:meth:`_inside`), a lower bound of its maximum (``-inf``
+        if none is)."""
+        bound = -np.inf
+        for cert in certs:
+            if not self._inside(cert, chosen):
+                continue
+            if cert.support <= chosen:
+                self.reused += 1
+                return True, cert.value
+            bound = max(bound, cert.value)
+        return False, bound
+
+    def _inside(self, cert: _Certificate, chosen: frozenset[Pick]) -> bool:
+        """Whether ``cert``'s twist is in the play polytope of ``chosen``: it keeps the
+        rows of each pin of ``chosen`` not in its own choice (the rows of the others are
+        gone or were kept), each pin's verdict found once (:attr:`_Certificate.keeps`)."""
+        for pick in chosen - cert.picks:
+            keeps = cert.keeps.get(pick)
+            if keeps is None:
+                keeps = cert.keeps[pick] = bool(
+                    (matvec(self.pick_rows(pick), cert.t) >= -self.clearance - LP_TOL).all())
+            if not keeps:
+                return False
+        return True
 
     def _switched(self, picks: tuple[Pick, ...], chosen: frozenset[Pick]) -> LinearProgram:
         """The play LP with the rows of ``chosen`` on and every other pin's off."""
@@ -180,7 +203,8 @@ class PlayCache:
         on_fingers = res.row_duals[len(self.problem.internal):]
         support = frozenset(self._owner[i] for i in np.flatnonzero(on_fingers))
         value = float(-res.value)
-        self._known[key] = _Certificate(chosen, value, res.x, support)
+        kept = self._known.get(key, ())[:_KEPT - 1]
+        self._known[key] = (_Certificate(chosen, value, res.x, support), *kept)
         return value
 
     def pick_rows(self, pick: Pick) -> np.ndarray:
@@ -190,3 +214,7 @@ class PlayCache:
             rows = self._rows[pick] = self.problem.rows((pick,))
         return rows
 
+
+#: Certificates kept for each limit, the latest first (module docstring): 8 gave as many
+#: fewer LPs as 16, and each one kept is a test more for every limit asked.
+_KEPT = 8

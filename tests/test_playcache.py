@@ -78,11 +78,12 @@ def test_a_pin_that_leaves_the_optimum_feasible_reuses_every_value():
     got = cache.margins_until(more, queries, rooms)
     np.testing.assert_allclose(got, _fresh(problem, more, queries, rooms), atol=1e-6)
     assert cache.solved - first < first and cache.reused > 0
-    # taking the pin away again: every certificate of the smaller choice still holds
+    # taking the pin away again: the smaller choice's own certificates are still kept
+    # (the latest few of each limit), so no limit is solved again
     before = cache.solved
     back = cache.margins_until(picks, queries, rooms)
     np.testing.assert_allclose(back, _fresh(problem, picks, queries, rooms), atol=1e-6)
-    assert cache.solved - before < first
+    assert cache.solved == before
 
 
 def test_a_floor_ends_the_call_at_a_known_margin_without_an_lp():
@@ -99,3 +100,29 @@ def test_a_floor_ends_the_call_at_a_known_margin_without_an_lp():
     got = cache.margins_until(picks, queries, rooms, floor=worst)
     assert cache.solved == solved
     assert np.nanmin(got) <= worst and np.isnan(got).any()
+
+
+def test_a_twist_that_breaks_the_floor_ends_the_call_for_a_choice_it_does_not_certify():
+    """A pin taken away only widens the play polytope, so the twists of the larger
+    choice's optima stay in it: where one already breaks the floor, the call ends with
+    no LP, though the certificate's dual leans on the pin taken away (the margin it gives
+    is a bound, above the optimum), and the fresh margins agree that the floor is
+    broken."""
+    _, problem, _ = problem_of([square(20.0)])
+    options = play_positions(problem, keep=LIMIT + CORNER)
+    picks = tuple(options)
+    cache = PlayCache(problem, clearance=CLEARANCE)
+    queries, rooms = _shared(problem, picks)
+    full = cache.margins_until(picks, queries, rooms)
+    worst = int(np.argmin(full))
+    known = cache.snapshot()[queries[worst].tobytes()][0]
+    fewer = next(rest for gone in sorted(known.support)
+                 if holds(problem.matrix(rest := tuple(p for p in picks if p != gone))))
+    floor = float(full[worst]) + 1e-9
+    solved = cache.solved
+    got = cache.margins_until(fewer, queries, rooms, floor=floor)
+    assert cache.solved == solved
+    end = int(np.nanargmin(got))
+    fresh = _fresh(problem, fewer, queries, rooms)
+    assert got[end] <= floor and np.isnan(got).any()
+    assert fresh[end] <= got[end] + 1e-9  # a bound: the optimum is at most it
