@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -149,6 +150,23 @@ def test_a_plate_a_little_too_big_is_not_said_to_be_the_size_of_the_bed(default_
     with pytest.raises(FixtureError) as info:
         build_fixture(default_plan, options=FixtureOptions(bed=bed))
     assert f"the plate is {x1 - x0:.1f} x {y1 - y0:.1f} mm" in str(info.value)
+
+
+@pytest.mark.parametrize("capped", [False, True])
+def test_parts_that_fit_one_by_one_but_not_together_are_told_to_plan_fewer(
+        default_plan, default_fixture, capped):
+    """A bed a little smaller than the plate, where any one part would fit with its pins:
+    the message is the number of parts laid together, not the largest part (an 80-part
+    set was told its 36 x 70 mm bar was the problem), and says where the search stopped
+    at its time cap before it found an arrangement that fits."""
+    x0, y0, x1, y1 = default_fixture.outline.bounds
+    plan = replace(default_plan, search=replace(default_plan.search, time_capped=capped))
+    with pytest.raises(FixtureError) as info:
+        build_fixture(plan, options=FixtureOptions(bed=(x1 - x0 - 1.0, y1 - y0 - 1.0)))
+    said = str(info.value)
+    assert f"its {len(plan.objects)} parts, laid together with their pins" in said
+    assert "plan fewer parts at a time" in said and "the largest part" not in said
+    assert ("time cap" in said) == capped
 
 
 @needs_slicer
