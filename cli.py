@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, NoReturn
 import sgmo.lanes
 from fixtures.errors import NO_MUJOCO, FixtureError
 from fixtures.names import file_name
+from fixtures.options import plate_border
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
 from sgmo.lanes import LANES, Beside, default_jobs
@@ -296,9 +297,9 @@ def _progress(enabled: bool) -> _Progress | None:
 
 def plan_options(args: argparse.Namespace) -> PlanOptions:
     """The planner's options for parsed command-line ``args`` (:func:`build_parser`)."""
-    # the plate is the parts' box, a pin's width beyond it and the border: the arrangement
-    # keeps to what the bed leaves for the parts
-    border = 2.0 * (args.margin + args.pin_diameter + args.clearance)
+    # the arrangement keeps to what the bed leaves for the parts
+    border = plate_border(margin=args.margin, pin_diameter=args.pin_diameter,
+                          clearance=args.clearance)
     return PlanOptions(finger_radius=args.pin_diameter / 2, clearance=args.clearance,
                        fit=args.fit_tolerance, budget=args.budget, time_cap=args.time_cap,
                        extent=(args.bed[0] - border, args.bed[1] - border),
