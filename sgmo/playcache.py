@@ -21,11 +21,15 @@ The last :data:`_KEPT` certificates of each limit are tried, not the last one on
 the tightening goes back and forth between neighbouring choices: at 1 mm, 25-30% fewer LPs
 on 6 and 20 triangles, 7-28% less planning on 10 and 20 triangles, Fig. 5e, the CAD mix
 and 30 mixed parts (none on 20 squares), the same plans.
+
+Where only the second holds, ``q . t*`` is an upper bound of the maximum (weak duality),
+so ``room - q . t*`` bounds the margin from below. A trial of the tightening wants only the
+least margin of its choice and the limit behind it, and a limit whose margin that bound
+puts at or above the least found so far cannot be it: it is left unsolved (at 1 mm, 6-8% fewer
+LPs on 6 and 20 triangles, the same pins on the 16 built-in sets).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,17 +45,18 @@ __all__ = ["PlayCache"]
 Pick = tuple[int, float]
 
 
-@dataclass(frozen=True)
 class _Certificate:
     """An optimum ``value`` of one query, its twist ``t`` and the pins whose rows carry
-    its dual (``support``), valid for the choice ``picks``."""
+    its dual (``support``), valid for the choice ``picks``; choices of pins as bit sets
+    over :attr:`PlayCache._bit` (a certificate is tested against every choice asked, and
+    a set of a dozen pins is one integer operation). ``known`` and ``keeps``: the pins
+    not in ``picks`` whose rows ``t`` has been tested against, and those it keeps."""
 
-    picks: frozenset[Pick]
-    value: float
-    t: np.ndarray
-    support: frozenset[Pick]
-    #: Whether ``t`` keeps the rows of a pin not in ``picks``, by pin: found once each.
-    keeps: dict[Pick, bool] = field(default_factory=dict, compare=False, repr=False)
+    __slots__ = ("keeps", "known", "picks", "support", "t", "value")
+
+    def __init__(self, picks: int, value: float, t: np.ndarray, support: int):
+        self.picks, self.value, self.t, self.support = picks, value, t, support
+        self.known = self.keeps = 0
 
 
 class PlayCache:
@@ -71,6 +76,10 @@ class PlayCache:
     def __init__(self, problem: FingerProblem, *, clearance: float):
         self.problem, self.clearance = problem, clearance
         self._rows: dict[Pick, np.ndarray] = {}
+        # each pin ever asked for, its bit in the choices' bit sets (never renumbered: the
+        # certificates of a snapshot keep theirs)
+        self._bit: dict[Pick, int] = {}
+        self._pins: list[Pick] = []
         self.solved = self.reused = 0
         self.restore({})
 
@@ -100,14 +109,18 @@ class PlayCache:
         self._on: frozenset[Pick] = frozenset()
 
     def margins_until(self, picks: tuple[Pick, ...], queries: np.ndarray, rooms: np.ndarray,
-                      *, floor: float = -np.inf) -> np.ndarray:
+                      *, floor: float = -np.inf, least: bool = False) -> np.ndarray:
         """``(q,)`` margins ``rooms - max q . t`` over the play polytope of ``picks`` (an
         endless room, ``inf``: a point on a curve, is kept without an LP, margin ``inf``).
         Once one is at or below ``floor`` the call ends, and the margins not looked at are
         ``nan``: the least margin is then exact above ``floor`` and at most ``floor``
         otherwise, what a comparison with ``floor`` needs. Margins known from certificates
         are looked at first, and margins that a certificate's twist shows at or below
-        ``floor`` (module docstring), so a call may end before any LP.
+        ``floor`` (module docstring), so a call may end before any LP. With ``least``,
+        only the least margin and a limit at it are wanted: a margin that a certificate's
+        dual shows to be at or above the least found so far is left ``nan`` without an LP
+        (module docstring; the least is then exact to the duals' tolerance,
+        :data:`~sgmo.tolerance.LP_TOL`).
 
         Raises
         ------
@@ -116,58 +129,82 @@ class PlayCache:
         """
         out = np.full(len(queries), np.nan)
         chosen = frozenset(picks)
+        bits = self._bits(picks)
         keys = [q.tobytes() for q in queries]
         endless = np.isposinf(rooms)
         certs = [() if endless[k] else self._known.get(key, ()) for k, key in enumerate(keys)]
-        todo = []
+        todo: list[tuple[int, float]] = []  # limits to solve, and the least each may be
         for k, room in enumerate(rooms):
             if endless[k]:
                 out[k] = np.inf
                 continue
-            exact, known = self._valid(certs[k], chosen)
+            exact, known, upper = self._valid(certs[k], bits)
             if not exact and room - known > floor:  # a bound that keeps the limit: solve
-                todo.append(k)
+                todo.append((k, room - upper))
                 continue
             out[k] = room - known
             if out[k] <= floor:
                 return out
-        if not todo:
-            return out
-        lp = self._switched(picks, chosen)
-        for k in todo:
-            out[k] = rooms[k] - self._solve(lp, chosen, keys[k], queries[k])
+        lp, lowest = None, np.nanmin(out, initial=np.inf)
+        for k, low in todo:
+            if least and low >= lowest:  # its dual: at or above the least, not below
+                continue
+            lp = lp or self._switched(picks, chosen)
+            out[k] = rooms[k] - self._solve(lp, bits, keys[k], queries[k])
+            lowest = min(lowest, out[k])
             if out[k] <= floor:
                 break
         return out
 
-    def _valid(self, certs: tuple[_Certificate, ...], chosen: frozenset[Pick]
-               ) -> tuple[bool, float]:
-        """``(True, value)`` from the latest of ``certs`` that is valid for ``chosen``,
-        else ``(False, bound)``: the largest value among those whose twist is still in the
-        polytope of ``chosen`` (:meth:`_inside`), a lower bound of its maximum (``-inf``
-        if none is)."""
-        bound = -np.inf
+    def _valid(self, certs: tuple[_Certificate, ...], chosen: int
+               ) -> tuple[bool, float, float]:
+        """``(True, value, value)`` from the latest of ``certs`` that is valid for the
+        choice ``chosen`` (bits), else ``(False, lower, upper)``: bounds of its maximum.
+        ``lower``, the largest value among those whose twist is still in the polytope of
+        ``chosen`` (:meth:`_inside`; ``-inf`` if none is); ``upper``, the least among
+        those whose dual leans on pins of ``chosen`` only, which stays dual feasible
+        (``inf`` if none does)."""
+        lower, upper = -np.inf, np.inf
         for cert in certs:
+            dual = not cert.support & ~chosen
+            if dual:
+                upper = min(upper, cert.value)
             if not self._inside(cert, chosen):
                 continue
-            if cert.support <= chosen:
+            if dual:
                 self.reused += 1
-                return True, cert.value
-            bound = max(bound, cert.value)
-        return False, bound
+                return True, cert.value, cert.value
+            lower = max(lower, cert.value)
+        return False, lower, upper
 
-    def _inside(self, cert: _Certificate, chosen: frozenset[Pick]) -> bool:
+    def _inside(self, cert: _Certificate, chosen: int) -> bool:
         """Whether ``cert``'s twist is in the play polytope of ``chosen``: it keeps the
         rows of each pin of ``chosen`` not in its own choice (the rows of the others are
-        gone or were kept), each pin's verdict found once (:attr:`_Certificate.keeps`)."""
-        for pick in chosen - cert.picks:
-            keeps = cert.keeps.get(pick)
-            if keeps is None:
-                keeps = cert.keeps[pick] = bool(
-                    (matvec(self.pick_rows(pick), cert.t) >= -self.clearance - LP_TOL).all())
-            if not keeps:
+        gone or were kept), each pin's verdict found once."""
+        new = chosen & ~cert.picks
+        if new & cert.known & ~cert.keeps:
+            return False
+        unknown = new & ~cert.known
+        while unknown:
+            low = unknown & -unknown
+            unknown ^= low
+            cert.known |= low
+            rows = self.pick_rows(self._pins[low.bit_length() - 1])
+            if not (matvec(rows, cert.t) >= -self.clearance - LP_TOL).all():
                 return False
+            cert.keeps |= low
         return True
+
+    def _bits(self, picks: tuple[Pick, ...]) -> int:
+        """The bit set of ``picks``, each new pin given the next bit."""
+        out = 0
+        for pick in picks:
+            bit = self._bit.get(pick)
+            if bit is None:
+                bit = self._bit[pick] = len(self._pins)
+                self._pins.append(pick)
+            out |= 1 << bit
+        return out
 
     def _switched(self, picks: tuple[Pick, ...], chosen: frozenset[Pick]) -> LinearProgram:
         """The play LP with the rows of ``chosen`` on and every other pin's off."""
@@ -192,7 +229,7 @@ class PlayCache:
         self._on = chosen
         return self._lp
 
-    def _solve(self, lp: LinearProgram, chosen: frozenset[Pick], key: bytes,
+    def _solve(self, lp: LinearProgram, chosen: int, key: bytes,
                query: np.ndarray) -> float:
         res = lp.minimize(-query, duals=True)
         self.solved += 1
@@ -201,7 +238,7 @@ class PlayCache:
         if res.status != OPTIMAL:
             raise SolverError(f"play LP ended {res.status}")
         on_fingers = res.row_duals[len(self.problem.internal):]
-        support = frozenset(self._owner[i] for i in np.flatnonzero(on_fingers))
+        support = self._bits(tuple(self._owner[i] for i in np.flatnonzero(on_fingers)))
         value = float(-res.value)
         kept = self._known.get(key, ())[:_KEPT - 1]
         self._known[key] = (_Certificate(chosen, value, res.x, support), *kept)

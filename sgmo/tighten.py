@@ -396,7 +396,9 @@ class _Gauge:
             return math.inf, None
         if floor > -math.inf:
             order = order[np.argsort(self._priority(owners)[order], kind="stable")]
-        got = self.cache.margins_until(picks, queries[order], rooms[order], floor=floor)
+        # a full call watches every margin; a trial wants only the least
+        got = self.cache.margins_until(picks, queries[order], rooms[order], floor=floor,
+                                       least=not full)
         if full and not np.isnan(got).any():
             margins = np.empty(len(rooms))
             margins[order] = got

@@ -4,6 +4,7 @@ optimum for the choice asked, whether solved or reused."""
 from functools import cache
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -116,7 +117,8 @@ def test_a_twist_that_breaks_the_floor_ends_the_call_for_a_choice_it_does_not_ce
     full = cache.margins_until(picks, queries, rooms)
     worst = int(np.argmin(full))
     known = cache.snapshot()[queries[worst].tobytes()][0]
-    fewer = next(rest for gone in sorted(known.support)
+    support = [pick for pick in picks if cache._bits((pick,)) & known.support]
+    fewer = next(rest for gone in support
                  if holds(problem.matrix(rest := tuple(p for p in picks if p != gone))))
     floor = float(full[worst]) + 1e-9
     solved = cache.solved
@@ -126,3 +128,36 @@ def test_a_twist_that_breaks_the_floor_ends_the_call_for_a_choice_it_does_not_ce
     fresh = _fresh(problem, fewer, queries, rooms)
     assert got[end] <= floor and np.isnan(got).any()
     assert fresh[end] <= got[end] + 1e-9  # a bound: the optimum is at most it
+
+
+def test_a_trial_leaves_unsolved_the_limits_whose_duals_show_them_above_the_least():
+    """A pin added only narrows the play polytope, so each optimum's dual stays feasible
+    and bounds the new maximum from above: with ``least``, a limit whose margin that bound
+    puts at or above the least one found is not solved, and the least margin (and the
+    limit behind it) is the fresh solves' least, for each pin added to a held choice.
+    Some pin cuts a limit far above the least, whose solve is saved."""
+    _, problem, _ = problem_of([square(20.0)])
+    options = play_positions(problem, keep=LIMIT + CORNER)
+    picks = tuple(options[j] for j in (0, 2, 4, 7, 10))
+    queries, rooms = _shared(problem, picks)
+    saved = 0
+    for option in options:
+        if option in picks:
+            continue
+        more = (*picks, option)
+        fresh = _fresh(problem, more, queries, rooms)
+        # the limits likeliest to bind first, as the tightening's trials ask them
+        order = np.argsort(fresh, kind="stable")
+        solved = []
+        for least in (False, True):
+            cache = PlayCache(problem, clearance=CLEARANCE)
+            cache.margins_until(picks, queries[order], rooms[order])
+            before = cache.solved
+            got = cache.margins_until(more, queries[order], rooms[order], least=least)
+            solved.append(cache.solved - before)
+            worst = int(np.nanargmin(got))
+            assert got[worst] == pytest.approx(fresh.min(), abs=1e-6)
+            assert fresh[order[worst]] == pytest.approx(fresh.min(), abs=1e-6)
+        assert solved[1] <= solved[0]
+        saved += solved[0] - solved[1]
+    assert saved > 0
