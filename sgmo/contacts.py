@@ -22,12 +22,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import combinations
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from .geometry import Polygon, cross2, dot2
 from .tolerance import Tolerances
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = [
     "CONTACT_TYPES",
@@ -35,6 +38,8 @@ __all__ = [
     "VERTEX_EDGE",
     "VERTEX_INNER_VERTEX",
     "Contact",
+    "connected_bodies",
+    "contact_edges",
     "contact_graph",
     "find_contacts",
     "shared_length",
@@ -220,12 +225,47 @@ def _vertex_in_reflex(p: Polygon, q: Polygon, i: int, j: int, eps: float) -> lis
 _FLUSH_ANGLE = 0.05
 
 
+def contact_edges(contacts: list[Contact]) -> list[tuple[int, int, tuple[str, ...]]]:
+    """The edges of the paper's contact graph (III-E): ``(a, b, types)`` for each pair of
+    bodies in contact, ``a < b``, ``types`` the sorted names of their contacts' types;
+    sorted by pair."""
+    types: dict[tuple[int, int], set[str]] = {}
+    for c in contacts:
+        types.setdefault((min(c.a, c.b), max(c.a, c.b)), set()).add(c.type)
+    return [(a, b, tuple(sorted(t))) for (a, b), t in sorted(types.items())]
+
+
+def connected_bodies(n: int, contacts: list[Contact]) -> list[list[int]]:
+    """The connected components of the contact graph of bodies ``0 .. n - 1``: each a
+    sorted list of body indices, ordered by their first body (a body in no contact is
+    one alone)."""
+    root = list(range(n))
+
+    def find(k: int) -> int:
+        while root[k] != k:
+            root[k] = root[root[k]]
+            k = root[k]
+        return k
+
+    for c in contacts:
+        a, b = find(c.a), find(c.b)
+        root[max(a, b)] = min(a, b)
+    groups: dict[int, list[int]] = {}
+    for k in range(n):
+        groups.setdefault(find(k), []).append(k)
+    return list(groups.values())
+
+
 def contact_graph(ids: list[str], contacts: list[Contact]) -> nx.Graph:
-    """The paper's contact graph (III-E).
+    """The paper's contact graph (III-E) as a networkx graph, for a reader who wants one
+    (the planner uses :func:`contact_edges` and :func:`connected_bodies`, and does not
+    import networkx: a tenth of a second of every run's start).
 
     Nodes are body indices with attribute ``id``; an edge joins two bodies in contact and
     carries ``contacts`` (list of :class:`Contact`) and ``types`` (sorted set of type names).
     """
+    import networkx as nx
+
     graph = nx.Graph()
     graph.add_nodes_from((k, {"id": pid}) for k, pid in enumerate(ids))
     for c in contacts:

@@ -13,12 +13,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
-import networkx as nx
 import numpy as np
 
 from .arrangement import footprint
 from .candidates import Holes, curve_pins, notch_pins, pin_segments, turns_freely
-from .contacts import Contact, contact_graph, find_contacts
+from .contacts import Contact, connected_bodies, find_contacts
 from .effort import SafetyClock
 from .errors import InfeasibleError, SearchLimitError, SolverError
 from .fingers import FingerSolution, minimum_fingers
@@ -89,8 +88,7 @@ def finger_problem(polygons: list[Polygon], tol: Tolerances, options: PlanOption
     short = options.end_margin + options.corner_allowance
     contacts = [c for c in find_contacts(polygons, tol) if min(c.room) >= short]
     centroids = np.array([p.centroid for p in polygons])
-    graph = contact_graph([str(k) for k in range(len(polygons))], contacts)
-    components = [sorted(c) for c in nx.connected_components(graph)]
+    components = connected_bodies(len(polygons), contacts)
     segments = pin_segments(polygons, reach=options.reach, end_margin=options.end_margin,
                             tol=tol, holes=holes)
     curves = curve_pins(polygons, reach=options.reach, end_margin=options.end_margin, tol=tol,

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, TypeVar
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from .complement import complementing_fingers
-from .contacts import Contact, contact_graph
+from .contacts import Contact, contact_edges
 from .errors import SolverError
 from .geometry import Polygon, Pose
 from .immobility import check_immobility
@@ -70,7 +70,6 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
         lambda: check_immobility(problem.matrix(paper)).immobilized,
         "paper's Algorithm 3 verdict", missing)
     lower = solution.lower_bound if solution is not None else problem.least_fingers()
-    graph = contact_graph(ids, best.contacts)
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
     placed = tuple(_placed(part, pose, poly, own, k in problem.round_bodies)
@@ -104,8 +103,8 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
         free_motion=motion,
         search=stats,
         plan_s=elapsed,
-        graph_edges=tuple((ids[a], ids[b], tuple(d["types"]))
-                          for a, b, d in sorted(graph.edges(data=True))),
+        graph_edges=tuple((ids[a], ids[b], types)
+                          for a, b, types in contact_edges(best.contacts)),
         fit_tolerance=tol.fit,
         largest_gap=max((float(c.gaps.max()) for c in best.contacts), default=0.0),
         reinforced=0 if solution is None else solution.reinforced,

@@ -203,6 +203,23 @@ def test_the_planner_is_imported_only_to_plan():
     assert run.returncode == 0, run.stderr
 
 
+def test_planning_does_not_import_networkx():
+    """The planner finds the contact graph's components and edges itself: networkx (a
+    tenth of a second or more of every run's start) is imported by the report, in the
+    output worker, and by a mesh input's reader only."""
+    script = ("import sys, cli\n"
+              "from sgmo import plan_object_set\n"
+              "args = cli.build_parser().parse_intermixed_args(\n"
+              "    ['2-squares', '--max-play', 'inf'])\n"
+              "plan = plan_object_set(cli.load_input(args.input, args),\n"
+              "                       options=cli.plan_options(args))\n"
+              "assert plan.held and plan.graph_edges\n"
+              "assert 'networkx' not in sys.modules\n")
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, cwd=Path(__file__).parent.parent)
+    assert run.returncode == 0, run.stderr
+
+
 def test_a_reader_that_closes_the_pipe_early_ends_the_run_quietly():
     """``make-gripper --list-sets | head -1``: the reader is gone before the list is
     written (closed here before the command has even imported its modules): exit 141,

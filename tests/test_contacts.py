@@ -8,6 +8,9 @@ from sgmo.contacts import (
     EDGE_EDGE,
     VERTEX_EDGE,
     VERTEX_INNER_VERTEX,
+    Contact,
+    connected_bodies,
+    contact_edges,
     contact_graph,
     find_contacts,
     shared_length,
@@ -61,6 +64,23 @@ def test_contact_graph_has_types():
     g = contact_graph(["a", "b", "c"], _contacts([square(), square(x=10.0), square(x=40.0)]))
     assert g.number_of_edges() == 1
     assert g.edges[0, 1]["types"] == [EDGE_EDGE]
+
+
+@given(st.integers(1, 12), st.lists(st.tuples(st.integers(0, 11), st.integers(0, 11),
+                                             st.sampled_from([EDGE_EDGE, VERTEX_EDGE])),
+                                   max_size=20))
+def test_the_planner_s_contact_graph_is_networkx_s(n, pairs):
+    """The components and edges the planner takes without networkx are those of the
+    networkx contact graph: components ordered by their first body, members sorted;
+    edges by pair, each pair's types sorted."""
+    import networkx as nx
+
+    contacts = [Contact(t, a, b, np.zeros((2, 2)), np.zeros((2, 2)))
+                for a, b, t in pairs if a < n and b < n and a != b]
+    graph = contact_graph([str(k) for k in range(n)], contacts)
+    assert connected_bodies(n, contacts) == [sorted(c) for c in nx.connected_components(graph)]
+    assert contact_edges(contacts) == [(a, b, tuple(d["types"]))
+                                       for a, b, d in sorted(graph.edges(data=True))]
 
 
 def test_room_is_the_slide_that_keeps_each_contact():
