@@ -4,9 +4,9 @@ Input an :class:`ObjectSet`; :func:`plan_object_set` returns a :class:`Plan` who
 ``immobilized`` flag is proven by the whole-set LP (:mod:`sgmo.immobility`).
 
 The names below are imported on first use (PEP 562), as scipy's are: reading an input
-needs numpy and shapely only, and the planner's scipy and HiGHS (half a second)
-are imported once the CLI has started the process that writes the files, which imports
-its own beside them.
+needs numpy and shapely only, and the planner's HiGHS is imported once the CLI has
+started the process that writes the files, which imports its own beside them (scipy,
+networkx, trimesh, matplotlib).
 """
 
 from __future__ import annotations

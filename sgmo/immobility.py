@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .errors import SolverError
 from .geometry import matvec
@@ -61,6 +60,9 @@ def matrix_rank(a: np.ndarray) -> int:
         sv = np.linalg.svd(a, compute_uv=False)
     except np.linalg.LinAlgError:
         # LAPACK's divide and conquer did not converge: the slower QR iteration does
+        # (imported only then: the planner imports no scipy, which every run would wait for)
+        import scipy.linalg
+
         sv = scipy.linalg.svd(a, compute_uv=False, lapack_driver="gesvd")
     return int(np.sum(sv > RANK_TOL * max(sv[0], 1.0)))
 

@@ -13,18 +13,17 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import highspy
 import numpy as np
-from scipy.sparse import csr_matrix
 
 from .effort import add_iterations
 from .errors import SolverError
 
 __all__ = ["INFEASIBLE", "LIMIT", "OPTIMAL", "TIME_LIMIT", "UNBOUNDED", "LPResult",
-           "LinearProgram"]
+           "LinearProgram", "SparseRows"]
 
 OPTIMAL, INFEASIBLE, UNBOUNDED = "optimal", "infeasible", "unbounded"
 #: A MILP stopped at its work limit (nodes): deterministic, the same on any machine.
@@ -93,12 +92,56 @@ class LPResult:
     row_duals: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class SparseRows:
+    """An ``(m, n)`` constraint matrix by its entries: ``values`` at ``(rows, cols)``
+    (coordinate form; an entry given twice is their sum). The MILPs' matrices are mostly
+    zeros; building them so needs no scipy.sparse, whose import (with scipy's own) every
+    run of the command line would wait for before planning."""
+
+    shape: tuple[int, int]
+    rows: np.ndarray
+    cols: np.ndarray
+    values: np.ndarray
+
+    @classmethod
+    def of(cls, a: np.ndarray | SparseRows) -> SparseRows:
+        """``a``'s nonzeros (a dense ``(m, n)`` array), or ``a`` itself."""
+        if isinstance(a, SparseRows):
+            return a
+        rows, cols = np.nonzero(a)
+        return cls(a.shape, rows, cols, a[rows, cols].astype(float))
+
+    @classmethod
+    def stacked(cls, blocks: Sequence[np.ndarray | SparseRows]) -> SparseRows:
+        """The blocks (dense or not, of one width) one under another."""
+        parts = [cls.of(b) for b in blocks]
+        offsets = np.cumsum([0] + [p.shape[0] for p in parts])
+        return cls((int(offsets[-1]), parts[0].shape[1]),
+                   np.concatenate([p.rows + off for p, off in zip(parts, offsets, strict=False)]),
+                   np.concatenate([p.cols for p in parts]),
+                   np.concatenate([p.values for p in parts]).astype(float))
+
+    def by_row(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row starts, column indices and values, row by row and by column within a row,
+        repeated entries summed (scipy's canonical CSR form: HiGHS is given the same
+        arrays as from ``csr_matrix``)."""
+        order = np.lexsort((self.cols, self.rows))
+        rows, cols, values = self.rows[order], self.cols[order], self.values[order]
+        first = np.ones(len(rows), dtype=bool)
+        first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
+        at = np.flatnonzero(first)
+        summed = np.add.reduceat(values, at) if len(at) else values
+        starts = np.searchsorted(rows[at], np.arange(self.shape[0]))
+        return starts.astype(np.int32), cols[at].astype(np.int32), summed.astype(float)
+
+
 class LinearProgram:
     """``min c . x`` s.t. ``row_lo <= A x <= row_hi`` and ``col_lo <= x <= col_hi``.
 
     Parameters
     ----------
-    a : (m, n) array or sparse matrix
+    a : (m, n) array or :class:`SparseRows`
     row_lo, row_hi : (m,) float, use ``-inf``/``inf`` for open sides
     col_lo, col_hi : (n,) float
     integer : (n,) bool, optional
@@ -128,7 +171,8 @@ class LinearProgram:
         self.add_rows(a, row_lo, row_hi)
 
     def add_rows(self, a, row_lo, row_hi) -> None:
-        """Append constraints ``row_lo <= a x <= row_hi`` (``a`` dense or sparse)."""
+        """Append constraints ``row_lo <= a x <= row_hi`` (``a`` dense or
+        :class:`SparseRows`)."""
         starts, index, value = _rows(a)
         if len(starts):
             self._h.addRows(len(starts), _clip(row_lo), _clip(row_hi), len(value), starts,
@@ -236,15 +280,14 @@ class LinearProgram:
 
 
 def _rows(a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Row starts, column indices and values of ``a``'s nonzeros, row by row (what
-    ``csr_matrix`` gives, without building one for a dense array: the play LPs are built
-    anew for every trial of the tightening)."""
-    if isinstance(a, np.ndarray):
-        rows, cols = np.nonzero(a)
-        starts = np.searchsorted(rows, np.arange(a.shape[0])).astype(np.int32)
-        return starts, cols.astype(np.int32), a[rows, cols].astype(float)
-    a = csr_matrix(a)
-    return a.indptr[:-1].astype(np.int32), a.indices.astype(np.int32), a.data.astype(float)
+    """Row starts, column indices and values of ``a``'s nonzeros, row by row (a dense
+    array's without a :class:`SparseRows` made of it: the play LPs are built anew for
+    every trial of the tightening)."""
+    if isinstance(a, SparseRows):
+        return a.by_row()
+    rows, cols = np.nonzero(a)
+    starts = np.searchsorted(rows, np.arange(a.shape[0])).astype(np.int32)
+    return starts, cols.astype(np.int32), a[rows, cols].astype(float)
 
 
 def _option(h: highspy.Highs, name: str) -> object:

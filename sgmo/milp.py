@@ -9,10 +9,9 @@ and adds the cuts defined here.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix, vstack
 
 from .geometry import matvec
-from .lp import LinearProgram, LPResult
+from .lp import LinearProgram, LPResult, SparseRows
 from .problem import FingerProblem, own_rows
 from .tolerance import FINGER_BIG_M, LP_TOL
 
@@ -53,7 +52,7 @@ class FingerMilp:
         ub[self.z0:self.z0 + 2 * k] = 1.0
         ub[self.z0 + k + len(problem.segments):self.z0 + 2 * k] = 0.0
         blocks = [*self._links(), *self._floors(), *self._per_body()]
-        rows = vstack([csr_matrix(b[0]) for b in blocks])
+        rows = SparseRows.stacked([b[0] for b in blocks])
         self.lp = LinearProgram(rows, np.concatenate([b[1] for b in blocks]),
                                 np.concatenate([b[2] for b in blocks]), lb, ub,
                                 integer=integer)

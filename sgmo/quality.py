@@ -9,12 +9,14 @@ direction is unresisted). Negative: the origin is outside (the body is not held)
 
 from __future__ import annotations
 
+from itertools import combinations
+
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from .errors import SolverError
 from .immobility import matrix_rank
 from .lp import OPTIMAL, UNBOUNDED, LinearProgram
+from .tolerance import FACET_TOL
 
 __all__ = ["PLAY_COS", "PLAY_DIRECTIONS", "body_qualities", "farthest", "inscribed_radius",
            "play", "play_lp", "slides"]
@@ -27,12 +29,45 @@ PLAY_COS = float(np.cos(np.pi / 8))
 
 
 def inscribed_radius(wrenches: np.ndarray) -> float:
-    """Signed radius of the largest origin-centred ball in ``conv(wrenches)``.
+    """Signed radius of the largest origin-centred ball in ``conv(wrenches)``: the least
+    signed distance from the origin to a facet's plane (negative where the origin is
+    outside the hull).
 
-    ``wrenches`` is ``(k, 3)``. Fewer than four, or flat, wrenches give 0.
+    ``wrenches`` is ``(k, 3)``. Fewer than four, or flat, wrenches give 0. Facets are
+    found by enumerating the planes through three wrenches that have every wrench on one
+    side (:data:`~sgmo.tolerance.FACET_TOL`), which for the few a body has (6-9 on 20 triangles) is
+    quicker than building a hull, and needs no scipy.spatial (whose import every run
+    would wait for); more than :data:`_ENUMERATED` go to Qhull.
     """
     if len(wrenches) < 4 or matrix_rank(wrenches - wrenches.mean(axis=0)) < 3:
         return 0.0
+    if len(wrenches) > _ENUMERATED:
+        return _qhull_radius(wrenches)
+    w = np.asarray(wrenches, dtype=float)
+    i, j, k = np.array(list(combinations(range(len(w)), 3))).T
+    normals = np.cross(w[j] - w[i], w[k] - w[i])
+    length = np.sqrt((normals * normals).sum(axis=1))
+    scale = float(np.abs(w).max())
+    plane = length > FACET_TOL * scale * scale
+    normals = normals[plane] / length[plane, None]
+    offsets = (normals * w[i[plane]]).sum(axis=1)
+    side = (normals[:, None, :] * w[None, :, :]).sum(axis=2) - offsets[:, None]
+    tol = FACET_TOL * max(scale, 1.0)
+    below, above = (side <= tol).all(axis=1), (side >= -tol).all(axis=1)
+    radii = np.concatenate([offsets[below], -offsets[above]])
+    # none: a sliver whose facets no three wrenches span well (Qhull merges them)
+    return float(radii.min()) if len(radii) else _qhull_radius(w)
+
+
+#: Wrenches of one body enumerated (:func:`inscribed_radius`): C(32, 3) = 4960 planes.
+_ENUMERATED = 32
+
+
+def _qhull_radius(wrenches: np.ndarray) -> float:
+    """:func:`inscribed_radius` by Qhull, for many wrenches (imported here, where it is
+    needed)."""
+    from scipy.spatial import ConvexHull, QhullError
+
     try:
         hull = ConvexHull(wrenches)
     except QhullError:

@@ -23,13 +23,12 @@ import math
 from functools import partial
 
 import numpy as np
-from scipy.sparse import coo_matrix, vstack
 
 from .effort import SafetyClock
 from .geometry import matvec, norm2
 from .immobility import HoldTest
 from .lanes import run_lanes
-from .lp import LinearProgram
+from .lp import LinearProgram, SparseRows
 from .options import PLACED_PARTS
 from .playcache import PlayCache
 from .problem import FingerProblem
@@ -660,31 +659,27 @@ def _play_milp(problem: FingerProblem, rows: list[np.ndarray], queries: np.ndarr
     stacked = np.vstack([problem.internal, *rows])  # (m + W, 3N)
     width, dof = len(stacked), stacked.shape[1]
     cost_of = np.concatenate([problem.gaps, np.full(len(owner), clearance)])
+    n = c + len(queries) * width
+    eq = SparseRows.of(stacked.T)
+    k = np.arange(len(owner))
     blocks, lo, hi = [], [], []
     for t, (q, b) in enumerate(zip(queries, bounds, strict=True)):
         off = c + t * width
-        eq = coo_matrix(stacked.T)
-        blocks.append(coo_matrix((eq.data, (eq.row, eq.col + off)),
-                                 shape=(dof, c + len(queries) * width)))
-        budget = coo_matrix((cost_of, (np.zeros(width, dtype=int), off + np.arange(width))),
-                            shape=(1, c + len(queries) * width))
-        k = np.arange(len(owner))
-        link = coo_matrix((np.concatenate([np.ones(len(owner)),
-                                           np.full(len(owner), -b / clearance)]),
-                           (np.concatenate([k, k]),
-                            np.concatenate([off + m + k, owner]))),
-                          shape=(len(owner), c + len(queries) * width))
+        blocks.append(SparseRows((dof, n), eq.rows, eq.cols + off, eq.values))
+        budget = SparseRows((1, n), np.zeros(width, dtype=int), off + np.arange(width), cost_of)
+        weights = np.concatenate([np.ones(len(owner)), np.full(len(owner), -b / clearance)])
+        link = SparseRows((len(owner), n), np.concatenate([k, k]),
+                          np.concatenate([off + m + k, owner]), weights)
         blocks += [budget, link]
         lo += [-q, [-np.inf], np.full(len(owner), -np.inf)]
         hi += [-q, [b], np.zeros(len(owner))]
-    n = c + len(queries) * width
-    count = coo_matrix((np.ones(c), (np.zeros(c, dtype=int), np.arange(c))), shape=(1, n))
+    count = SparseRows((1, n), np.zeros(c, dtype=int), np.arange(c), np.ones(c))
     col_hi = np.full(n, np.inf)
     col_hi[:c] = 1.0
     col_hi[sorted(forbidden)] = 0.0
     integer = np.zeros(n, dtype=bool)
     integer[:c] = True
-    lp = LinearProgram(vstack([*blocks, count]), np.concatenate([*lo, [-np.inf]]),
+    lp = LinearProgram(SparseRows.stacked([*blocks, count]), np.concatenate([*lo, [-np.inf]]),
                        np.concatenate([*hi, [at_most]]), np.zeros(n), col_hi,
                        integer=integer)
     cost = np.zeros(n)

@@ -16,6 +16,7 @@ __all__ = [
     "ANGLE_TOL",
     "DEFAULT_FIT_MM",
     "DEFAULT_MAX_PLAY_MM",
+    "FACET_TOL",
     "FINGER_BIG_M",
     "FIT_ANGLE",
     "HOLD_MARGIN",
@@ -50,6 +51,14 @@ RADIAL_NORMAL_TOL = 1e-4
 #: LP optimum below this is zero. Rows are unit normals with torque scaled by 1/L, so LP
 #: values are O(1); HiGHS works to a 1e-7 feasibility tolerance, so a margin must clear it.
 LP_TOL = 1e-7
+
+#: Numerical: a plane through three of a body's wrenches bounds their hull where no wrench
+#: is farther than this (times the largest entry, at least 1) on its outer side, and three
+#: wrenches span a plane where their normal's length is above it (times the entry
+#: squared) (:func:`sgmo.quality.inscribed_radius`). Wrenches are unit forces and torques
+#: over a length, O(1), so this is round-off with room: a facet of four wrenches coplanar
+#: to round-off is found whichever three span it, and a radius is off by at most this.
+FACET_TOL = 1e-9
 
 #: A choice of pins made by dropping or moving pins must hold with a Stiemke margin at
 #: least this (numerical): a margin within a few ``LP_TOL`` of zero passes with the rows in

@@ -187,8 +187,8 @@ def test_as_a_subprocess(tmp_path):
 
 
 def test_the_planner_is_imported_only_to_plan():
-    """Reading the input and refusing it need numpy and shapely only: the planner's
-    scipy, networkx and HiGHS are imported once the output worker has been started
+    """Reading the input and refusing it need numpy and shapely only: the planner and
+    HiGHS are imported once the output worker has been started
     (cli._write_all), so that both import at once; and every name of sgmo's contract is
     there, imported on first use."""
     script = ("import sys, cli, sgmo\n"
@@ -203,10 +203,11 @@ def test_the_planner_is_imported_only_to_plan():
     assert run.returncode == 0, run.stderr
 
 
-def test_planning_does_not_import_networkx():
-    """The planner finds the contact graph's components and edges itself: networkx (a
-    tenth of a second or more of every run's start) is imported by the report, in the
-    output worker, and by a mesh input's reader only."""
+def test_planning_imports_neither_networkx_nor_scipy():
+    """The planner finds the contact graph's components and edges, the hulls of a body's
+    wrenches and its MILPs' sparse rows itself: networkx and scipy (two thirds of the
+    planner's imports, which every run waits for) are imported by the output worker and
+    by the readers of DXF, SVG and mesh inputs only."""
     script = ("import sys, cli\n"
               "from sgmo import plan_object_set\n"
               "args = cli.build_parser().parse_intermixed_args(\n"
@@ -214,7 +215,7 @@ def test_planning_does_not_import_networkx():
               "plan = plan_object_set(cli.load_input(args.input, args),\n"
               "                       options=cli.plan_options(args))\n"
               "assert plan.held and plan.graph_edges\n"
-              "assert 'networkx' not in sys.modules\n")
+              "assert not {'networkx', 'scipy'} & set(sys.modules), sys.modules.keys()\n")
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=120, cwd=Path(__file__).parent.parent)
     assert run.returncode == 0, run.stderr
