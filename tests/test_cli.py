@@ -186,6 +186,14 @@ def test_as_a_subprocess(tmp_path):
     assert (tmp_path / "o" / "plate.stl").exists()
 
 
+def _passes(script: str) -> None:
+    """``script`` runs to its end in a fresh interpreter at the repository's root (its
+    asserts on what the process has imported mean nothing in this one)."""
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, cwd=Path(__file__).parent.parent)
+    assert run.returncode == 0, run.stderr
+
+
 def test_the_planner_is_imported_only_to_plan():
     """Reading the input and refusing it need numpy and shapely only: the planner and
     HiGHS are imported once the output worker has been started
@@ -198,9 +206,7 @@ def test_the_planner_is_imported_only_to_plan():
               "assert set(sgmo.__all__) == set(sgmo._HOME)\n"
               "assert all(getattr(sgmo, name) is not None for name in sgmo.__all__)\n"
               "assert 'sgmo.planner' in sys.modules\n")
-    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=120, cwd=Path(__file__).parent.parent)
-    assert run.returncode == 0, run.stderr
+    _passes(script)
 
 
 def test_planning_imports_neither_networkx_nor_scipy():
@@ -216,9 +222,7 @@ def test_planning_imports_neither_networkx_nor_scipy():
               "                       options=cli.plan_options(args))\n"
               "assert plan.held and plan.graph_edges\n"
               "assert not {'networkx', 'scipy'} & set(sys.modules), sys.modules.keys()\n")
-    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=120, cwd=Path(__file__).parent.parent)
-    assert run.returncode == 0, run.stderr
+    _passes(script)
 
 
 def test_a_reader_that_closes_the_pipe_early_ends_the_run_quietly():
