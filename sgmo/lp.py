@@ -118,7 +118,8 @@ class SparseRows:
         parts = [cls.of(b) for b in blocks]
         offsets = np.cumsum([0] + [p.shape[0] for p in parts])
         return cls((int(offsets[-1]), parts[0].shape[1]),
-                   np.concatenate([p.rows + off for p, off in zip(parts, offsets, strict=False)]),
+                   np.concatenate([p.rows + off
+                                   for p, off in zip(parts, offsets[:-1], strict=True)]),
                    np.concatenate([p.cols for p in parts]),
                    np.concatenate([p.values for p in parts]).astype(float))
 

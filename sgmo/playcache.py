@@ -25,8 +25,8 @@ and 30 mixed parts (none on 20 squares), the same plans.
 Where only the second holds, ``q . t*`` is an upper bound of the maximum (weak duality),
 so ``room - q . t*`` bounds the margin from below. A trial of the tightening wants only the
 least margin of its choice and the limit behind it, and a limit whose margin that bound
-puts at or above the least found so far cannot be it: it is left unsolved (at 1 mm, 6-8% fewer
-LPs on 6 and 20 triangles, the same pins on the 16 built-in sets).
+puts at or above the least found so far cannot be it: it is left unsolved (at 1 mm, 6-8%
+fewer LPs on 6 and 20 triangles, the same pins on the 16 built-in sets).
 """
 
 from __future__ import annotations

@@ -35,9 +35,10 @@ def inscribed_radius(wrenches: np.ndarray) -> float:
 
     ``wrenches`` is ``(k, 3)``. Fewer than four, or flat, wrenches give 0. Facets are
     found by enumerating the planes through three wrenches that have every wrench on one
-    side (:data:`~sgmo.tolerance.FACET_TOL`), which for the few a body has (6-9 on 20 triangles) is
-    quicker than building a hull, and needs no scipy.spatial (whose import every run
-    would wait for); more than :data:`_ENUMERATED` go to Qhull.
+    side (:data:`~sgmo.tolerance.FACET_TOL`): for the few a body has (6-9 on 20
+    triangles, at most 22 on 50 mixed parts) quicker than building a hull, and with no
+    scipy.spatial, whose import every run would wait for. More than :data:`_ENUMERATED`
+    go to Qhull.
     """
     if len(wrenches) < 4 or matrix_rank(wrenches - wrenches.mean(axis=0)) < 3:
         return 0.0
