@@ -1,7 +1,9 @@
 """The printed solids: closed, one body, the volume predicted, pins exactly where planned."""
 
+import io
 import json
 import math
+import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -11,6 +13,7 @@ import shapely
 import trimesh
 
 from fixtures import FixtureError, FixtureOptions, build_fixture
+from fixtures.errors import SolidCheckError
 from fixtures.export import read_back, write_3mf, write_stl
 from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
 from fixtures.text import engraved_labels, text_size
@@ -120,6 +123,29 @@ def test_3mf_holds_plate_and_parts_separately(default_fixture, tmp_path):
     assert scene.units in (None, "millimeter", "millimeters", "mm")
     again = write_3mf(default_fixture, tmp_path / "again.3mf")
     assert again.read_bytes() == path.read_bytes()
+
+
+def test_a_3mf_that_lost_a_triangle_is_refused(default_fixture, tmp_path, monkeypatch):
+    """An exporter that drops faces silently (here: the last triangle of the model) is
+    caught by reading the file back: the object named, nothing claimed."""
+    export = trimesh.exchange.threemf.export_3MF
+
+    def dropping(scene, **kwargs):
+        source = zipfile.ZipFile(io.BytesIO(export(scene, **kwargs)))
+        out = io.BytesIO()
+        with zipfile.ZipFile(out, "w") as zipped:
+            for info in source.infolist():
+                body = source.read(info)
+                if info.filename.endswith(".model"):
+                    cut = body.rindex(b"<triangle ")
+                    body = body[:cut] + body[body.index(b"/>", cut) + 2:]
+                zipped.writestr(info, body)
+        return out.getvalue()
+
+    monkeypatch.setattr(trimesh.exchange.threemf, "export_3MF", dropping)
+    last = list(default_fixture.placed)[-1]
+    with pytest.raises(SolidCheckError, match=f"not as written: {last}"):
+        write_3mf(default_fixture, tmp_path / "gripper.3mf")
 
 
 def test_3mf_parts_stand_at_their_planned_poses(default_plan, default_fixture):
