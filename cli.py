@@ -739,7 +739,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run() -> NoReturn:
     """The console script: :func:`main`, then out without the interpreter's teardown,
-    which spends a quarter of a second freeing scipy's and trimesh's modules after every
+    which spends a quarter of a second freeing every module's objects after every
     file is closed and in place (the pools and processes of the run are shut down
     inside :func:`main`). The output streams are flushed first. A reader that closes
     the pipe early (``make-gripper --list-sets | head -3``) ends it quietly, with the

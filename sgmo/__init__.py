@@ -5,8 +5,8 @@ Input an :class:`ObjectSet`; :func:`plan_object_set` returns a :class:`Plan` who
 
 The names below are imported on first use (PEP 562), as scipy's are: reading an input
 needs numpy and shapely only, and the planner's HiGHS is imported once the CLI has
-started the process that writes the files, which imports its own beside them (scipy,
-networkx, trimesh, matplotlib).
+started the process that writes the files, which imports its own beside them (manifold3d,
+matplotlib).
 """
 
 from __future__ import annotations

@@ -49,7 +49,7 @@ def problem_of(polys, options: PlanOptions | None = None):
 
 @pytest.fixture(scope="session", autouse=True)
 def _outputs_imported():
-    """The output worker's imports (matplotlib, trimesh, manifold3d: about a second of CPU)
+    """The output worker's imports (matplotlib, manifold3d: about a second of CPU)
     made once in each test process, and text drawn once to SVG, PDF and PNG in the
     report's style, so that the fonts are found and loaded and PIL's formats registered.
     Every in-process CLI run forks its output worker from here (cli._output_worker), so the

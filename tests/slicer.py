@@ -19,9 +19,16 @@ needs_slicer = pytest.mark.skipif(shutil.which("prusa-slicer") is None,
                                   reason="prusa-slicer is not installed (.ci/run installs it)")
 
 
-def section(mesh: trimesh.Trimesh, z: float) -> shapely.Geometry:
-    """The mesh's material at height ``z`` as a shapely region (loops even-odd)."""
-    cut = mesh.section(plane_origin=[0, 0, z], plane_normal=[0, 0, 1])
+def as_trimesh(mesh) -> trimesh.Trimesh:
+    """Any mesh with ``vertices`` and ``faces`` as trimesh's, to be checked by trimesh rather
+    than by the code under test."""
+    return trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+
+
+def section(mesh, z: float) -> shapely.Geometry:
+    """The material at height ``z`` of ``mesh`` (cut by trimesh) as a shapely region
+    (loops even-odd)."""
+    cut = as_trimesh(mesh).section(plane_origin=[0, 0, z], plane_normal=[0, 0, 1])
     region = shapely.Polygon()
     for loop in cut.discrete:
         region = region.symmetric_difference(shapely.Polygon(loop[:, :2]).buffer(0))

@@ -225,6 +225,26 @@ def test_planning_imports_neither_networkx_nor_scipy():
     _passes(script)
 
 
+def test_writing_the_files_imports_neither_trimesh_nor_scipy_nor_networkx():
+    """The output worker's meshes, STL and 3MF are numpy (fixtures.mesh), the preview's
+    nearest pins and drawing order and the report's contact graph are shapely, heapq and
+    matplotlib: trimesh, with the scipy and networkx it imports (over a second of CPU
+    beside the planner), is for mesh inputs only. Run here in one process, so that what
+    the writers import is seen."""
+    script = ("import sys, tempfile, pathlib, cli\n"
+              "from sgmo import plan_object_set\n"
+              "args = cli.build_parser().parse_intermixed_args(['2-squares'])\n"
+              "plan = plan_object_set(cli.load_input(args.input, args),\n"
+              "                       options=cli.plan_options(args))\n"
+              "with tempfile.TemporaryDirectory() as d:\n"
+              "    doc, held = cli._outputs(plan, args, pathlib.Path(d))\n"
+              "    assert held and (pathlib.Path(d) / 'gripper.3mf').stat().st_size > 0\n"
+              "    assert (pathlib.Path(d) / 'preview.png').stat().st_size > 0\n"
+              "heavy = {'trimesh', 'scipy', 'networkx'} & set(sys.modules)\n"
+              "assert not heavy, heavy\n")
+    _passes(script)
+
+
 def test_a_reader_that_closes_the_pipe_early_ends_the_run_quietly():
     """``make-gripper --list-sets | head -1``: the reader is gone before the list is
     written (closed here before the command has even imported its modules): exit 141,

@@ -1,9 +1,7 @@
 """The printed solids: closed, one body, the volume predicted, pins exactly where planned."""
 
-import io
 import json
 import math
-import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -12,7 +10,7 @@ import pytest
 import shapely
 import trimesh
 
-from fixtures import FixtureError, FixtureOptions, build_fixture
+from fixtures import FixtureError, FixtureOptions, build_fixture, export
 from fixtures.errors import SolidCheckError
 from fixtures.export import read_back, write_3mf, write_stl
 from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
@@ -75,17 +73,20 @@ def test_an_l_beside_a_hexagon_writes_a_closed_plate(tmp_path):
     out = tmp_path / "o"
     assert main([str(tmp_path / "lhex.json"), "--out", str(out), "--quiet",
                  "--max-play", "inf"]) == EXIT_OK
-    plate = read_back(out / "plate.stl")
+    plate = trimesh.load_mesh(out / "plate.stl")
     assert plate.is_watertight and len(plate.split(only_watertight=False)) == 1
 
 
 def _check_written(fixture, tmp_path) -> None:
     for name, mesh in [("plate", fixture.plate), *fixture.parts.items()]:
         path = write_stl(mesh, tmp_path / f"{name}.stl")
-        back = read_back(path)
-        assert back.is_watertight
+        back = trimesh.load_mesh(path)  # another reader than ours
+        assert back.is_watertight and back.is_winding_consistent
         assert len(back.split(only_watertight=False)) == 1
-        assert back.volume == pytest.approx(mesh.volume, rel=0.01)
+        assert back.volume == pytest.approx(mesh.volume, rel=1e-5)
+        ours = read_back(path)
+        assert ours.is_watertight and len(ours.vertices) == len(back.vertices)
+        assert ours.volume == pytest.approx(back.volume, rel=1e-9)
 
 
 def test_part_volume_matches_geometry(default_plan, default_fixture):
@@ -115,34 +116,44 @@ def test_pins_stand_exactly_the_clearance_off_their_edges(which, request):
 
 
 def test_3mf_holds_plate_and_parts_separately(default_fixture, tmp_path):
-    """One object a solid, mm; written twice, the same bytes (trimesh draws its objects'
-    UUIDs at random, which made every run's 3MF differ)."""
+    """One object a solid, by name, mm, as another reader (trimesh) loads it: the same
+    vertices and triangles; written twice, the same bytes."""
     path = write_3mf(default_fixture, tmp_path / "gripper.3mf")
-    scene = trimesh.load(path, file_type="3mf")
-    assert len(scene.geometry) == 1 + len(default_fixture.parts)
+    scene = trimesh.load(path, file_type="3mf", process=False)
+    solids = {"plate": default_fixture.plate, **default_fixture.placed}
+    assert sorted(scene.geometry) == sorted(solids)
     assert scene.units in (None, "millimeter", "millimeters", "mm")
+    for name, mesh in solids.items():
+        back = scene.geometry[name]
+        assert np.array_equal(back.faces, mesh.faces)
+        assert np.allclose(back.vertices, mesh.vertices, rtol=0.0, atol=1e-5)
     again = write_3mf(default_fixture, tmp_path / "again.3mf")
     assert again.read_bytes() == path.read_bytes()
 
 
+@needs_slicer
+def test_real_slicer_reads_the_3mf(default_fixture, tmp_path):
+    """PrusaSlicer loads every object of the 3MF as one closed part of its volume."""
+    info = slicer.info(write_3mf(default_fixture, tmp_path / "gripper.3mf"))
+    solids = [default_fixture.plate, *default_fixture.placed.values()]
+    assert info.count("manifold = yes") == len(solids)
+    assert info.count("number_of_parts =  1") == len(solids)
+    volumes = sorted(float(line.split("=")[1]) for line in info.splitlines()
+                     if line.startswith("volume ="))
+    assert volumes == pytest.approx(sorted(m.volume for m in solids), rel=1e-5)
+
+
 def test_a_3mf_that_lost_a_triangle_is_refused(default_fixture, tmp_path, monkeypatch):
-    """An exporter that drops faces silently (here: the last triangle of the model) is
+    """A writer that drops faces silently (here: the last triangle of the model) is
     caught by reading the file back: the object named, nothing claimed."""
-    export = trimesh.exchange.threemf.export_3MF
+    model = export._model
 
-    def dropping(scene, **kwargs):
-        source = zipfile.ZipFile(io.BytesIO(export(scene, **kwargs)))
-        out = io.BytesIO()
-        with zipfile.ZipFile(out, "w") as zipped:
-            for info in source.infolist():
-                body = source.read(info)
-                if info.filename.endswith(".model"):
-                    cut = body.rindex(b"<triangle ")
-                    body = body[:cut] + body[body.index(b"/>", cut) + 2:]
-                zipped.writestr(info, body)
-        return out.getvalue()
+    def dropping(solids):
+        body = model(solids)
+        cut = body.rindex(b"<triangle ")
+        return body[:cut] + body[body.index(b"/>", cut) + 2:]
 
-    monkeypatch.setattr(trimesh.exchange.threemf, "export_3MF", dropping)
+    monkeypatch.setattr(export, "_model", dropping)
     last = list(default_fixture.placed)[-1]
     with pytest.raises(SolidCheckError, match=f"not as written: {last}"):
         write_3mf(default_fixture, tmp_path / "gripper.3mf")
@@ -235,7 +246,8 @@ def test_a_part_gets_its_id_only_where_it_is_thick_enough_and_engraving_is_on(
     s = ObjectSet.from_vertices("thin", {"a": np.array(square)}, height=height)
     plan = plan_object_set(s, options=PlanOptions(max_play=math.inf))
     part = build_fixture(plan, options=FixtureOptions(engrave=engrave)).parts["a"]
-    assert part.is_watertight and len(part.split(only_watertight=False)) == 1
+    assert part.is_watertight
+    assert len(slicer.as_trimesh(part).split(only_watertight=False)) == 1
     assert (part.volume < 900.0 * height - 1e-6) == marked
     assert part.volume == pytest.approx(900.0 * height, rel=0.05)
 
