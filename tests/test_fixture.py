@@ -13,6 +13,7 @@ import trimesh
 from fixtures import FixtureError, FixtureOptions, build_fixture, export
 from fixtures.errors import SolidCheckError
 from fixtures.export import read_back, write_3mf, write_stl
+from fixtures.mesh import TriangleMesh
 from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
 from fixtures.text import engraved_labels, text_size
 from sgmo.objectset import ObjectSet
@@ -157,6 +158,18 @@ def test_a_3mf_that_lost_a_triangle_is_refused(default_fixture, tmp_path, monkey
     last = list(default_fixture.placed)[-1]
     with pytest.raises(SolidCheckError, match=f"not as written: {last}"):
         write_3mf(default_fixture, tmp_path / "gripper.3mf")
+
+
+@pytest.mark.parametrize("name", ['a"b', "c'd", "e\"f'g", "x&y<z>", "ü部品", " "])
+def test_3mf_object_names_read_back_as_written(tmp_path, name):
+    """Any part id (quotes of either kind, markup, any script) names its object: our
+    read-back check and trimesh's reader both find it."""
+    tet = TriangleMesh([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]],
+                       [[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]])
+    path = tmp_path / "n.3mf"
+    path.write_bytes(export._package(export._model({"plate": tet, name: tet})))
+    assert export._objects(path) == {"plate": (4, 4), name: (4, 4)}
+    assert sorted(trimesh.load(path, file_type="3mf").geometry) == sorted(["plate", name])
 
 
 def test_3mf_parts_stand_at_their_planned_poses(default_plan, default_fixture):
