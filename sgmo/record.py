@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from functools import partial
 from typing import TYPE_CHECKING, TypeVar
 
 from shapely.geometry import Polygon as ShapelyPolygon
@@ -21,6 +22,7 @@ from .contacts import Contact, contact_edges
 from .errors import SolverError
 from .geometry import Polygon, Pose
 from .immobility import check_immobility
+from .lanes import Beside
 from .objectset import ObjectSet, Part
 from .placing import allowed_interval
 from .plan import ContactRecord, FingerRecord, PinContact, PlacedObject, Plan, SearchStats
@@ -47,12 +49,28 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
              solution: FingerSolution | None, options: PlanOptions, tol: Tolerances,
              stats: SearchStats, unheld: dict[str, str], elapsed: float) -> Plan:
     """The :class:`Plan` of ``best`` with the fingers of ``solution`` (or, where nothing
-    holds the set, the paper's Algorithm 3 picks, so that the report can show why)."""
+    holds the set, the paper's Algorithm 3 picks, so that the report can show why). The
+    paper's picks and the point play are computed beside the rest (:class:`Beside`, on
+    the core the finished search leaves idle), but where they are the plan's picks."""
+    record = partial(_record, object_set, parts, best, solution, options, tol, stats,
+                     unheld, elapsed)
+    if solution is None:
+        side = _paper_and_reach(best.problem, None, options.clearance)
+        return record(side[0] or (), lambda: side)
+    with Beside(partial(_paper_and_reach, best.problem, solution.picks,
+                        options.clearance)) as aside:
+        return record(solution.picks, aside.result)
+
+
+def _record(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
+            solution: FingerSolution | None, options: PlanOptions, tol: Tolerances,
+            stats: SearchStats, unheld: dict[str, str], elapsed: float, picks: Picks,
+            side: Callable[[], tuple]) -> Plan:
+    """:func:`assemble` with the fingers' ``picks``, ``side()`` the answer of
+    :func:`_paper_and_reach`, asked for once the rest is computed."""
     ids = [p.id for p in object_set.parts]
     problem = best.problem
     missing: list[str] = []
-    paper = _side(lambda: complementing_fingers(problem), "paper's Algorithm 3", missing)
-    picks = solution.picks if solution is not None else (paper or ())
     matrix = problem.matrix(picks)
     verdict = check_immobility(matrix)
     fingers = tuple(_finger_record(problem, picks, i, ids, verdict.immobilized, missing)
@@ -63,12 +81,9 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
                                gaps=problem.gaps), "play", missing)
     slip = _side(lambda: problem.least_slip(picks, clearance=options.clearance),
                  "slip margins", missing)
-    worst = _side(lambda: reaches(problem, picks, clearance=options.clearance),
-                  "point play and its worst motions", missing)
+    paper, paper_held, worst, theirs = side()
+    missing += theirs
     point, reach = (None, None) if worst is None else worst
-    paper_held = None if paper is None else _side(
-        lambda: check_immobility(problem.matrix(paper)).immobilized,
-        "paper's Algorithm 3 verdict", missing)
     lower = solution.lower_bound if solution is not None else problem.least_fingers()
     motion = None if verdict.free_motion is None else {
         pid: tuple(float(v) for v in verdict.free_motion[k]) for k, pid in enumerate(ids)}
@@ -118,6 +133,22 @@ def assemble(object_set: ObjectSet, parts: list[Polygon], best: Evaluation,
                 if (off := off_round(part, options.fit)) is not None},
         turns=turning,
     )
+
+
+def _paper_and_reach(problem: FingerProblem, picks: Picks | None, clearance: float
+                     ) -> tuple[Picks | None, bool | None, tuple | None, list[str]]:
+    """The paper's Algorithm 3 picks and whether they hold, the point play and worst
+    motions of ``picks`` (the paper's where ``None``: nothing else holds the set), and
+    what of them was not computed."""
+    missing: list[str] = []
+    paper = _side(lambda: complementing_fingers(problem), "paper's Algorithm 3", missing)
+    chosen = (paper or ()) if picks is None else picks
+    worst = _side(lambda: reaches(problem, chosen, clearance=clearance),
+                  "point play and its worst motions", missing)
+    held = None if paper is None else _side(
+        lambda: check_immobility(problem.matrix(paper)).immobilized,
+        "paper's Algorithm 3 verdict", missing)
+    return paper, held, worst, missing
 
 
 def _side(compute: Callable[[], T], what: str, missing: list[str]) -> T | None:

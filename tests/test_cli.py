@@ -17,6 +17,7 @@ from cli import EXIT_NOT_IMMOBILIZED, EXIT_OK, EXIT_USAGE, main
 from sgmo.contacts import CONTACT_TYPES
 from sgmo.geometry import Polygon, cross2, rotation
 from sgmo.sets import builtin_set
+from tests.verify import without_timings
 
 FILES = ["plan.json", "plate.stl", "gripper.3mf", "report.svg", "report.pdf"]
 
@@ -526,15 +527,22 @@ def test_readme_quick_start_is_two_commands():
 
 
 def test_report_drawn_in_turn_where_fork_is_not_used(tmp_path, monkeypatch):
-    """Off Linux (where nothing forks: sgmo.lanes.forks) the fixture is built and the
-    report drawn in the main process; the files are the same set."""
+    """Off Linux (where nothing forks: sgmo.lanes.forks) the fixture is built, the report
+    drawn and the plan's side computations made in the main process; the same plan and
+    the same solids and preview as forked."""
     import sgmo.lanes
 
+    forked = tmp_path / "forked"
+    assert main([SET, "--out", str(forked), "--quiet", "--budget", "4"]) == EXIT_OK
     monkeypatch.setattr(sgmo.lanes, "forks", lambda: False)
     out = tmp_path / "serial"
     assert main([SET, "--out", str(out), "--quiet", "--budget", "4"]) == EXIT_OK
     for name in FILES:
         assert (out / name).stat().st_size > 0
+    plans = [json.loads((o / "plan.json").read_text()) for o in (out, forked)]
+    assert without_timings(plans[0]) == without_timings(plans[1])
+    for name in ("plate.stl", "gripper.3mf", "preview.png", "report.svg"):
+        assert (out / name).read_bytes() == (forked / name).read_bytes(), name
 
 
 def test_progress_shows_only_after_a_second_and_says_the_budget_used(capsys):
