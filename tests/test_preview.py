@@ -3,13 +3,17 @@
 import time
 
 import matplotlib.image
+import networkx as nx
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fixtures.preview import (
     PIN_COLOUR,
     PLATE_COLOUR,
+    _topological,
     preview_pixels,
     project,
     render_preview,
@@ -125,3 +129,25 @@ def test_same_plan_gives_identical_png(picture, default_plan, default_fixture, t
 def test_preview_is_quick(picture):
     # well under a second on a laptop; a loose bound against a slow shared runner
     assert picture[1] < 3.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 12), data=st.data())
+def test_drawing_order_is_networkxs_lexicographic_topological_sort(n, data):
+    """The prisms' order: a topological order taking the nearest-behind (least key) free
+    prism first, as networkx's lexicographical_topological_sort gives it; ``None`` on a
+    cycle, where networkx raises."""
+    edges = data.draw(st.sets(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1))
+                              .filter(lambda e: e[0] != e[1]), max_size=2 * n))
+    key = data.draw(st.lists(st.sampled_from([0.0, 1.0, 2.5, -3.0]), min_size=n, max_size=n))
+    after = [set() for _ in range(n)]
+    for a, b in edges:
+        after[a].add(b)
+    graph = nx.DiGraph()
+    graph.add_nodes_from(range(n))  # networkx breaks ties by the order nodes were added
+    graph.add_edges_from(edges)
+    ours = _topological(after, key=key)
+    if nx.is_directed_acyclic_graph(graph):
+        assert ours == list(nx.lexicographical_topological_sort(graph, key=key.__getitem__))
+    else:
+        assert ours is None
