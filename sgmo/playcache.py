@@ -149,7 +149,8 @@ class PlayCache:
         for k, low in todo:
             if least and low >= lowest:  # its dual: at or above the least, not below
                 continue
-            lp = lp or self._switched(picks, chosen)
+            if lp is None:
+                lp = self._switched(picks, chosen)
             out[k] = rooms[k] - self._solve(lp, bits, keys[k], queries[k])
             lowest = min(lowest, out[k])
             if out[k] <= floor:

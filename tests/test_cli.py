@@ -210,17 +210,20 @@ def test_the_planner_is_imported_only_to_plan():
     _passes(script)
 
 
+#: The start of a script for :func:`_passes`: ``plan``, from the command line ``{args}``.
+_PLANNED = ("import sys, cli\n"
+            "from sgmo import plan_object_set\n"
+            "args = cli.build_parser().parse_intermixed_args({args})\n"
+            "plan = plan_object_set(cli.load_input(args.input, args),\n"
+            "                       options=cli.plan_options(args))\n")
+
+
 def test_planning_imports_neither_networkx_nor_scipy():
     """The planner finds the contact graph's components and edges, the hulls of a body's
     wrenches and its MILPs' sparse rows itself: networkx and scipy (two thirds of the
-    planner's imports, which every run waits for) are imported by the output worker and
-    by the readers of DXF, SVG and mesh inputs only."""
-    script = ("import sys, cli\n"
-              "from sgmo import plan_object_set\n"
-              "args = cli.build_parser().parse_intermixed_args(\n"
-              "    ['2-squares', '--max-play', 'inf'])\n"
-              "plan = plan_object_set(cli.load_input(args.input, args),\n"
-              "                       options=cli.plan_options(args))\n"
+    planner's imports, which every run waits for) are imported by the readers of DXF,
+    SVG and mesh inputs only."""
+    script = (_PLANNED.format(args="['2-squares', '--max-play', 'inf']") +
               "assert plan.held and plan.graph_edges\n"
               "assert not {'networkx', 'scipy'} & set(sys.modules), sys.modules.keys()\n")
     _passes(script)
@@ -232,11 +235,8 @@ def test_writing_the_files_imports_neither_trimesh_nor_scipy_nor_networkx():
     matplotlib: trimesh, with the scipy and networkx it imports (over a second of CPU
     beside the planner), is for mesh inputs only. Run here in one process, so that what
     the writers import is seen."""
-    script = ("import sys, tempfile, pathlib, cli\n"
-              "from sgmo import plan_object_set\n"
-              "args = cli.build_parser().parse_intermixed_args(['2-squares'])\n"
-              "plan = plan_object_set(cli.load_input(args.input, args),\n"
-              "                       options=cli.plan_options(args))\n"
+    script = (_PLANNED.format(args="['2-squares']") +
+              "import tempfile, pathlib\n"
               "with tempfile.TemporaryDirectory() as d:\n"
               "    doc, held = cli._outputs(plan, args, pathlib.Path(d))\n"
               "    assert held and (pathlib.Path(d) / 'gripper.3mf').stat().st_size > 0\n"

@@ -12,8 +12,8 @@ import trimesh
 
 from fixtures import FixtureError, FixtureOptions, build_fixture, export
 from fixtures.errors import SolidCheckError
-from fixtures.export import read_back, write_3mf, write_stl
-from fixtures.mesh import TriangleMesh
+from fixtures.export import write_3mf, write_stl
+from fixtures.mesh import TriangleMesh, read_stl
 from fixtures.solids import PINCH_WELD_MM, _pinches, _unpinched, cross_section
 from fixtures.text import engraved_labels, text_size
 from sgmo.objectset import ObjectSet
@@ -85,7 +85,7 @@ def _check_written(fixture, tmp_path) -> None:
         assert back.is_watertight and back.is_winding_consistent
         assert len(back.split(only_watertight=False)) == 1
         assert back.volume == pytest.approx(mesh.volume, rel=1e-5)
-        ours = read_back(path)
+        ours = read_stl(path)
         assert ours.is_watertight and len(ours.vertices) == len(back.vertices)
         assert ours.volume == pytest.approx(back.volume, rel=1e-9)
 
