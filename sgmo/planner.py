@@ -422,7 +422,12 @@ def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanO
     ``greedy`` (the paper's arrangement, lane 0's first) is looser than the limit, even if
     another arrangement is not: the parts then close up into a dense cluster whose inner
     ones no pin reaches, and the arrangements around it are held only by many pins (10
-    triangles at 1 mm: 27 on one a lane finds, 20 in groups of 6)."""
+    triangles at 1 mm: 27 on one a lane finds, 20 in groups of 6). None for a single part:
+    held apart, it is the arrangement already scored, and the kept one is tightened toward
+    the closest limit in reach anyway (:func:`_as_tight`; a 400-vertex spiral planned the
+    same in 13 s, not 31 s)."""
+    if n == 1:
+        return []
     if best.solution is None or best.fingers > 4 * n:
         return [1]
     tight = not math.isfinite(options.max_play) or (_within(best) and _within(greedy))

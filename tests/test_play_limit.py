@@ -142,6 +142,17 @@ def test_a_disc_rounded_coarser_than_the_fit_is_named_with_the_fit_that_holds_it
     assert plan.held and plan.tight and len(plan.fingers) == 3
 
 
+def test_a_single_part_looser_than_the_limit_is_scored_once():
+    """A 60 x 8 mm bar at 0.2 mm (the clearance: out of every pin's reach) is held and
+    loose; held apart it would be the same arrangement, so it is not solved again as
+    its own group, nor called "apart"."""
+    bar = np.array([[0, 0], [60, 0], [60, 8], [0, 8.0]])
+    plan = plan_object_set(ObjectSet.from_vertices("bar", {"bar": bar}),
+                           options=PlanOptions(max_play=0.2))
+    assert plan.held and not plan.tight and plan.max_point > 0.2
+    assert plan.search.evaluated == 1 and "apart" not in plan.search.best
+
+
 def test_the_parts_pins_can_hold_are_held_beside_one_no_pin_holds():
     """The coarse disc with two squares: the squares are planned on their own and held
     within the limit, the disc is laid apart with no pin, and the whole-set LP's free
