@@ -244,16 +244,17 @@ def test_a_drawing_with_no_header_is_read_as_mm(tmp_path):
 
 
 def test_a_drawing_of_mm_whose_header_says_metres_is_refused_as_a_unit_mistake(tmp_path):
-    """A 40 x 30 plate drawn in mm in a file whose $INSUNITS says metres reads as 40 m:
-    refused naming the file's own unit (it named a JSON set's 'units'), and read as it
-    was drawn once the header says mm."""
+    """A 40 x 30 plate drawn in mm in a file whose $INSUNITS says metres (ezdxf's default
+    header) reads as 40 m: refused naming the file's own header and how to mend it (it
+    named a JSON set's 'units'), and read as it was drawn once the header says mm."""
     def draw(msp):
         msp.add_lwpolyline([(0, 0), (40, 0), (40, 30), (0, 30)], close=True)
 
     with pytest.raises(InputError) as err:
         read_file(dxf_file(tmp_path, draw, units=6))
     assert err.value.problem == ("its outlines reach 40 m from its origin, beyond the 10 m "
-                                 "of any part: check the unit of length the file states "
+                                 "of any part: its header says $INSUNITS = 6 (Meters): if "
+                                 "it was drawn in mm, set $INSUNITS to 4 (mm) or 0 (none) "
                                  "(--units is for files that state none)")
     (part,) = read_file(dxf_file(tmp_path, draw, units=4)).outlines
     assert area(part) == pytest.approx(1200.0)

@@ -472,6 +472,32 @@ def test_a_mesh_without_units_is_read_in_the_units_asked(tmp_path, suffix):
     assert "no units in the file: read as in" in result.healed
 
 
+def test_a_mesh_too_far_for_its_unit_names_the_unit_it_was_read_in(tmp_path):
+    """A 1000 x 20 x 10 box about its origin reaches 12.7 m in inches, beyond any part: an
+    STL (no unit) is named as read in the unit asked, a 3MF of metres as stating its
+    own."""
+    from sgmo.inputs import read_file
+
+    stl = write(box((1000.0, 20.0, 10.0)), tmp_path / "bar.stl")
+    with pytest.raises(InputError) as err:
+        read_file(stl, units="in")
+    assert err.value.problem.endswith("beyond the 10 m of any part: it states no unit of "
+                                      "length and was read in in (--units)")
+    assert read_file(stl, units="mm").outlines
+    metres = write(box((24.0, 0.02, 0.01)), tmp_path / "bar.3mf")
+    text = zipfile.ZipFile(metres).read("3D/3dmodel.model").decode()
+    assert 'unit="millimeter"' in text
+    with zipfile.ZipFile(metres) as old, zipfile.ZipFile(tmp_path / "m.3mf", "w") as new:
+        for item in old.infolist():
+            data = old.read(item)
+            if item.filename == "3D/3dmodel.model":
+                data = data.replace(b'unit="millimeter"', b'unit="meter"')
+            new.writestr(item, data)
+    with pytest.raises(InputError, match=r"m\.3mf: its outlines reach 12 m .*check the unit "
+                                         r"of length the file states"):
+        read_file(tmp_path / "m.3mf", units="mm")
+
+
 def test_a_3mf_states_its_unit_whatever_is_asked(tmp_path):
     """A 3MF names its unit (millimetre here): ``units`` is not applied to it."""
     (part,) = read_mesh(write(box((30.0, 20.0, 10.0)), tmp_path / "box.3mf"),

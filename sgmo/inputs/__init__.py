@@ -151,20 +151,28 @@ def read_file(path: Path, *, chord_error: float = DEFAULT_CHORD_MM, up: str | No
         raise InputError(f"unsupported format {path.suffix or '(none)'!r} (use JSON or one of "
                          f"{', '.join(CAD_SUFFIXES)})", source=str(path))
     result = _reader(suffix)(path, chord_error=chord_error, up=up, units=units)
-    _check_reach(result, source=str(path))
+    _check_reach(result, units=units, source=str(path))
     return result
 
 
-def _check_reach(result: ReadResult, *, source: str) -> None:
+def _check_reach(result: ReadResult, *, units: str, source: str) -> None:
     """Refuse a file whose outlines reach beyond :data:`~sgmo.objectset.MAX_COORDINATE_MM`
-    from its origin: a unit mistake (a DXF of mm whose header says metres), named as one
-    of the file's unit, not of a JSON set's ``units``."""
+    from its origin: a unit mistake (a DXF of mm whose header says metres, as ezdxf's
+    default header does), named as one of the file's unit, not of a JSON set's ``units``,
+    with the header that states it where the reader knows it (:attr:`ReadResult.stated`)."""
     reach = max((float(np.abs(ring).max()) for o in result.outlines
                  for ring in (o.exterior, *o.holes)), default=0.0)
     if reach > MAX_COORDINATE_MM:
+        if result.unitless:
+            fix = f"it states no unit of length and was read in {units} (--units)"
+        elif result.stated is not None:
+            fix = (f"its header says {result.stated}: if it was drawn in mm, set $INSUNITS "
+                   "to 4 (mm) or 0 (none) (--units is for files that state none)")
+        else:
+            fix = ("check the unit of length the file states (--units is for files that "
+                   "state none)")
         raise InputError(f"its outlines reach {reach / 1000:.4g} m from its origin, beyond "
-                         "the 10 m of any part: check the unit of length the file states "
-                         "(--units is for files that state none)", source=source)
+                         f"the 10 m of any part: {fix}", source=source)
 
 
 def _reader(suffix: str) -> Callable[..., ReadResult]:

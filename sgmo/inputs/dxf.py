@@ -131,7 +131,9 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
         what = f" (only {', '.join(sorted(ignored))})" if ignored else ""
         raise InputError(f"no outline entities in the modelspace{what}", source=source)
     outlines, joined = assemble(pieces, source=source, open_chains="error")
-    return ReadResult(outlines, tuple(healed) + joined, unitless=unitless)
+    code = None if unitless else int(doc.header.get("$INSUNITS", 0))
+    return ReadResult(outlines, tuple(healed) + joined, unitless=unitless,
+                      stated=None if code is None else f"$INSUNITS = {code} ({unit_name(code)})")
 
 
 def _open(path: Path) -> ezdxf.document.Drawing:

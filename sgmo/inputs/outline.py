@@ -57,8 +57,11 @@ class ReadResult:
     """Every part found in one file, and what was healed on the way (one short phrase each,
     e.g. ``"joined 3 chain ends with gaps up to 0.0016 mm"``, for the CLI summary);
     ``unitless``: the file states no unit of length and was read in the one assumed (an
-    STL, OBJ or PLY, a DXF without ``$INSUNITS``)."""
+    STL, OBJ or PLY, a DXF without ``$INSUNITS``); ``stated``: where the file states its
+    unit in a header that is often wrong, how, in the file's own terms (a DXF's
+    ``"$INSUNITS = 6 (m)"``), for a unit mistake to name."""
 
     outlines: tuple[Outline, ...]
     healed: tuple[str, ...] = field(default=())
     unitless: bool = False
+    stated: str | None = None
