@@ -246,11 +246,13 @@ def load_input(sources: list[str], args: argparse.Namespace) -> ObjectSet:
     InputError
         An unknown name, or a file that cannot be read (one line naming it)."""
     name = sources[0]
-    builtin = [s for s in sources if s in builtin_set_names() and not Path(s).exists()]
+    # a folder is never an input: one named as a built-in set is most often that set's
+    # output (make-gripper run again in out/), not a file to read
+    builtin = [s for s in sources if s in builtin_set_names() and not Path(s).is_file()]
     if builtin and len(sources) > 1:
         raise InputError("is a built-in set, which is planned alone; give it on its own, or "
                          "only files", source=builtin[0])
-    if len(sources) == 1 and not Path(name).exists() and not Path(name).suffix:
+    if builtin or (len(sources) == 1 and not Path(name).exists() and not Path(name).suffix):
         if name not in builtin_set_names():
             known = ", ".join(builtin_set_names())
             raise InputError(f"no such file or built-in set (built-in: {known})", source=name)

@@ -455,6 +455,16 @@ def test_a_folder_holding_an_input_or_foreign_files_is_refused_and_kept(tmp_path
     assert (empty / "plan.json").exists()
 
 
+def test_a_built_in_set_is_planned_beside_a_folder_of_its_name(tmp_path, monkeypatch):
+    """Run again inside ``out/``, where a folder is named as the set (its earlier output),
+    the name is the built-in set: it said "2-squares: is a folder, not a file"."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["2-squares", "--out", "2-squares", "--quiet", "--max-play", "inf"]) == EXIT_OK
+    assert main(["2-squares", "--quiet", "--max-play", "inf"]) == EXIT_OK
+    plan = json.loads((tmp_path / "out" / "2-squares" / "plan.json").read_text())
+    assert plan["name"] == "2-squares" and plan["immobilized"]
+
+
 @pytest.mark.parametrize(("argv", "said"), [
     (["--bed", "huge"], "WxH"), (["--pin-diameter", "0"], "positive size in mm"),
     (["--height", "nan"], "positive size"), (["--clearance", "-0.1"], "size"),
