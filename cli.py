@@ -4,7 +4,8 @@ Exit codes: 0 a held plan (immobilised by the whole-set LP, every contact in its
 within the play, no point moving farther than --max-play) and all files written; 3 the best
 plan found is not held (files still written, the summary and plan.json say why); 4 held,
 but looser than --max-play (files written); 2 bad input or an option the plate cannot meet
-(one line, nothing on disk touched); 1 a real fault inside the tool.
+(one line, nothing on disk touched); 1 a real fault inside the tool; 130 and 143 stopped by
+Ctrl-C or SIGTERM (one line, nothing written, no process left running).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from fixtures.names import file_name
 from fixtures.options import plate_border
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
-from sgmo.lanes import LANES, Beside, default_jobs
+from sgmo.lanes import LANES, Beside, Stopped, default_jobs, signals_held, stopped_by_signals
 from sgmo.objectset import UNITS_TO_MM, ObjectSet, Part
 from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
@@ -171,7 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "files and a plan report.",
         epilog="Exit codes: 0 held; 3 not held (files written, the reason named); 4 held, "
                "but looser than --max-play (files written); 2 bad input or an option the "
-               "plate cannot meet (nothing written); 1 an internal fault.")
+               "plate cannot meet (nothing written); 1 an internal fault; 130 stopped by "
+               "Ctrl-C (nothing written).")
     p.add_argument("input", nargs="*", default=[DEFAULT_SET], metavar="INPUT",
                    help="an object-set JSON file, a built-in set (--list-sets), or CAD "
                         "files as FILE[:COUNT] (DXF, SVG, STL, 3MF, OBJ, PLY; STEP with "
@@ -435,7 +437,8 @@ def _output_worker() -> Iterator[ProcessPoolExecutor | None]:
     if not sgmo.lanes.forks():
         yield None
         return
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                               initializer=sgmo.lanes.worker_signals)
     try:
         pool.submit(_import_outputs)
         yield pool
@@ -537,7 +540,10 @@ def _staged(out: Path) -> Iterator[Path]:
     staging.chmod(0o777 & ~_umask())
     try:
         yield staging
-        _replace(staging, out)
+        # a stop (Ctrl-C) between swapping the old folder out and the new one in would
+        # leave neither in place: it waits until both are
+        with signals_held():
+            _replace(staging, out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -708,6 +714,16 @@ def main(argv: list[str] | None = None) -> int:
         for name in builtin_set_names():
             print(f"{name:36s} {builtin_set(name).note}")
         return EXIT_OK
+    try:
+        with stopped_by_signals():
+            return _run(args, say)
+    except Stopped as stop:
+        print(f"make-gripper: stopped by {stop}: nothing written", file=sys.stderr)
+        return stop.code
+
+
+def _run(args: argparse.Namespace, say: Callable[[str], None]) -> int:
+    """:func:`main` once the options are parsed: the exit code."""
     out = args.out
     try:
         fixture_options(args)  # refuses an option the plate cannot meet before planning

@@ -16,7 +16,8 @@ import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from multiprocessing.connection import Connection
 from typing import TypeVar
@@ -25,8 +26,9 @@ from threadpoolctl import threadpool_limits
 
 from .effort import add_iterations, iterations
 
-__all__ = ["FAIR_SHARE", "LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge",
-           "run_lanes"]
+__all__ = ["FAIR_SHARE", "LANES", "POOL_VERTICES", "Beside", "Stopped", "default_jobs", "forks",
+           "merge", "run_lanes", "signals_held", "stop_descendants", "stopped_by_signals",
+           "worker_signals"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -69,8 +71,10 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
     process), each taking the next task as it finishes one, so lanes of unequal length
     still share the cores. Otherwise all run here, in order. ``done(result)`` is called
     for each result in that order as it is in (for progress only). An exception in a lane
-    is raised here, once the pool is shut down. The workers' simplex iterations are
-    added to this process's (:func:`sgmo.effort.iterations`), as if they had run here.
+    is raised here, once the pool is shut down; on an interrupt (Ctrl-C), which the
+    workers leave to this process (:func:`worker_signals`), they are stopped at once. The
+    workers' simplex iterations are added to this process's
+    (:func:`sgmo.effort.iterations`), as if they had run here.
     """
     tell = done or (lambda result: None)
     out: list[R] = []
@@ -80,15 +84,109 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
             out.append(job(task))
             tell(out[-1])
         return out
-    with ProcessPoolExecutor(max_workers=workers,
-                             mp_context=multiprocessing.get_context("fork")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
+                             initializer=worker_signals) as pool:
         futures: list[Future] = [pool.submit(_one_thread, job, task) for task in tasks]
-        for future in futures:
-            result, work = future.result()
-            add_iterations(work)
-            out.append(result)
-            tell(out[-1])
+        try:
+            for future in futures:
+                result, work = future.result()
+                add_iterations(work)
+                out.append(result)
+                tell(out[-1])
+        except BaseException as exc:
+            if not isinstance(exc, Exception):
+                # an interrupt: the workers, which ignore it, would run every lane left
+                stop_descendants()
+            raise
     return out
+
+
+def worker_signals() -> None:
+    """In a forked worker: Ctrl-C left to the process that started it, which stops every
+    worker at once (:func:`stop_descendants`; each one's own traceback, and its next task
+    started, said nothing and delayed the stop), and SIGTERM, the stop, ending it at once
+    whatever handler the fork copied from its parent (the CLI's)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def stop_descendants() -> None:
+    """Stop every process this one started, and theirs (the lanes' pools, the processes
+    beside and their pools), at once: on an interrupt, none of their work is wanted, and
+    a process beside that ended its work and waited to send it held the interpreter's
+    exit for ever. The process group that each first :class:`Beside` leads is stopped
+    whole, so that a process it forks meanwhile goes too (Linux, ``/proc``: where work
+    forks)."""
+    if not forks():
+        return
+    children: dict[int, list[int]] = {}
+    group: dict[int, int] = {}
+    for pid, fields in _processes():
+        children.setdefault(int(fields[1]), []).append(pid)
+        group[pid] = int(fields[2])
+    found, stack = [], [os.getpid()]
+    while stack:
+        kids = children.get(stack.pop(), [])
+        found += kids
+        stack += kids
+    for pid in found:
+        with contextlib.suppress(ProcessLookupError):  # ended meanwhile
+            if group[pid] == pid:
+                os.killpg(pid, signal.SIGTERM)
+            else:
+                os.kill(pid, signal.SIGTERM)
+
+
+#: The signals that stop a run (:func:`stopped_by_signals`).
+STOPS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Stopped(BaseException):
+    """Ctrl-C or SIGTERM while :func:`stopped_by_signals` ran: unwinds as
+    KeyboardInterrupt does; ``code`` is the shell's exit code, 128 + the signal."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.code = 128 + signum
+
+
+@contextlib.contextmanager
+def stopped_by_signals() -> Iterator[None]:
+    """While the body runs, Ctrl-C (SIGINT) and SIGTERM stop every process it started at
+    once (:func:`stop_descendants`; the workers leave Ctrl-C to this process,
+    :func:`worker_signals`) and raise :class:`Stopped` here, a second one ignored while
+    that unwinds; the handlers before are restored at the end. In the main thread only,
+    where Python runs handlers (elsewhere the body runs as it is)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame) -> None:
+        for s in STOPS:
+            signal.signal(s, signal.SIG_IGN)
+        stop_descendants()
+        raise Stopped(signum)
+
+    before = {s: signal.signal(s, stop) for s in STOPS}
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """The signals of :data:`STOPS` held back while the body runs, and delivered after it
+    (where signals can be held: not on Windows)."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOPS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOPS)
 
 
 class Beside:
@@ -146,12 +244,19 @@ class Beside:
         soon, an answer is found never changes which answer it is."""
         if self._process is None:
             return self._call()
-        spent = _group_cpu_s(self._process.pid)
-        while not self._pipe.poll(_PATIENCE_S):
-            before, spent = spent, _group_cpu_s(self._process.pid)
-            if spent - before < FAIR_SHARE * _PATIENCE_S:
-                self.cancel()
-                return here()
+        try:
+            spent = _group_cpu_s(self._process.pid)
+            while not self._pipe.poll(_PATIENCE_S):
+                before, spent = spent, _group_cpu_s(self._process.pid)
+                if spent - before < FAIR_SHARE * _PATIENCE_S:
+                    self.cancel()
+                    return here()
+        except BaseException:
+            # stopped while waiting (Ctrl-C): its caller may hold it in no `with`
+            # (sgmo.planner._Ahead.grouped), and an answer it sent later to no reader
+            # held the interpreter's exit for ever
+            self.cancel()
+            raise
         return self.result()
 
     def cancel(self) -> None:
@@ -188,24 +293,31 @@ def _group_cpu_s(leader: int) -> float:
     what their ended children used (a pool's workers, once reaped, count in their
     parent's; ``/proc``, Linux: where Beside forks)."""
     ticks = 0
-    for entry in os.scandir("/proc"):
-        if not entry.name.isdigit():
-            continue
-        try:
-            with open(os.path.join(entry.path, "stat"), "rb") as stat:
-                # after the command name (in parentheses, which may hold spaces): state,
-                # ppid, pgrp, ... utime and stime at 11 and 12, cutime and cstime after
-                fields = stat.read().rsplit(b")", 1)[1].split()
-        except OSError:  # ended while listed
-            continue
+    for _, fields in _processes():
         if int(fields[2]) == leader:
             ticks += sum(int(f) for f in fields[11:15])  # utime stime cutime cstime
     return ticks / os.sysconf("SC_CLK_TCK")
 
 
+def _processes() -> Iterator[tuple[int, list[bytes]]]:
+    """Each live process's pid and the fields of its ``/proc/<pid>/stat`` after the
+    command name (in parentheses, which may hold spaces): state, ppid, pgrp, ... utime
+    and stime at 11 and 12, cutime and cstime after."""
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            with open(os.path.join(entry.path, "stat"), "rb") as stat:
+                text = stat.read()
+        except OSError:  # ended while listed
+            continue
+        yield int(entry.name), text.rsplit(b")", 1)[1].split()
+
+
 def _send(pipe: Connection, call: Callable[[], R], nice: bool) -> None:
     """A :class:`Beside` process: ``call()`` on one BLAS thread, sent back."""
     global _in_beside
+    worker_signals()
     if not _in_beside:
         os.setpgid(0, 0)
         _in_beside = True

@@ -2,9 +2,12 @@
 
 import json
 import math
+import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -185,6 +188,47 @@ def test_as_a_subprocess(tmp_path):
     assert "fingers" in run.stdout and "held          yes" in run.stdout
     assert "Running HiGHS" not in run.stdout
     assert (tmp_path / "o" / "plate.stl").exists()
+
+
+def _session(leader: int) -> list[int]:
+    """The live processes of the session ``leader`` started (``/proc``)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            fields = (entry / "stat").read_bytes().rsplit(b")", 1)[1].split()
+        except (OSError, IndexError):  # not a process, or ended while listed
+            continue
+        if int(fields[3]) == leader and fields[0] != b"Z":
+            found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_run_stopped_while_it_plans_stops_every_process_and_writes_nothing(
+        tmp_path, signum, code):
+    """Ctrl-C to the terminal's whole group (or SIGTERM to the tool) while 20 triangles
+    plan: one line, the shell's exit code, no process of the run left, nothing written.
+    Ctrl-C gave a traceback from every process, and at times the tool never ended: a
+    process beside the search, out of the terminal's group and never stopped, waited to
+    send its answer while the interpreter waited for it to end."""
+    out = tmp_path / "o"
+    run = subprocess.Popen([sys.executable, "-m", "cli", "20-triangles", "--out", str(out)],
+                           cwd=Path(__file__).parent.parent, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # planning: the output worker and at least one process beside the search or a pool
+    while len(_session(run.pid)) < 3 and run.poll() is None:
+        time.sleep(0.05)
+    if signum == signal.SIGINT:
+        os.killpg(run.pid, signum)
+    else:
+        run.send_signal(signum)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == code, err
+    assert err.strip().splitlines() == [
+        f"make-gripper: stopped by {signal.Signals(signum).name}: nothing written"]
+    assert _session(run.pid) == []
+    assert list(tmp_path.iterdir()) == []
 
 
 def _passes(script: str) -> None:
