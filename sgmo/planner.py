@@ -68,7 +68,8 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     """
     start = time.monotonic()
     vertices = sum(len(p) for p in parts)
-    first = _Lane(parts, holes, tol, options, clock, lane=0)
+    scored: _Scored = {}
+    first = _Lane(parts, holes, tol, options, clock, lane=0, scored=scored)
     with _Ahead(parts, holes, tol, options, clock, jobs=jobs) as ahead, \
             _Again(options, clock, jobs=jobs) as again:
         first.run(progress=progress, until_scored=True, jobs=jobs, posed=again.start)
@@ -80,7 +81,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
         lanes = [first]
         if not first.stopped() and _lanes_worth_running(shared.best, options):
             lanes += [_Lane(parts, holes, tol, options, clock, lane=k, shared=shared,
-                            budget=budget) for k in range(1, LANES)]
+                            budget=budget, scored=scored) for k in range(1, LANES)]
         totals = _Totals(progress, budget * len(lanes), shared)
         if len(lanes) == 1:
             # lane 0 alone: shown as it goes
@@ -127,16 +128,25 @@ class _LaneResult:
     capped: bool
 
 
+#: The arrangements the lanes run in one process have scored: by their exact poses and
+#: the count asked to beat (:meth:`_Lane.score`), the evaluation and its simplex iterations.
+_Scored = dict[tuple[tuple[tuple[float, float, float], ...], int | None],
+               tuple[Evaluation, int]]
+
+
 class _Lane:
     """One lane's loop: lay the next candidate of its :class:`ArrangementSearch`, score a
     new shape, tell the search of every improvement. A lane past 0 starts from lane 0's
-    :class:`_LaneResult` after the greedy (``shared``): its best to beat, its counts."""
+    :class:`_LaneResult` after the greedy (``shared``): its best to beat, its counts.
+    ``scored``: the evaluations it shares with the lanes run in the same process."""
 
     def __init__(self, parts: list[Polygon], holes: Holes, tol: Tolerances,
                  options: PlanOptions, clock: SafetyClock, *, lane: int,
-                 shared: _LaneResult | None = None, budget: int | None = None):
+                 shared: _LaneResult | None = None, budget: int | None = None,
+                 scored: _Scored | None = None):
         self.parts, self.holes, self.tol, self.options, self.clock, self.lane = \
             parts, holes, tol, options, clock, lane
+        self.scored: _Scored = {} if scored is None else scored
         #: work units after which the lane stops (:attr:`PlanOptions.budget` unless given)
         self.budget = options.budget if budget is None else budget
         self.search = ArrangementSearch(parts, tol, seed=options.seed, clock=clock,
@@ -163,7 +173,7 @@ class _Lane:
         all be laid (round-off left no place) costs its work and is passed over.
         ``jobs``: processes each evaluation's tightening may use (1 in a lane's worker);
         ``posed``: :func:`~sgmo.evaluation.evaluate`'s, for each candidate scored."""
-        parts, options = self.parts, self.options
+        parts = self.parts
         while self.generated < _MAX_CANDIDATES:
             if self.stopped():
                 self.exhausted = False
@@ -189,10 +199,8 @@ class _Lane:
             # a tight one that fits, of any count)
             cap = None if best is None or best.solution is None or not best.solution.within \
                 or not best.fits else int(best.fingers) - 1
-            before = iterations()
-            ev = evaluate(parts, poses, self.tol, options, label=recipe.label, at_most=cap,
-                          clock=self.clock, holes=self.holes, jobs=jobs, posed=posed)
-            self.evaluated, self.spent = self.evaluated + 1, self.spent + iterations() - before
+            ev, work = self.score(poses, recipe.label, cap, jobs=jobs, posed=posed)
+            self.evaluated, self.spent = self.evaluated + 1, self.spent + work
             if best is None or ev.key() < best.key():
                 if best is not None:
                     self.search.improved(recipe)
@@ -204,6 +212,27 @@ class _Lane:
         if self.best is None:
             raise SearchLimitError("no arrangement of the parts could be laid")
         return self.result()
+
+    def score(self, poses: list[Pose], label: str, cap: int | None, *, jobs: int,
+              posed: Callable[[list[Polygon], FingerProblem], None] | None
+              ) -> tuple[Evaluation, int]:
+        """The arrangement ``poses`` scored with at most ``cap`` fingers
+        (:func:`~sgmo.evaluation.evaluate`; ``posed`` is called where it is evaluated
+        here), and the simplex iterations that took: from :attr:`scored` where a lane run
+        in this process laid the very same poses with the same cap (the lanes' streams
+        meet: three hexagons at ``inf`` scored 2 of 8 twice, 4.8 s of 7), else evaluated.
+        Taken or made, it costs the lane the same work, and an evaluation depends on the
+        poses and the cap alone, so the plan is the same wherever the lanes run."""
+        key = (tuple((q.x, q.y, q.theta) for q in poses), cap)
+        known = self.scored.get(key)
+        if known is None:
+            before = iterations()
+            ev = evaluate(self.parts, poses, self.tol, self.options, label=label,
+                          at_most=cap, clock=self.clock, holes=self.holes, jobs=jobs,
+                          posed=posed)
+            known = self.scored[key] = (ev, iterations() - before)
+        ev, work = known
+        return replace(ev, label=label), work
 
     def result(self) -> _LaneResult:
         best = None if self.best is self.start else self.best

@@ -391,3 +391,23 @@ def test_the_greedys_other_placement_runs_beside_it(monkeypatch):
     assert asked == [os.getpid()]  # the second came from the process beside
     assert len(one.fingers) == 8 and one.tight
     assert without_timings(one.to_dict()) == without_timings(two.to_dict())
+
+
+def test_lanes_run_in_turn_score_an_arrangement_once(monkeypatch):
+    """Three hexagons at ``inf``: the lanes' streams meet, and lanes run in one process
+    take what another scored (the very same poses and count to beat) instead of scoring
+    it again (fewer evaluations than arrangements scored, the same work counted), and
+    the plan is that of two jobs, whose lanes each score their own."""
+    calls = []
+    real = planner.evaluate
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "evaluate", counted)
+    options = PlanOptions(max_play=math.inf)
+    one = plan_object_set(builtin_set("three-hexagons"), options=options, jobs=1)
+    assert len(calls) < one.search.evaluated
+    two = plan_object_set(builtin_set("three-hexagons"), options=options, jobs=2)
+    assert without_timings(one.to_dict()) == without_timings(two.to_dict())
