@@ -36,7 +36,15 @@ from fixtures.names import file_name
 from fixtures.options import plate_border
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
-from sgmo.lanes import LANES, Beside, Stopped, default_jobs, signals_held, stopped_by_signals
+from sgmo.lanes import (
+    LANES,
+    Beside,
+    Stopped,
+    default_jobs,
+    ignore_stops,
+    signals_held,
+    stopped_by_signals,
+)
 from sgmo.objectset import UNITS_TO_MM, ObjectSet, Part
 from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
@@ -541,9 +549,11 @@ def _staged(out: Path) -> Iterator[Path]:
     try:
         yield staging
         # a stop (Ctrl-C) between swapping the old folder out and the new one in would
-        # leave neither in place: it waits until both are
+        # leave neither in place: it waits, and once the new one is in place the run is
+        # done, and is not stopped (nor said to have written nothing)
         with signals_held():
             _replace(staging, out)
+            ignore_stops()
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

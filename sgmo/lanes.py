@@ -27,8 +27,8 @@ from threadpoolctl import threadpool_limits
 from .effort import add_iterations, iterations
 
 __all__ = ["FAIR_SHARE", "LANES", "POOL_VERTICES", "Beside", "Stopped", "default_jobs", "forks",
-           "merge", "run_lanes", "signals_held", "stop_descendants", "stopped_by_signals",
-           "worker_signals"]
+           "ignore_stops", "merge", "run_lanes", "signals_held", "stop_descendants",
+           "stopped_by_signals", "worker_signals"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -155,17 +155,18 @@ def stopped_by_signals() -> Iterator[None]:
     """While the body runs, Ctrl-C (SIGINT) and SIGTERM stop every process it started at
     once (:func:`stop_descendants`; the workers leave Ctrl-C to this process,
     :func:`worker_signals`) and raise :class:`Stopped` here, a second one ignored while
-    that unwinds; the handlers before are restored at the end. In the main thread only,
-    where Python runs handlers (elsewhere the body runs as it is)."""
+    that unwinds (one that comes in :func:`signals_held` waits for its end); the handlers
+    before are restored at the end. In the main thread only, where Python runs handlers
+    (elsewhere the body runs as it is)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def stop(signum: int, frame) -> None:
-        for s in STOPS:
-            signal.signal(s, signal.SIG_IGN)
-        stop_descendants()
-        raise Stopped(signum)
+        if _held is not None:
+            _held.append(signum)
+            return
+        _stop(signum)
 
     before = {s: signal.signal(s, stop) for s in STOPS}
     try:
@@ -175,18 +176,45 @@ def stopped_by_signals() -> Iterator[None]:
             signal.signal(s, handler)
 
 
+#: The stops that came while :func:`signals_held` ran (``None``: not holding). Python runs
+#: handlers in the main thread, whichever thread a signal reaches: blocking it there alone
+#: held nothing back once the output worker's pool had started its threads.
+_held: list[int] | None = None
+
+
 @contextlib.contextmanager
 def signals_held() -> Iterator[None]:
-    """The signals of :data:`STOPS` held back while the body runs, and delivered after it
-    (where signals can be held: not on Windows)."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    signal.pthread_sigmask(signal.SIG_BLOCK, STOPS)
+    """A stop of :func:`stopped_by_signals` that comes while the body runs waits until it
+    has ended (an exception from the body goes first); :func:`ignore_stops` drops it."""
+    global _held
+    outer, _held = _held, []
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOPS)
+        held, _held = _held, outer
+    if held:
+        _stop(held[0])
+
+
+def ignore_stops() -> None:
+    """From here on (until :func:`stopped_by_signals` ends), Ctrl-C and SIGTERM are not
+    obeyed, and one held back (:func:`signals_held`) is dropped: the work they would stop
+    is done (the CLI's files in place), and a stop now would only say it was not. In the
+    main thread (elsewhere there is nothing to ignore)."""
+    if threading.current_thread() is threading.main_thread():
+        for s in STOPS:
+            signal.signal(s, signal.SIG_IGN)
+    if _held is not None:
+        _held.clear()
+
+
+def _stop(signum: int) -> None:
+    """The stop of :func:`stopped_by_signals`: no second one, every process started
+    stopped, :class:`Stopped` raised."""
+    for s in STOPS:
+        signal.signal(s, signal.SIG_IGN)
+    stop_descendants()
+    raise Stopped(signum)
 
 
 class Beside:

@@ -3,7 +3,9 @@
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from functools import partial
 from pathlib import Path
@@ -411,3 +413,31 @@ def test_lanes_run_in_turn_score_an_arrangement_once(monkeypatch):
     assert len(calls) < one.search.evaluated
     two = plan_object_set(builtin_set("three-hexagons"), options=options, jobs=2)
     assert without_timings(one.to_dict()) == without_timings(two.to_dict())
+
+
+def test_a_stop_held_back_is_obeyed_after_unless_the_work_is_done():
+    """Ctrl-C during :func:`lanes.signals_held` raises :class:`lanes.Stopped` once the
+    block ends, whichever thread the signal reaches (a thread beside, as a pool's, took
+    it where the main thread blocked it), and not at all where the block ends with
+    :func:`lanes.ignore_stops` (the CLI's files are in place by then); the handler
+    before is back afterwards."""
+    before = signal.getsignal(signal.SIGINT)
+    done = threading.Event()
+    beside = threading.Thread(target=done.wait)
+    beside.start()
+    try:
+        with pytest.raises(lanes.Stopped) as stop, lanes.stopped_by_signals(), \
+                lanes.signals_held():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)  # a signal not held would be handled by now
+            reached = True
+    finally:
+        done.set()
+        beside.join()
+    assert reached and stop.value.code == 130 and str(stop.value) == "SIGINT"
+    with lanes.stopped_by_signals():
+        with lanes.signals_held():
+            os.kill(os.getpid(), signal.SIGINT)
+            lanes.ignore_stops()
+        time.sleep(0.01)  # a signal not dropped would be handled by now
+    assert signal.getsignal(signal.SIGINT) is before
