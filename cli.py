@@ -36,18 +36,11 @@ from fixtures.names import file_name
 from fixtures.options import plate_border
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
-from sgmo.lanes import (
-    LANES,
-    Beside,
-    Stopped,
-    default_jobs,
-    ignore_stops,
-    signals_held,
-    stopped_by_signals,
-)
+from sgmo.lanes import LANES, Beside, default_jobs
 from sgmo.objectset import UNITS_TO_MM, ObjectSet, Part
 from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
+from sgmo.stops import Stopped, ignore_stops, signals_held, stopped_by_signals, worker_signals
 from sgmo.tolerance import (
     DEFAULT_FIT_MM,
     DEFAULT_MAX_PLAY_MM,
@@ -446,7 +439,7 @@ def _output_worker() -> Iterator[ProcessPoolExecutor | None]:
         yield None
         return
     pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
-                               initializer=sgmo.lanes.worker_signals)
+                               initializer=worker_signals)
     try:
         pool.submit(_import_outputs)
         yield pool

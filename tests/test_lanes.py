@@ -17,6 +17,7 @@ import pytest
 import sgmo.evaluation as evaluation
 import sgmo.lanes as lanes
 import sgmo.planner as planner
+import sgmo.stops as stops
 from sgmo.effort import SafetyClock, iterations
 from sgmo.lanes import LANES, Beside, merge, run_lanes
 from sgmo.planner import PlanOptions, plan_object_set
@@ -416,18 +417,18 @@ def test_lanes_run_in_turn_score_an_arrangement_once(monkeypatch):
 
 
 def test_a_stop_held_back_is_obeyed_after_unless_the_work_is_done():
-    """Ctrl-C during :func:`lanes.signals_held` raises :class:`lanes.Stopped` once the
+    """Ctrl-C during :func:`stops.signals_held` raises :class:`stops.Stopped` once the
     block ends, whichever thread the signal reaches (a thread beside, as a pool's, took
     it where the main thread blocked it), and not at all where the block ends with
-    :func:`lanes.ignore_stops` (the CLI's files are in place by then); the handler
+    :func:`stops.ignore_stops` (the CLI's files are in place by then); the handler
     before is back afterwards."""
     before = signal.getsignal(signal.SIGINT)
     done = threading.Event()
     beside = threading.Thread(target=done.wait)
     beside.start()
     try:
-        with pytest.raises(lanes.Stopped) as stop, lanes.stopped_by_signals(), \
-                lanes.signals_held():
+        with pytest.raises(stops.Stopped) as stop, stops.stopped_by_signals(), \
+                stops.signals_held():
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.01)  # a signal not held would be handled by now
             reached = True
@@ -435,9 +436,9 @@ def test_a_stop_held_back_is_obeyed_after_unless_the_work_is_done():
         done.set()
         beside.join()
     assert reached and stop.value.code == 130 and str(stop.value) == "SIGINT"
-    with lanes.stopped_by_signals():
-        with lanes.signals_held():
+    with stops.stopped_by_signals():
+        with stops.signals_held():
             os.kill(os.getpid(), signal.SIGINT)
-            lanes.ignore_stops()
+            stops.ignore_stops()
         time.sleep(0.01)  # a signal not dropped would be handled by now
     assert signal.getsignal(signal.SIGINT) is before
