@@ -213,7 +213,9 @@ def test_a_run_stopped_while_it_plans_stops_every_process_and_writes_nothing(
     process beside the search, out of the terminal's group and never stopped, waited to
     send its answer while the interpreter waited for it to end."""
     out = tmp_path / "o"
-    run = subprocess.Popen([sys.executable, "-m", "cli", "20-triangles", "--out", str(out)],
+    # two jobs, so that a process beside the search starts on any machine
+    run = subprocess.Popen([sys.executable, "-m", "cli", "20-triangles", "--out", str(out),
+                            "--jobs", "2"],
                            cwd=Path(__file__).parent.parent, stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     # planning: the output worker and at least one process beside the search or a pool
