@@ -422,6 +422,9 @@ def test_a_stop_held_back_is_obeyed_after_unless_the_work_is_done():
     it where the main thread blocked it), and not at all where the block ends with
     :func:`stops.ignore_stops` (the CLI's files are in place by then); the handler
     before is back afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers are the main thread's: a Ctrl-C sent here would stop "
+                    "the test run")
     before = signal.getsignal(signal.SIGINT)
     done = threading.Event()
     beside = threading.Thread(target=done.wait)
