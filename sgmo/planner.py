@@ -220,7 +220,8 @@ class _Lane:
         (:func:`~sgmo.evaluation.evaluate`; ``posed`` is called where it is evaluated
         here), and the simplex iterations that took: from :attr:`scored` where a lane run
         in this process laid the very same poses with the same cap (the lanes' streams
-        meet: three hexagons at ``inf`` scored 2 of 8 twice, 4.8 s of 7), else evaluated.
+        meet: three hexagons at ``inf`` scored 2 of 8 twice, 4.1 s against 2.2 s), else
+        evaluated.
         Taken or made, it costs the lane the same work, and an evaluation depends on the
         poses and the cap alone, so the plan is the same wherever the lanes run."""
         key = (tuple((q.x, q.y, q.theta) for q in poses), cap)
@@ -454,7 +455,7 @@ def _fallback_sizes(best: Evaluation, greedy: Evaluation, n: int, options: PlanO
     triangles at 1 mm: 27 on one a lane finds, 20 in groups of 6). None for a single part:
     held apart, it is the arrangement already scored, and the kept one is tightened toward
     the closest limit in reach anyway (:func:`_as_tight`; a 400-vertex spiral planned the
-    same in 13 s, not 31 s)."""
+    same in 12 s, not 30 s)."""
     if n == 1:
         return []
     if best.solution is None or best.fingers > 4 * n:
