@@ -24,7 +24,7 @@ from typing import TypeVar
 from threadpoolctl import threadpool_limits
 
 from .effort import add_iterations, iterations
-from .stops import processes, stop_descendants, worker_signals
+from .stops import processes, worker_signals
 
 __all__ = ["FAIR_SHARE", "LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge",
            "run_lanes"]
@@ -95,9 +95,23 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
         except BaseException as exc:
             if not isinstance(exc, Exception):
                 # an interrupt: the workers, which ignore it, would run every lane left
-                stop_descendants()
+                _stop_workers(pool)
             raise
     return out
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End a pool's workers now, and only them (a caller's own processes are its own):
+    Python 3.14's ``terminate_workers``, before it the pool's own table of its processes,
+    read before the shutdown that clears it."""
+    stop = getattr(pool, "terminate_workers", None)
+    if stop is not None:
+        stop()
+        return
+    workers = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers:
+        process.terminate()
 
 
 class Beside:

@@ -445,3 +445,26 @@ def test_a_stop_held_back_is_obeyed_after_unless_the_work_is_done():
             stops.ignore_stops()
         time.sleep(0.01)  # a signal not dropped would be handled by now
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def _finish(path: Path, task: int) -> int:
+    time.sleep(0.3)
+    with open(path, "a") as done:
+        done.write(f"{task}\n")
+    return task
+
+
+@pytest.mark.skipif(not lanes.forks(), reason="a pool forks on Linux only")
+def test_an_interrupt_in_run_lanes_ends_its_workers_and_runs_no_task_left(tmp_path):
+    """KeyboardInterrupt while the lanes' results come in (raised here by ``done``): the
+    workers, which leave Ctrl-C to this process, are ended with the tasks not started,
+    where the pool's shutdown waited for every task left."""
+    log = tmp_path / "finished"
+
+    def interrupt(result: int) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_lanes(partial(_finish, log), list(range(10)), jobs=2, done=interrupt)
+    time.sleep(1.0)  # what was left would have finished by now
+    assert len(log.read_text().split()) < 10
