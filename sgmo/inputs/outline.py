@@ -59,7 +59,7 @@ class ReadResult:
     ``unitless``: the file states no unit of length and was read in the one assumed (an
     STL, OBJ or PLY, a DXF without ``$INSUNITS``); ``stated``: where the file states its
     unit in a header that is often wrong, how, in the file's own terms (a DXF's
-    ``"$INSUNITS = 6 (m)"``), for a unit mistake to name."""
+    ``"$INSUNITS = 6 (Meters)"``), for a unit mistake to name."""
 
     outlines: tuple[Outline, ...]
     healed: tuple[str, ...] = field(default=())
