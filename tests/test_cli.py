@@ -20,6 +20,7 @@ from cli import EXIT_NOT_IMMOBILIZED, EXIT_OK, EXIT_USAGE, main
 from sgmo.contacts import CONTACT_TYPES
 from sgmo.geometry import Polygon, cross2, rotation
 from sgmo.sets import builtin_set
+from sgmo.stops import processes
 from tests.verify import without_timings
 
 FILES = ["plan.json", "plate.stl", "gripper.3mf", "report.svg", "report.pdf"]
@@ -191,16 +192,10 @@ def test_as_a_subprocess(tmp_path):
 
 
 def _session(leader: int) -> list[int]:
-    """The live processes of the session ``leader`` started (``/proc``)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        try:
-            fields = (entry / "stat").read_bytes().rsplit(b")", 1)[1].split()
-        except (OSError, IndexError):  # not a process, or ended while listed
-            continue
-        if int(fields[3]) == leader and fields[0] != b"Z":
-            found.append(int(entry.name))
-    return found
+    """The live processes (not zombies) of the session ``leader`` started: its id is the
+    stat field after the process group."""
+    return [pid for pid, fields in processes() if int(fields[3]) == leader
+            and fields[0] != b"Z"]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")

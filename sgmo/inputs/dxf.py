@@ -96,9 +96,9 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
     source = str(path)
     assumed = unit_mm(units, source=source)
     doc = _open(path)
-    stated = _stated_scale(doc, declared=b"$INSUNITS" in path.read_bytes(), source=source)
-    unitless = stated is None
-    scale = assumed if unitless else stated
+    code = _stated_unit(doc, declared=b"$INSUNITS" in path.read_bytes(), source=source)
+    unitless = code == 0
+    scale = assumed if unitless else INSUNITS_TO_MM[code]
     healed = [f"no drawing units ($INSUNITS): read as {units}"] if unitless else []
     pieces: list[Piece] = []
     ignored: Counter[str] = Counter()
@@ -131,9 +131,8 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
         what = f" (only {', '.join(sorted(ignored))})" if ignored else ""
         raise InputError(f"no outline entities in the modelspace{what}", source=source)
     outlines, joined = assemble(pieces, source=source, open_chains="error")
-    code = None if unitless else int(doc.header.get("$INSUNITS", 0))
     return ReadResult(outlines, tuple(healed) + joined, unitless=unitless,
-                      stated=None if code is None else f"$INSUNITS = {code} ({unit_name(code)})")
+                      stated=None if unitless else f"$INSUNITS = {code} ({unit_name(code)})")
 
 
 def _open(path: Path) -> ezdxf.document.Drawing:
@@ -155,19 +154,16 @@ def _open(path: Path) -> ezdxf.document.Drawing:
         raise InputError(f"broken DXF structure ({exc})", source=source) from None
 
 
-def _stated_scale(doc: ezdxf.document.Drawing, *, declared: bool, source: str
-                  ) -> float | None:
-    """mm per drawing unit as the drawing states it, ``None`` where it states none (an
-    unsupported unit is refused). ``declared``: the file itself names ``$INSUNITS``; a
-    file with no HEADER gets ezdxf's own default header, whose ``$INSUNITS`` is 6
-    (metres), and was read 1000 times too large."""
+def _stated_unit(doc: ezdxf.document.Drawing, *, declared: bool, source: str) -> int:
+    """The drawing's ``$INSUNITS`` code, a key of :data:`INSUNITS_TO_MM`, or 0 where it
+    states none (an unsupported unit is refused). ``declared``: the file itself names
+    ``$INSUNITS``; a file with no HEADER gets ezdxf's own default header, whose
+    ``$INSUNITS`` is 6 (metres), and was read 1000 times too large."""
     code = int(doc.header.get("$INSUNITS", 0)) if declared else 0
-    if code == 0:
-        return None
-    if code not in INSUNITS_TO_MM:
+    if code != 0 and code not in INSUNITS_TO_MM:
         raise InputError(f"unsupported drawing units $INSUNITS = {code} ({unit_name(code)}); "
                          "use mm, cm, m, inches or feet", source=source)
-    return INSUNITS_TO_MM[code]
+    return code
 
 
 class _Hidden:
