@@ -29,12 +29,12 @@ the next one.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon as ShapelyPolygon
 
 from .contacts import shared_length
 from .effort import SafetyClock
@@ -382,9 +382,11 @@ def _keep_clear(part: Polygon, placed: list[Polygon], outline: Polygon, found: l
             return []
     # the same point set is the same placement, whichever vertex comes first
     grid = np.round(stack / (100 * tol.distance))
-    canonical = np.sort(grid[..., 0] + 1j * grid[..., 1], axis=1)
-    _, first = np.unique(canonical, axis=0, return_index=True)
-    first = np.sort(first)
+    canonical = np.sort(grid[..., 0] + 1j * grid[..., 1], axis=1) + 0.0  # -0.0 is 0.0
+    seen: dict[bytes, int] = {}
+    for k, row in enumerate(canonical):
+        seen.setdefault(row.tobytes(), k)
+    first = np.fromiter(seen.values(), dtype=np.int64, count=len(seen))
     # keying every placement costs placements x part edges x outline edges: for curved
     # outlines (a 96-gon against a 200-edge union: 1e9) take an even, fixed sample
     room = max(1, _KEYING_WORK // (len(part) * len(outline)))
@@ -398,31 +400,40 @@ def _first_clear(part: Polygon, placed: list[Polygon], found: list, stack: np.nd
                  first: np.ndarray, keys: np.ndarray, tol: Tolerances, limit: int | None
                  ) -> list[Placement]:
     """The candidates ``found[first]`` (outlines ``stack[first]``, keys the columns of
-    ``keys``) that overlap no part of ``placed``, in key order, at most ``limit``."""
+    ``keys``) that overlap no part of ``placed``, in key order, at most ``limit``. The
+    cheap test takes :data:`_WINDOW` at a time; the exact one as many at once as could
+    still be kept, in one GEOS call per step (one call a candidate was most of a
+    search's laying)."""
     tree = shapely.STRtree([p.shape for p in placed])
-    shapes = tree.geometries
     inner, clear = _deep_points(part, tol)
-    out = []
+    out: list[Placement] = []
     # np.lexsort is stable and takes its last key first: the order of sorting the tuples
     order = np.lexsort(keys[::-1])
-    for at, j in enumerate(order):
-        if at % _WINDOW == 0:
-            window = first[order[at:at + _WINDOW]]
-            sure = _surely_overlapping(apply_each([found[k][0] for k in window], inner),
-                                       clear, tree, tol)
-        f = first[j]
-        if sure[at % _WINDOW]:
-            continue
-        shape = ShapelyPolygon(stack[f])
-        near = tree.query(shape)
-        if near.size and _overlaps(shapely.intersection(shapes[near], shape), tol):
-            continue
-        pose, move, slack, _ = found[f]
-        out.append(Placement(pose, Polygon(stack[f]), move, slack,
-                             tuple(int(k) for k in keys[:, j])))
-        if limit is not None and len(out) >= limit:
-            break
+    for at in range(0, len(order), _WINDOW):
+        columns = order[at:at + _WINDOW]
+        sure = _surely_overlapping(apply_each([found[k][0] for k in first[columns]], inner),
+                                   clear, tree, tol)
+        columns = columns[~sure]
+        while len(columns):
+            batch, columns = np.split(columns, [len(columns) if limit is None
+                                                else max(limit - len(out), 1)])
+            for j in batch[_clear_of(stack[first[batch]], tree, tol)]:
+                pose, move, slack, _ = found[first[j]]
+                out.append(Placement(pose, Polygon(stack[first[j]]), move, slack,
+                                     tuple(int(k) for k in keys[:, j])))
+            if limit is not None and len(out) >= limit:
+                return out
     return out
+
+
+def _clear_of(outlines: np.ndarray, tree: shapely.STRtree, tol: Tolerances) -> np.ndarray:
+    """``(k,)`` bool: which of the ``(k, n, 2)`` outlines overlap no part of ``tree``
+    (:func:`_overlapping`), all at once."""
+    shapes = shapely.polygons(outlines)
+    at, near = tree.query(shapes)
+    free = np.ones(len(outlines), dtype=bool)
+    free[at[_overlapping(shapely.intersection(tree.geometries[near], shapes[at]), tol)]] = False
+    return free
 
 
 def _within(stack: np.ndarray, outline: Polygon, extent: tuple[float, float]) -> np.ndarray:
@@ -462,14 +473,29 @@ def _deep_points(part: Polygon, tol: Tolerances) -> tuple[np.ndarray, np.ndarray
     """Points well inside ``part`` (its own frame, ``(p, 2)``, mm) and their clearance
     ``(p,)``: the disc of that radius about each lies in the part's outline. Taken on
     the way from each vertex to a point inside, where a part pushed into another shows
-    its overlap first."""
+    its overlap first. Made once for a part and fit (read-only arrays): a search asks
+    at every step."""
+    made = _DEEP.setdefault(part, {})
+    if tol.fit not in made:
+        made[tol.fit] = _deep_points_of(part, tol)
+    return made[tol.fit]
+
+
+#: :func:`_deep_points` made, by part (while it lives) and fit.
+_DEEP: weakref.WeakKeyDictionary[Polygon, dict[float, tuple[np.ndarray, np.ndarray]]] = \
+    weakref.WeakKeyDictionary()
+
+
+def _deep_points_of(part: Polygon, tol: Tolerances) -> tuple[np.ndarray, np.ndarray]:
     shape = part.shape
     middle = np.asarray(shape.representative_point().coords)[0]
     ways = middle + np.multiply.outer(1.0 - _DEPTHS, part.vertices - middle).reshape(-1, 2)
     points = np.vstack([middle, ways])
     clear = shapely.distance(shapely.points(points), shape.exterior)
     keep = shapely.contains_xy(shape, points[:, 0], points[:, 1]) & (clear > _deep(tol))
-    return points[keep], clear[keep]
+    points, clear = points[keep], clear[keep]
+    points.flags.writeable = clear.flags.writeable = False
+    return points, clear
 
 
 def _surely_overlapping(points: np.ndarray, clear: np.ndarray, tree: shapely.STRtree,
@@ -477,7 +503,7 @@ def _surely_overlapping(points: np.ndarray, clear: np.ndarray, tree: shapely.STR
     """``(k,)`` bool: which of ``k`` candidates, given by their :func:`_deep_points`
     moved (``(k, p, 2)``), surely overlap a part of ``tree``: a disc wider than the fit
     lies in both (deep point inside the part, far from its outline and holes), so that
-    the intersection survives :func:`_overlaps`'s inward offset. False says nothing: the
+    the intersection survives :func:`_overlapping`'s inward offset. False says nothing: the
     exact test decides. A cheap test of most candidates, which mostly do overlap."""
     k, p = points.shape[:2]
     sure = np.zeros(k, dtype=bool)
@@ -493,7 +519,7 @@ def _surely_overlapping(points: np.ndarray, clear: np.ndarray, tree: shapely.STR
 
 def _deep(tol: Tolerances) -> float:
     """A disc wider than this (radius, mm) in an intersection makes it an overlap by
-    :func:`_overlaps` with room to spare: twice the half fit it offsets by (its area,
+    :func:`_overlapping` with room to spare: twice the half fit it offsets by (its area,
     four times :attr:`~sgmo.tolerance.Tolerances.area`, is above the touching area)."""
     return tol.fit
 
@@ -505,14 +531,14 @@ _DEPTHS = np.array([0.15, 0.4, 0.7])
 _WINDOW = 32
 
 
-def _overlaps(regions: np.ndarray, tol: Tolerances) -> bool:
-    """Whether any intersection region is an overlap, not a fit: thicker than the fit
-    tolerance somewhere (it survives an inward offset of half of it). Area alone would
-    let a sharp tip in deep, or call a long sliver of round-off an overlap."""
-    for region in regions[shapely.area(regions) > tol.area]:
-        if not region.buffer(-0.5 * tol.fit).is_empty:
-            return True
-    return False
+def _overlapping(regions: np.ndarray, tol: Tolerances) -> np.ndarray:
+    """``(k,)`` bool: which intersection regions are overlaps, not fits: thicker than the
+    fit tolerance somewhere (they survive an inward offset of half of it). Area alone
+    would let a sharp tip in deep, or call a long sliver of round-off an overlap."""
+    out = shapely.area(regions) > tol.area
+    # 16 segments a quarter circle, as shapely's buffer method
+    out[out] = ~shapely.is_empty(shapely.buffer(regions[out], -0.5 * tol.fit, quad_segs=16))
+    return out
 
 
 def apart(parts: list[Polygon], gap: float, *, width: float | None = None) -> list[Pose]:

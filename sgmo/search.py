@@ -36,7 +36,7 @@ from .effort import SafetyClock
 from .geometry import Polygon, Pose
 from .tolerance import Tolerances
 
-__all__ = ["LANE_STARTS", "ArrangementSearch", "Recipe", "signature"]
+__all__ = ["LANE_STARTS", "ArrangementSearch", "Recipe", "signature", "signatures"]
 
 #: A step chooses among this many best-keyed placements.
 _TOP = 8
@@ -178,8 +178,7 @@ class ArrangementSearch:
             self.visited[depth].add(signature([*placed, cands[0].polygon]))
             return cands[0]
         keyed, seen = [], set()
-        for c in cands:
-            key = signature([*placed, c.polygon])
+        for c, key in zip(cands, signatures(placed, [c.polygon for c in cands]), strict=True):
             if key not in seen:
                 seen.add(key)
                 keyed.append((c, key))
@@ -243,6 +242,14 @@ class ArrangementSearch:
 def signature(polygons: list[Polygon], digits: int = 6) -> tuple[float, ...]:
     """A key equal for arrangements that are rigid motions of each other (up to rounding):
     sorted distances of all vertices from the set's centroid, relative to their largest."""
-    pts = np.vstack([p.vertices for p in polygons])
-    d = np.linalg.norm(pts - pts.mean(axis=0), axis=1)
-    return tuple(np.round(np.sort(d) / d.max(), digits).tolist())
+    return signatures(polygons[:-1], polygons[-1:], digits)[0]
+
+
+def signatures(placed: list[Polygon], candidates: list[Polygon], digits: int = 6
+               ) -> list[tuple[float, ...]]:
+    """``signature([*placed, c])`` of each candidate ``c`` (all of one vertex count: one
+    part's placements), at once; the same bits as one at a time."""
+    pts = np.stack([np.vstack([*(p.vertices for p in placed), c.vertices])
+                    for c in candidates])
+    d = np.sort(np.linalg.norm(pts - pts.mean(axis=1, keepdims=True), axis=2), axis=1)
+    return [tuple(row) for row in np.round(d / d[:, -1:], digits).tolist()]

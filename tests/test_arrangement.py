@@ -13,7 +13,7 @@ from sgmo.arrangement import (
     TIP_OVERLAP,
     TIP_TO_TIP,
     _deep_points,
-    _overlaps,
+    _overlapping,
     _surely_overlapping,
     arrange,
     placements,
@@ -125,7 +125,7 @@ def test_a_candidate_surely_overlapping_does_overlap(object_set, x, y, theta):
     for pose in (Pose(x, y, theta), Pose(x + 70.0, y, -theta)):
         sure = _surely_overlapping(apply_each([pose], inner), clear, tree, tol)[0]
         shape = parts[0].moved(pose).shape
-        exact = _overlaps(shapely.intersection(tree.geometries, shape), tol)
+        exact = _overlapping(shapely.intersection(tree.geometries, shape), tol).any()
         assert exact or not sure
     assert len(inner) and _surely_overlapping(apply_each([Pose()], inner), clear,
                                               shapely.STRtree([parts[0].shape]), tol)[0]
@@ -145,8 +145,8 @@ def test_a_square_pushed_into_another_surely_overlaps_only_when_deep(push, sure,
     found = _surely_overlapping(apply_each([pose], inner), clear, shapely.STRtree([a.shape]),
                                 tol)
     assert found[0] == sure
-    assert _overlaps(shapely.intersection(np.array([a.shape]), b.moved(pose).shape),
-                     tol) == exact
+    assert _overlapping(shapely.intersection(np.array([a.shape]), b.moved(pose).shape),
+                        tol)[0] == exact
 
 
 @pytest.mark.parametrize(("depth", "overlaps"), [(0.04, True), (0.004, False)])
@@ -163,7 +163,7 @@ def test_a_blunt_tip_in_a_large_set_overlaps_by_its_depth_not_its_area(depth, ov
     a, b = (p.polygon for p in s.parts)
     region = shapely.intersection(np.array([a.shape]), b.shape)
     assert shapely.area(region)[0] == pytest.approx(1.5 * depth ** 2)
-    assert _overlaps(region, s.tol) == overlaps
+    assert _overlapping(region, s.tol)[0] == overlaps
 
 
 def test_tip_to_tip_overlaps_a_tenth_of_the_edge():
