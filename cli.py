@@ -454,7 +454,9 @@ def _import_outputs() -> None:
 
     import fixtures.export
     import fixtures.plate
-    import fixtures.report  # noqa: F401
+    import fixtures.report
+
+    fixtures.report.warm_up()
 
 
 def _outputs(plan, args: argparse.Namespace, staging: Path) -> tuple[dict, bool]:

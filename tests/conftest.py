@@ -50,28 +50,14 @@ def problem_of(polys, options: PlanOptions | None = None):
 @pytest.fixture(scope="session", autouse=True)
 def _outputs_imported():
     """The output worker's imports (matplotlib, manifold3d: about a second of CPU)
-    made once in each test process, and text drawn once to SVG, PDF and PNG in the
-    report's style, so that the fonts are found and loaded and PIL's formats registered.
+    made once in each test process, and its fonts loaded (fixtures.report.warm_up).
     Every in-process CLI run forks its output worker from here (cli._output_worker), so the
     suite's 150-odd runs neither import them again nor load the fonts in each writer (0.25
     s a run on the 16 paper sets); what a fresh process imports, and when, is tested in
     subprocesses (tests/test_cli.py)."""
-    import io
-
-    import matplotlib
-    import PIL.Image
-    from matplotlib.figure import Figure
-
     from cli import _import_outputs
-    from fixtures import report
 
     _import_outputs()
-    PIL.Image.preinit()
-    with matplotlib.rc_context(report._STYLE):
-        fig = Figure()
-        fig.suptitle("".join(map(chr, range(32, 127))))
-        for fmt in ("svg", "pdf", "png"):
-            fig.savefig(io.BytesIO(), format=fmt)
 
 
 @pytest.fixture(scope="session")
