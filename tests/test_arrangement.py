@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from sgmo.arrangement import (
     TIP_OVERLAP,
     TIP_TO_TIP,
+    _clear_of,
     _deep_points,
     _overlapping,
     _surely_overlapping,
@@ -129,6 +130,27 @@ def test_a_candidate_surely_overlapping_does_overlap(object_set, x, y, theta):
         assert exact or not sure
     assert len(inner) and _surely_overlapping(apply_each([Pose()], inner), clear,
                                               shapely.STRtree([parts[0].shape]), tol)[0]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(object_sets(), st.lists(st.tuples(st.floats(-60.0, 60.0), st.floats(-60.0, 60.0),
+                                         st.floats(-math.pi, math.pi)), min_size=1, max_size=12))
+def test_placements_tested_at_once_are_judged_as_one_at_a_time(object_set, moves):
+    """The laying's batched tests give each candidate the verdict and the search's key
+    it gets alone: the exact overlap test (:func:`_clear_of`, one GEOS call for all) and
+    the shape key (:func:`signatures`, one array for all, the same bits)."""
+    from sgmo.search import signature, signatures
+
+    parts = [p.polygon for p in object_set.parts]
+    placed = [p.moved(Pose(70.0 * k, 0.0)) for k, p in enumerate(parts[1:])]
+    tree = shapely.STRtree([p.shape for p in placed])
+    moved = [parts[0].moved(Pose(*m)) for m in moves]
+    together = _clear_of(np.stack([m.vertices for m in moved]), tree, object_set.tol)
+    alone = [_clear_of(m.vertices[None], tree, object_set.tol)[0] for m in moved]
+    exact = [not _overlapping(shapely.intersection(tree.geometries, m.shape),
+                              object_set.tol).any() for m in moved]
+    assert together.tolist() == alone == exact
+    assert signatures(placed, moved) == [signature([*placed, m]) for m in moved]
 
 
 @pytest.mark.parametrize(("push", "sure", "exact"), [
