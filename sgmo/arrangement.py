@@ -114,8 +114,10 @@ def _pose_mapping(point: np.ndarray, angle_from: float, target: np.ndarray, angl
     theta = angle_to - angle_from
     c, s = math.cos(theta), math.sin(theta)
     px, py = float(point[0]), float(point[1])
+    # Python's float modulo is numpy's (the sign of the divisor), bit for bit, at a tenth
+    # of the cost: a search maps some tens of thousands of poses
     return Pose(float(target[0]) - (c * px - s * py), float(target[1]) - (s * px + c * py),
-                float(np.mod(theta + np.pi, 2 * np.pi) - np.pi))
+                (theta + math.pi) % (2 * math.pi) - math.pi)
 
 
 def boundary(placed: list[Polygon], tol: Tolerances) -> Polygon:
