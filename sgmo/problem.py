@@ -300,9 +300,18 @@ class FingerProblem:
 
     def counting_bound(self, bodies: list[int]) -> int:
         """:func:`counting_bound` of ``bodies``; a round part alone needs 3 rows, not 4
-        (its rotation is no freedom: only its two translations are left for the pins)."""
-        floor = 3 if len(bodies) == 1 and bodies[0] in self.round_bodies else 4
-        return counting_bound(self.internal, bodies, floor=floor)
+        (its rotation is no freedom: only its two translations are left for the pins).
+        Found once for each choice of bodies: the whole set's is asked three times an
+        evaluation (the rejection before the MILP, its floor and its rows)."""
+        key = tuple(bodies)
+        if key not in self._bounds:
+            floor = 3 if len(bodies) == 1 and bodies[0] in self.round_bodies else 4
+            self._bounds[key] = counting_bound(self.internal, bodies, floor=floor)
+        return self._bounds[key]
+
+    @cached_property
+    def _bounds(self) -> dict[tuple[int, ...], int]:
+        return {}
 
     def finger_floor(self, rows: int) -> int:
         """The fewest fingers that can give ``rows`` rows: a notch pin gives two."""
