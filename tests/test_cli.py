@@ -188,6 +188,9 @@ def test_as_a_subprocess(tmp_path):
     assert run.returncode == EXIT_OK, run.stderr
     assert "fingers" in run.stdout and "held          yes" in run.stdout
     assert "Running HiGHS" not in run.stdout
+    # nothing on stderr when it is no terminal (no progress): matplotlib's note on the
+    # standard fonts, said once the output worker loaded them early, had been
+    assert run.stderr == ""
     assert (tmp_path / "o" / "plate.stl").exists()
 
 
