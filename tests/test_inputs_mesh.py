@@ -186,6 +186,25 @@ def test_an_inside_out_mesh_is_turned(tmp_path, shells, area, flipped):
     assert_conventions(outline)
 
 
+@pytest.mark.parametrize(("extra", "healed"), [
+    ("duplicate", ("removed 1 duplicate faces",)),
+    ("degenerate", ("removed 1 degenerate faces",)),
+    ("both", ("removed 1 degenerate faces", "removed 1 duplicate faces"))])
+def test_duplicate_and_degenerate_faces_are_dropped(tmp_path, extra, healed):
+    """A face given twice, one of no area, or both in one file (which raised an
+    IndexError: the second mask was made for the faces before the first was applied):
+    the box, as a CAD import heals it, and ``healed`` says what went."""
+    b = box()
+    faces = [b.faces] + ([b.faces[:1]] if extra != "degenerate" else []) + \
+        ([[[0, 0, 1]]] if extra != "duplicate" else [])
+    mesh = trimesh.Trimesh(b.vertices, np.vstack(faces), process=False)
+    result = read_mesh(write(mesh, tmp_path / "messy.stl"))
+    (outline,) = result.outlines
+    assert area_and_perimeter(outline.exterior)[0] == pytest.approx(600.0, rel=1e-9)
+    assert outline.height == pytest.approx(10.0)
+    assert result.healed == healed
+
+
 def test_open_box_is_healed(tmp_path):
     mesh = box()
     mesh.update_faces(np.arange(2, 12))  # one side (two triangles) removed

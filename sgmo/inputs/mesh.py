@@ -294,8 +294,11 @@ def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
     mesh.merge_vertices(merge_tex=True, merge_norm=True)
     if report_merges and len(mesh.vertices) < n_vertices:
         healed.append(f"merged {n_vertices - len(mesh.vertices)} duplicate vertices")
-    for keep, what in ((mesh.nondegenerate_faces(), "degenerate"),
-                       (_unique_mask(mesh), "duplicate")):
+    # each mask made of the faces the one before left: a file with both kinds had the
+    # second mask sized for faces no longer there (IndexError)
+    for mask, what in ((trimesh.Trimesh.nondegenerate_faces, "degenerate"),
+                       (_unique_mask, "duplicate")):
+        keep = mask(mesh)
         if not keep.all():
             healed.append(f"removed {int((~keep).sum())} {what} faces")
             mesh.update_faces(keep)
