@@ -243,6 +243,20 @@ def test_each_finely_sampled_twin_plans_and_verifies(twin, tmp_path):
     assert verdict.immobilized and verdict.sound, verdict.problems
 
 
+def test_a_height_a_set_gives_a_mesh_makes_it_a_prism_of_that_height(tmp_path):
+    """A set's object ``height`` on a mesh file is ``--height`` for that object: a prism
+    of the outline that tall, the plan's part and its file alike (the file kept the
+    mesh's 10 mm while the plan and the pins took 5); without one, the real part."""
+    from sgmo.inputs import load_object_set
+
+    trimesh.creation.box(extents=(30, 20, 10)).export(tmp_path / "box.stl")
+    (tmp_path / "set.json").write_text(json.dumps({"objects": [
+        {"id": "low", "file": "box.stl", "height": 5}, {"id": "own", "file": "box.stl"}]}))
+    low, own = load_object_set([tmp_path / "set.json"]).parts
+    assert (low.height, low.solid) == (5, None)
+    assert own.height == pytest.approx(10.0) and own.solid is not None
+
+
 def test_a_mesh_part_comes_out_as_the_real_part_not_a_prism(tmp_path):
     """A 30x20x10 box with a 4 mm knob on top: the part's STL and the 3MF carry the knob
     (the real volume, 14 mm tall), the plan holds it by its silhouette."""

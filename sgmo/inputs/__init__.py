@@ -290,7 +290,10 @@ def _from_json(path: Path, *, chord_error: float, up: str | None, units: str) ->
             healed += _apart(entries, {e.get("id") for e in expanded}, target.name)
         for entry in entries:
             if "height" in obj:
+                # a height asked for makes a mesh's part a prism of it, as --height does:
+                # the part's file kept the mesh's own height while the plan used this one
                 entry["height"] = obj["height"]
+                entry.pop(SOLID_KEY, None)
         expanded += entries
         check_part_count(len(expanded), source=str(path))
     parsed = parse_object_set({**data, "objects": expanded}, source=str(path),
