@@ -6,6 +6,7 @@ import json
 import math
 from pathlib import Path
 
+import ezdxf
 import numpy as np
 import pytest
 import shapely
@@ -77,6 +78,51 @@ def test_lwpolyline_with_bulges_and_a_circle_hole(tmp_path):
     assert len(part.holes) == 1 and part.circle is None and part.name is None
     assert np.count_nonzero(~part.smooth) == 2  # the two straight edges
     assert result.healed == ()
+
+
+@pytest.mark.parametrize("save", ["binary", "bom"])
+def test_a_binary_dxf_and_one_with_a_byte_order_mark_read_as_the_ascii_one(tmp_path, save):
+    """AutoCAD's "Save As DXF, binary", and an ASCII DXF a Windows editor saved with a
+    UTF-8 byte-order mark: the same part as the plain file (both were "not a DXF
+    file")."""
+    doc = ezdxf.new("R2010")
+    doc.header["$INSUNITS"] = 4
+    doc.modelspace().add_lwpolyline(STADIUM_XYB, format="xyb", close=True)
+    doc.modelspace().add_circle((STADIUM_L / 2, STADIUM_R), 2.0)
+    plain, other = tmp_path / "plain.dxf", tmp_path / f"{save}.dxf"
+    doc.saveas(plain)
+    if save == "binary":
+        doc.saveas(other, fmt="bin")
+    else:
+        other.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    (a,), (b,) = read_dxf(plain).outlines, read_dxf(other).outlines
+    assert np.array_equal(a.exterior, b.exterior) and len(b.holes) == 1
+    assert np.array_equal(a.holes[0], b.holes[0])
+
+
+@pytest.mark.parametrize("version", ["R12", "R2000"])
+def test_a_polyline_smoothed_by_pedit_spline_is_its_fitted_curve(tmp_path, version):
+    """PEDIT Spline keeps the frame's control points in the POLYLINE (vertex flag 16)
+    beside the fitted ones (flag 8): a CAD program draws the fitted curve only. The
+    square frame was read too and crossed the curve ("crosses itself at (20, 40)")."""
+    from ezdxf.math import Vec3, closed_uniform_bspline
+
+    frame = [(0, 0), (40, 0), (40, 40), (0, 40)]
+    fitted = [(p.x, p.y) for p in closed_uniform_bspline(
+        [Vec3(x, y, 0) for x, y in frame], order=3).approximate(32)][:-1]
+
+    def draw(msp):
+        line = msp.add_polyline2d([], close=True)
+        line.dxf.flags |= 4  # spline-fit vertices added
+        line.dxf.smooth_type = 5
+        line.append_vertices(frame, dxfattribs={"flags": 16})
+        line.append_vertices(fitted, dxfattribs={"flags": 8})
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw, version=version)).outlines
+    read, drawn = shapely.Polygon(part.exterior), shapely.Polygon(fitted)
+    assert len(part.exterior) == len(fitted)
+    assert read.symmetric_difference(drawn).area < 1e-9 * drawn.area
+    assert part.smooth.all() and part.holes == ()
 
 
 def test_line_arc_chain_with_round_off_gaps_is_joined(tmp_path):

@@ -8,11 +8,14 @@ again). Coordinates are converted to mm by ``$INSUNITS`` (inch, foot, mm, cm, m;
 true curve is within the chord error (mm) of each chord.
 
 Outline entities: LINE, ARC, CIRCLE, ELLIPSE, SPLINE, LWPOLYLINE and 2D/3D POLYLINE (with
-bulges), also inside block references (INSERT, exploded). Open LINE/ARC/SPLINE/polyline
-chains are joined end to end where their ends meet within
+bulges; one smoothed by PEDIT Spline as its fitted curve, without its frame), also inside
+block references (INSERT, exploded). Open LINE/ARC/SPLINE/polyline chains are joined end
+to end where their ends meet within
 :data:`~sgmo.inputs.rings.JOIN_TOL_MM`. A drawing of filled regions only has its HATCH
 boundaries read as the outlines. Other entities (TEXT, DIMENSION, HATCH beside outlines,
 POINT, meshes, ...) are ignored and counted in ``healed``.
+
+ASCII and binary DXF are read, an ASCII one with a UTF-8 byte-order mark too.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
 unsupported units, an entity with a NaN or infinite number or an arc or circle of no
@@ -23,16 +26,19 @@ no part is left.
 
 from __future__ import annotations
 
+import io
 import itertools
 import math
 from collections import Counter
 from collections.abc import Iterable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import ezdxf
 import ezdxf.path
 import numpy as np
 from ezdxf.entities import DXFGraphic
+from ezdxf.lldxf.const import POLYLINE_SPLINE_FIT_VERTICES_ADDED, VTX_SPLINE_FRAME_CONTROL_POINT
 from ezdxf.math import (
     OCS,
     BSpline,
@@ -144,14 +150,28 @@ def _open(path: Path) -> ezdxf.document.Drawing:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     if size == 0:
         raise InputError("the file is empty", source=source)
-    if not ezdxf.is_dxf_file(source):
-        raise InputError("not a DXF file", source=source)
+    with path.open("rb") as fh:
+        head = fh.read(len(_BINARY))
     try:
+        if head.startswith(_BOM):
+            # a UTF-8 byte-order mark (a Windows editor's save), which ezdxf refuses
+            text = io.StringIO(path.read_bytes()[len(_BOM):].decode("utf-8", "replace"))
+            if not ezdxf.is_dxf_stream(text):
+                raise InputError("not a DXF file", source=source)
+            text.seek(0)
+            return ezdxf.read(text)
+        # AutoCAD's "Save As DXF, binary" (ezdxf reads it; its ASCII test says no)
+        if head != _BINARY and not ezdxf.is_dxf_file(source):
+            raise InputError("not a DXF file", source=source)
         return ezdxf.readfile(source)
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     except ezdxf.DXFError as exc:
         raise InputError(f"broken DXF structure ({exc})", source=source) from None
+
+
+#: The first bytes of a binary DXF file, and a UTF-8 byte-order mark.
+_BINARY, _BOM = b"AutoCAD Binary DXF\r\n\x1a\x00", b"\xef\xbb\xbf"
 
 
 def _stated_unit(doc: ezdxf.document.Drawing, *, declared: bool, source: str) -> int:
@@ -247,14 +267,26 @@ def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | No
         return _polyline(xyb, closed=entity.closed, ocs=_ocs(entity, source=source),
                          elevation=entity.dxf.elevation, chord_error=chord_error)
     if kind == "POLYLINE" and (entity.is_2d_polyline or entity.is_3d_polyline):
-        vertices = list(entity.vertices)
-        xyb = np.array([(*v.dxf.location.vec2, v.dxf.bulge) for v in vertices]).reshape(-1, 3)
-        if entity.is_3d_polyline:  # WCS vertices, no bulges
-            return _polyline(xyb, closed=entity.is_closed, ocs=OCS(), elevation=0.0,
-                             chord_error=chord_error)
-        return _polyline(xyb, closed=entity.is_closed, ocs=_ocs(entity, source=source),
-                         elevation=entity.dxf.elevation.z, chord_error=chord_error)
+        return _old_polyline(entity, chord_error=chord_error, source=source)
     return None
+
+
+def _old_polyline(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
+    """A 2D or 3D POLYLINE as drawn: one smoothed by PEDIT Spline keeps its frame's
+    control points as vertices too (flag 16), which a CAD program does not draw (they
+    made a square frame cross the curve fitted in it); the curve is its fitted vertices,
+    chords of a smooth curve, not straight edges a pin may stand on."""
+    vertices = [v for v in entity.vertices if not v.dxf.flags & VTX_SPLINE_FRAME_CONTROL_POINT]
+    xyb = np.array([(*v.dxf.location.vec2, v.dxf.bulge) for v in vertices]).reshape(-1, 3)
+    if entity.is_3d_polyline:  # WCS vertices, no bulges
+        piece = _polyline(xyb, closed=entity.is_closed, ocs=OCS(), elevation=0.0,
+                          chord_error=chord_error)
+    else:
+        piece = _polyline(xyb, closed=entity.is_closed, ocs=_ocs(entity, source=source),
+                          elevation=entity.dxf.elevation.z, chord_error=chord_error)
+    if entity.dxf.flags & POLYLINE_SPLINE_FIT_VERTICES_ADDED:
+        return replace(piece, smooth=np.ones_like(piece.smooth))
+    return piece
 
 
 def _spline(entity: DXFGraphic, *, source: str) -> BSpline:
