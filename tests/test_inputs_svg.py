@@ -60,6 +60,21 @@ def bounds(part) -> tuple[float, float, float, float]:
 
 # --- fill-rule -------------------------------------------------------------------------------
 
+@pytest.mark.parametrize("size", ['width="100mm"', 'height="50mm"', 'width="3.937in"',
+                                  'width="100mm" height="50mm"'])
+def test_a_root_sized_one_way_takes_the_viewboxs_proportions(tmp_path, size):
+    """A root with a viewBox and only a width (or only a height) is as high (wide) as
+    the viewBox's proportions make it, as a browser draws it: 100 mm over 200 units is
+    half a mm a unit, a 60 x 40 rectangle 30 x 20 mm (svgelements took the missing side
+    as 100 px and fitted the viewBox into that: 15.9 x 10.6 mm)."""
+    path = tmp_path / "one-side.svg"
+    path.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" {size} viewBox="0 0 200 100">'
+                    '<rect x="0" y="0" width="60" height="40"/></svg>')
+    (part,) = parts(path)
+    x0, y0, x1, y1 = bounds(part)
+    assert (x1 - x0, y1 - y0) == pytest.approx((30.0, 20.0), rel=1e-3 if "in" in size else REL)
+
+
 def test_nonzero_inner_ring_is_a_hole_only_when_wound_the_other_way(tmp_path):
     opposite = svg_file(tmp_path, f'<path fill-rule="nonzero" d="{OUTER} {INNER_CCW}"/>')
     assert summary(opposite) == [(1500.0, 1)]

@@ -8,7 +8,11 @@ svgelements draws some elements a browser never draws, and misses rules a browse
 - every child of a ``<switch>`` (a browser draws the first it can render: here the first);
 - ``!important`` in a style (``display: none !important`` was drawn);
 - a ``<circle>``, ``<ellipse>`` or ``<rect>`` of negative size, an error that a browser
-  does not render (svgelements drew it at the size's magnitude).
+  does not render (svgelements drew it at the size's magnitude);
+- a root with a ``viewBox`` and only a ``width`` (or only a ``height``): a browser makes
+  the other as the viewBox's proportions have it (``width="100mm" viewBox="0 0 200 100"``
+  is 50 mm high), where svgelements took 100 px and fitted the viewBox into that, a part
+  read at half its size with no word.
 
 Each change is counted, for the reader's ``healed`` notes.
 """
@@ -64,7 +68,34 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
         if name == "style" and element.text and _IMPORTANT.search(element.text):
             element.text = _IMPORTANT.sub("", element.text)
             restyled = True
-    return restyled or bool(changed) or bool(moved), changed
+    return _sized(root) or restyled or bool(changed) or bool(moved), changed
+
+
+_LENGTH = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([A-Za-z]*)\s*")
+
+
+def _sized(root: ElementTree.Element) -> bool:
+    """Give a root with a ``viewBox`` and one of ``width`` and ``height`` the other, in
+    the viewBox's proportions and the given one's unit (module docstring); whether it
+    did. A ``%`` size, or a viewBox or size that is no positive number, is left as it
+    is (svgelements reads it as before)."""
+    width, height = root.get("width"), root.get("height")
+    box = (root.get("viewBox") or "").replace(",", " ").split()
+    if (width is None) == (height is None) or len(box) != 4:
+        return False
+    given = _LENGTH.fullmatch(width if height is None else height)
+    try:
+        w, h = float(box[2]), float(box[3])
+    except ValueError:
+        return False
+    if given is None or not (w > 0 and h > 0 and float(given.group(1)) > 0):
+        return False
+    value, unit = float(given.group(1)), given.group(2)
+    if height is None:
+        root.set("height", f"{value * h / w!r}{unit}")
+    else:
+        root.set("width", f"{value * w / h!r}{unit}")
+    return True
 
 
 def _move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]
