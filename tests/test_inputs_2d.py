@@ -125,6 +125,24 @@ def test_a_polyline_smoothed_by_pedit_spline_is_its_fitted_curve(tmp_path, versi
     assert part.smooth.all() and part.holes == ()
 
 
+@pytest.mark.parametrize("backwards", [False, True])
+def test_a_line_drawn_twice_is_drawn_once(tmp_path, backwards):
+    """A rectangle of four LINEs, one of them copied onto itself (the same way or
+    reversed): the rectangle, and ``healed`` says so. It was refused as open ("2 open
+    ends remain ... the outline is not closed")."""
+    corners = [(0, 0), (30, 0), (30, 20), (0, 20)]
+
+    def draw(msp):
+        for a, b in zip(corners, corners[1:] + corners[:1]):
+            msp.add_line(a, b)
+        msp.add_line(*((corners[1], corners[0]) if backwards else (corners[0], corners[1])))
+
+    result = read_dxf(dxf_file(tmp_path, draw))
+    (part,) = result.outlines
+    check_outline(part, area_mm2=600.0, perimeter_mm=100.0)
+    assert result.healed == ("dropped 1 open piece drawn twice",)
+
+
 def test_line_arc_chain_with_round_off_gaps_is_joined(tmp_path):
     gap = 1e-6
 

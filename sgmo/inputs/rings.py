@@ -311,7 +311,11 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
     healed = []
     if len(kept) < len(pieces):
         healed.append(f"dropped {len(pieces) - len(kept)} pieces shorter than {tol:.2g} mm")
-    chains = _join(kept, tol=tol)
+    once = _once(kept, tol=tol)
+    if len(once) < len(kept):
+        twice = len(kept) - len(once)
+        healed.append(f"dropped {twice} open piece{'s' if twice > 1 else ''} drawn twice")
+    chains = _join(once, tol=tol)
     if chains.open_ends:
         if open_chains == "error":
             raise InputError(f"{chains.open_ends} open ends remain after joining chains within "
@@ -374,6 +378,24 @@ def _nest(rings: list[_Ring], *, source: str, extent: float) -> tuple[Outline, .
             holes[parent].append(rings[k].oriented(ccw=False))
     return tuple(_outline(rings[k].oriented(ccw=True), holes[k])
                  for k in range(len(rings)) if len(inside[k]) % 2 == 0)
+
+
+def _once(pieces: list[Piece], *, tol: float) -> list[Piece]:
+    """``pieces`` without the open ones that repeat an earlier one, either way round, to
+    ``tol`` (mm, on a grid of it): a LINE copied onto itself (what CAD's OVERKILL
+    deletes) left two loose ends where the outline is closed. A closed one drawn twice
+    stays: nested even-odd it cancels, which the caller names."""
+    seen: set[bytes] = set()
+    out = []
+    for piece in pieces:
+        if not np.array_equal(piece.points[0], piece.points[-1]):
+            grid = np.round(piece.points / tol) + 0.0  # -0.0 is 0.0
+            key = min(grid.tobytes(), grid[::-1].tobytes())
+            if key in seen:
+                continue
+            seen.add(key)
+        out.append(piece)
+    return out
 
 
 def _cancelled(inside: list[list[int]]) -> str:
