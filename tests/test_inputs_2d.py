@@ -594,6 +594,20 @@ def test_svg_hidden_shapes_are_not_parts(tmp_path):
     assert result.healed == ("ignored 3 hidden shapes",)
 
 
+def test_svg_shapes_a_browser_shows_nothing_of_are_not_parts(tmp_path):
+    """Neither filled nor stroked, or wholly transparent: a browser shows nothing, and
+    they were read as parts; a shape drawn as its outline only (no fill, a stroke) is
+    seen and read."""
+    body = ('<rect id="outline" x="0" y="0" width="20" height="10" fill="none" '
+            'stroke="black"/>'
+            '<rect x="30" y="0" width="10" height="10" fill="none" stroke="none"/>'
+            '<rect x="50" y="0" width="10" height="10" style="fill:none"/>'
+            '<rect x="70" y="0" width="10" height="10" opacity="0"/>')
+    result = read_svg(svg_file(tmp_path, body), chord_error=FINE)
+    assert [o.name for o in result.outlines] == ["outline"]
+    assert result.healed == ("ignored 3 hidden shapes",)
+
+
 def test_svg_path_with_arcs_and_a_hole(tmp_path):
     r, length = STADIUM_R, STADIUM_L
     d = (f"M 10 10 L {10 + length} 10 A {r} {r} 0 0 1 {10 + length} {10 + 2 * r} "

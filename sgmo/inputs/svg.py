@@ -131,9 +131,7 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
         kind = next((name for cls, name in IGNORED.items() if isinstance(element, cls)), None)
         if kind:
             ignored[kind] += 1
-        elif isinstance(element, se.Shape) and element.values.get("visibility") in (
-                "hidden", "collapse"):
-            # drawn nowhere, as display: none (which svgelements leaves out itself)
+        elif isinstance(element, se.Shape) and _unseen(element):
             ignored["hidden shapes"] += 1
         elif isinstance(element, se.Shape):
             drawn = _pieces(element, error_px=error_px, height_px=float(svg.height),
@@ -142,6 +140,22 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
     healed = ignored_note(ignored + undrawn)
     outlines, joined = assemble(pieces, source=source, open_chains="ignore")
     return ReadResult(_unique_names(outlines), tuple(healed) + joined)
+
+
+def _unseen(shape: se.Shape) -> bool:
+    """Whether a browser shows nothing of ``shape`` (display: none svgelements leaves out
+    itself): hidden, or wholly transparent, or neither filled nor stroked. A shape drawn
+    as an outline only (``fill="none"`` with a stroke) is seen, and read."""
+    values = shape.values
+    if values.get("visibility") in ("hidden", "collapse"):
+        return True
+    try:
+        if float(values.get("opacity", 1.0)) <= 0.0:
+            return True
+    except (TypeError, ValueError):
+        pass  # an opacity that is no number: a browser ignores it
+    return (shape.fill is None or shape.fill.value is None) and \
+        (shape.stroke is None or shape.stroke.value is None)
 
 
 #: Marks the group that stands for a ``<use>`` of a symbol (:func:`_instance`), which
