@@ -237,6 +237,27 @@ def parse_object_set(data: Any, *, source: str, default_name: str = "objects") -
     return ObjectSet(name=name, parts=parts, note=note if isinstance(note, str) else "")
 
 
+def _misplaced(outline: Polygon, holes: list[np.ndarray]) -> str:
+    """Which hole (0-based, as in the JSON) is out of place, and how: outside the
+    outline or across it, inside another hole, or across another."""
+    shape = ShapelyPolygon(outline.vertices)
+    rings = [ShapelyPolygon(h) for h in holes]
+    for k, ring in enumerate(rings):
+        if not shape.contains(ring):
+            return f"hole {k} is not inside its outline (it lies outside it or crosses it)"
+        if ring.exterior.intersection(shape.exterior).length > 0:
+            return f"hole {k} runs along its outline: the wall between them has no width"
+    for k, j in itertools.combinations(range(len(rings)), 2):
+        if rings[k].contains(rings[j]) or rings[j].contains(rings[k]):
+            inner, outer = (j, k) if rings[k].contains(rings[j]) else (k, j)
+            return (f"hole {inner} lies inside hole {outer}: the material around it would "
+                    "float free; a part inside a hole is a part of its own")
+        if rings[k].intersection(rings[j]).area > 0 or \
+                rings[k].exterior.intersection(rings[j].exterior).length > 0:
+            return f"holes {k} and {j} cross each other or run along each other"
+    return "its holes are not inside it, or cross each other"
+
+
 #: The key under which :mod:`sgmo.inputs` hands a mesh part's solid to the parser, in
 #: memory (not part of the file format: a file's value there is ignored).
 SOLID_KEY = "_solid"
@@ -262,8 +283,8 @@ def _holes(outline: Polygon, rings: tuple[np.ndarray, ...], *, source: str, obje
             raise InvalidPolygonError(f"hole {k} {err.problem}", source=source,
                                       object_id=object_id) from None
     if out and not ShapelyPolygon(outline.vertices, out).is_valid:
-        raise InvalidPolygonError("its holes are not inside it, or cross each other",
-                                  source=source, object_id=object_id)
+        raise InvalidPolygonError(_misplaced(outline, out), source=source,
+                                  object_id=object_id)
     pinch = _pinch(outline.vertices, out, tol.distance)
     if pinch is not None:
         raise InvalidPolygonError(

@@ -410,6 +410,20 @@ BAD = {
     "hole-touching-outline": (json.dumps({"objects": [{
         "id": "ht", "vertices": [[0, 0], [40, 0], [40, 40], [0, 40]],
         "holes": [[[0, 20], [15, 10], [15, 30]]]}]}), "touches its outline or another hole"),
+    # each hole out of place named, and how (all four were "its holes are not inside it,
+    # or cross each other", wrong for a hole inside a hole)
+    **{name: (json.dumps({"objects": [{
+        "id": "h", "vertices": [[0, 0], [40, 0], [40, 30], [0, 30]], "holes": holes}]}), said)
+       for name, holes, said in [
+           ("hole-outside", [[[50, 5], [60, 5], [60, 15]]], "hole 0 is not inside its outline"),
+           ("hole-along-outline", [[[0, 5], [10, 5], [10, 15], [0, 15]]],
+            "hole 0 runs along its outline"),
+           ("hole-in-a-hole", [[[5, 5], [35, 5], [35, 25], [5, 25]],
+                               [[10, 10], [20, 10], [20, 20], [10, 20]]],
+            "hole 1 lies inside hole 0"),
+           ("holes-crossing", [[[5, 5], [20, 5], [20, 20], [5, 20]],
+                               [[15, 10], [30, 10], [30, 25], [15, 25]]],
+            "holes 0 and 1 cross each other")]},
 }
 
 def test_an_outline_the_fit_tolerance_collapses_is_named_by_its_file(tmp_path, capsys):

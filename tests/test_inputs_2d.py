@@ -133,7 +133,7 @@ def test_a_line_drawn_twice_is_drawn_once(tmp_path, backwards):
     corners = [(0, 0), (30, 0), (30, 20), (0, 20)]
 
     def draw(msp):
-        for a, b in zip(corners, corners[1:] + corners[:1]):
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
             msp.add_line(a, b)
         msp.add_line(*((corners[1], corners[0]) if backwards else (corners[0], corners[1])))
 
