@@ -349,6 +349,9 @@ def test_step_round_trip(tmp_path):
 @pytest.mark.parametrize(("name", "content", "message"), [
     ("garbage.stl", bytes(range(256)) * 3, "no triangles"),
     ("empty.stl", b"", "no triangles"),
+    # a binary STL of a box cut 25 bytes short of its 12 triangles
+    ("cut.stl", trimesh.exchange.stl.export_stl(box())[:-25],
+     r"binary STL cut short \(its header counts 12 triangles, the file holds 11\)"),
     ("garbage.3mf", b"PK not really a zip", "not a readable 3MF"),
     ("broken.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "not a readable OBJ"),
     ("part.igs", b"", "unsupported extension"),

@@ -245,7 +245,7 @@ def _load_meshes(path: Path, *, units: str
     if path.suffix.lower() == ".stl":
         meshes = _stl_names(path, meshes)
     if not meshes:
-        raise InputError("has no triangles (empty or not a mesh file)", source=source)
+        raise InputError(_why_no_triangles(path), source=source)
     return meshes, scene.units is not None
 
 
@@ -284,6 +284,25 @@ def _places_nothing(path: Path) -> bool:
         return False
     return bool(models) and not any(
         model.xpath("./*[local-name()='build']/*[local-name()='item']") for model in models)
+
+
+def _why_no_triangles(path: Path) -> str:
+    """Why a file gave no triangle; one that may be a binary STL cut short (its header
+    counts more triangles than it holds, and trimesh then reads none) says so too."""
+    if path.suffix.lower() == ".stl":
+        with path.open("rb") as fh:
+            head = fh.read(_STL_HEADER)
+        size = path.stat().st_size
+        count = int.from_bytes(head[80:84], "little") if len(head) == _STL_HEADER else 0
+        if count and size < _STL_HEADER + _STL_TRIANGLE * count:
+            held = (size - _STL_HEADER) // _STL_TRIANGLE
+            return (f"has no triangles: not a mesh file, or a binary STL cut short (its "
+                    f"header counts {count} triangles, the file holds {held})")
+    return "has no triangles (empty or not a mesh file)"
+
+
+#: A binary STL's header (80 bytes, then the triangle count) and each triangle's bytes.
+_STL_HEADER, _STL_TRIANGLE = 84, 50
 
 
 def _heal(mesh: trimesh.Trimesh, *, report_merges: bool, healed: list[str]
