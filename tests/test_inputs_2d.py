@@ -698,6 +698,9 @@ def test_svg_arc_of_zero_radius_is_a_line(tmp_path):
     ('<svg xmlns="http://www.w3.org/2000/svg"><rect width="1"', "not an SVG file"),
     ('<svg xmlns="http://www.w3.org/2000/svg"><line x1="0" y1="0" x2="9" y2="9"/></svg>',
      "no closed outline"),
+    # what was passed over is named, as the DXF reader names it
+    ('<svg xmlns="http://www.w3.org/2000/svg"><text x="0" y="9">part</text></svg>',
+     "no shape to read as a part (only texts)"),
     ('<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 10 10 L 10 0 L 0 10 Z"/>'
      "</svg>", "crosses itself"),
     ('<svg xmlns="http://www.w3.org/2000/svg"><rect width="10" height="10"/>'

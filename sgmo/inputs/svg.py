@@ -138,6 +138,10 @@ def read_svg(path: Path, *, chord_error: float = 0.01) -> ReadResult:
                             name=names.get(id(element), element.id))
             pieces.extend(_filled(drawn, rule=_fill_rule(element)))
     healed = ignored_note(ignored + undrawn)
+    if not pieces:
+        passed = ignored + undrawn
+        what = f" (only {', '.join(sorted(passed))})" if passed else ""
+        raise InputError(f"no shape to read as a part{what}", source=source)
     outlines, joined = assemble(pieces, source=source, open_chains="ignore")
     return ReadResult(_unique_names(outlines), tuple(healed) + joined)
 
