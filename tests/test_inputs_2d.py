@@ -580,31 +580,26 @@ def test_svg_circle_ids_and_image_ignored(tmp_path):
     assert result.healed == ("ignored 1 images, 1 texts",)
 
 
-def test_svg_hidden_shapes_are_not_parts(tmp_path):
-    """``visibility: hidden`` (in a style, an attribute or a CSS class) draws nothing, as
-    ``display: none`` does: no part, and the note counts it."""
-    body = ('<style>.ghost { visibility: hidden; }</style>'
-            '<rect id="seen" x="0" y="0" width="20" height="10"/>'
-            '<rect x="30" y="0" width="10" height="10" class="ghost"/>'
-            '<rect x="50" y="0" width="10" height="10" style="visibility:hidden"/>'
-            '<rect x="70" y="0" width="10" height="10" visibility="collapse"/>'
-            '<rect x="90" y="0" width="10" height="10" style="display:none"/>')
+@pytest.mark.parametrize("body", [
+    # ``visibility: hidden`` (in a style, an attribute or a CSS class) draws nothing, as
+    # ``display: none`` does
+    ('<style>.ghost { visibility: hidden; }</style>'
+     '<rect id="seen" x="0" y="0" width="20" height="10"/>'
+     '<rect x="30" y="0" width="10" height="10" class="ghost"/>'
+     '<rect x="50" y="0" width="10" height="10" style="visibility:hidden"/>'
+     '<rect x="70" y="0" width="10" height="10" visibility="collapse"/>'
+     '<rect x="90" y="0" width="10" height="10" style="display:none"/>'),
+    # neither filled nor stroked, or wholly transparent (they were read as parts); a shape
+    # drawn as its outline only (no fill, a stroke) is seen
+    ('<rect id="seen" x="0" y="0" width="20" height="10" fill="none" stroke="black"/>'
+     '<rect x="30" y="0" width="10" height="10" fill="none" stroke="none"/>'
+     '<rect x="50" y="0" width="10" height="10" style="fill:none"/>'
+     '<rect x="70" y="0" width="10" height="10" opacity="0"/>'),
+], ids=["hidden", "unpainted"])
+def test_svg_shapes_a_browser_shows_nothing_of_are_not_parts(tmp_path, body):
+    """What a browser shows nothing of is no part, and the note counts it."""
     result = read_svg(svg_file(tmp_path, body), chord_error=FINE)
     assert [o.name for o in result.outlines] == ["seen"]
-    assert result.healed == ("ignored 3 hidden shapes",)
-
-
-def test_svg_shapes_a_browser_shows_nothing_of_are_not_parts(tmp_path):
-    """Neither filled nor stroked, or wholly transparent: a browser shows nothing, and
-    they were read as parts; a shape drawn as its outline only (no fill, a stroke) is
-    seen and read."""
-    body = ('<rect id="outline" x="0" y="0" width="20" height="10" fill="none" '
-            'stroke="black"/>'
-            '<rect x="30" y="0" width="10" height="10" fill="none" stroke="none"/>'
-            '<rect x="50" y="0" width="10" height="10" style="fill:none"/>'
-            '<rect x="70" y="0" width="10" height="10" opacity="0"/>')
-    result = read_svg(svg_file(tmp_path, body), chord_error=FINE)
-    assert [o.name for o in result.outlines] == ["outline"]
     assert result.healed == ("ignored 3 hidden shapes",)
 
 
