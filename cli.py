@@ -40,7 +40,14 @@ from sgmo.lanes import LANES, Beside, default_jobs
 from sgmo.objectset import UNITS_TO_MM, ObjectSet, Part
 from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
-from sgmo.stops import Stopped, ignore_stops, signals_held, stopped_by_signals, worker_signals
+from sgmo.stops import (
+    Stopped,
+    ignore_stops,
+    raise_if_stopped,
+    signals_held,
+    stopped_by_signals,
+    worker_signals,
+)
 from sgmo.tolerance import (
     DEFAULT_FIT_MM,
     DEFAULT_MAX_PLAY_MM,
@@ -731,16 +738,21 @@ def _run(args: argparse.Namespace, say: Callable[[str], None]) -> int:
     """:func:`main` once the options are parsed: the exit code."""
     out = args.out
     try:
-        fixture_options(args)  # refuses an option the plate cannot meet before planning
-        if args.simulate and importlib.util.find_spec("mujoco") is None:
-            raise FixtureError(NO_MUJOCO)  # not after the plan, as the simulation would
-        objects = load_input(args.input, args)
-        _check_room(objects, args)
-        # a set's name is a name, not a path: "../../x" must not write outside out/
-        out = args.out if args.out is not None else Path("out") / file_name(objects.name,
-                                                                             empty="set")
-        _check_out(out, args.input)
-        return _write_all(objects, args, out, say)
+        try:
+            fixture_options(args)  # refuses an option the plate cannot meet before planning
+            if args.simulate and importlib.util.find_spec("mujoco") is None:
+                raise FixtureError(NO_MUJOCO)  # not after the plan, as the simulation would
+            objects = load_input(args.input, args)
+            _check_room(objects, args)
+            # a set's name is a name, not a path: "../../x" must not write outside out/
+            out = args.out if args.out is not None else Path("out") / file_name(
+                objects.name, empty="set")
+            _check_out(out, args.input)
+            return _write_all(objects, args, out, say)
+        except BaseException:
+            # a failure that follows a stop whose exception was lost is the stop's
+            raise_if_stopped()
+            raise
     except (InputError, FixtureError) as err:
         # both are the user's to fix: the input, or an option the plate cannot meet; an
         # input error found while planning (an outline the fit tolerance collapses) is

@@ -7,7 +7,8 @@ started them takes the stop for them all: it stops every process it started
 (:func:`stop_descendants`) and raises :class:`Stopped`, which unwinds as
 KeyboardInterrupt does; the workers leave Ctrl-C to it (:func:`worker_signals`). A stop
 that comes while a step must not be cut short waits for its end (:func:`signals_held`),
-and once the work is done none is obeyed (:func:`ignore_stops`).
+and once the work is done none is obeyed (:func:`ignore_stops`). A stop whose exception
+Python dropped (raised in an at-fork hook) is raised again (:func:`raise_if_stopped`).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["STOPS", "Stopped", "ignore_stops", "processes", "signals_held", "stop_descendants",
-           "stopped_by_signals", "worker_signals"]
+__all__ = ["STOPS", "Stopped", "ignore_stops", "processes", "raise_if_stopped", "signals_held",
+           "stop_descendants", "stopped_by_signals", "worker_signals"]
 
 
 def worker_signals() -> None:
@@ -90,12 +91,30 @@ def stopped_by_signals() -> Iterator[None]:
             return
         _stop(signum)
 
+    global _requested
+    _requested = None
     before = {s: signal.signal(s, stop) for s in STOPS}
     try:
         yield
+        raise_if_stopped()
     finally:
+        _requested = None
         for s, handler in before.items():
             signal.signal(s, handler)
+
+
+#: The stop that :func:`_stop` raised (``None``: none), for :func:`raise_if_stopped`.
+_requested: int | None = None
+
+
+def raise_if_stopped() -> None:
+    """Raise :class:`Stopped` again for a stop whose exception was lost: Python drops one
+    raised in an at-fork hook, as when SIGTERM came while logging released its lock in a
+    fork ("Exception ignored in"), and the work ran on without the processes the stop
+    had ended, to fail on them ("cannot write ...", exit 2). A failure after a stop, and
+    the end of :func:`stopped_by_signals`, are the stop's."""
+    if _requested is not None:
+        raise Stopped(_requested)
 
 
 #: The stops that came while :func:`signals_held` ran (``None``: not holding). Python runs
@@ -128,13 +147,17 @@ def ignore_stops() -> None:
             signal.signal(s, signal.SIG_IGN)
     if _held is not None:
         _held.clear()
+    global _requested
+    _requested = None
 
 
 def _stop(signum: int) -> None:
     """The stop of :func:`stopped_by_signals`: no second one, every process started
-    stopped, :class:`Stopped` raised."""
+    stopped, :class:`Stopped` raised (and kept, :func:`raise_if_stopped`)."""
+    global _requested
     for s in STOPS:
         signal.signal(s, signal.SIG_IGN)
+    _requested = signum
     stop_descendants()
     raise Stopped(signum)
 

@@ -447,6 +447,40 @@ def test_a_stop_held_back_is_obeyed_after_unless_the_work_is_done():
     assert signal.getsignal(signal.SIGINT) is before
 
 
+class _Dropper:
+    """Stopped where Python drops the exception: in ``__del__``, as in an at-fork hook
+    (logging's lock release, when SIGTERM came while a process forked)."""
+
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.01)  # the handler runs here, and its Stopped is dropped
+
+
+def test_a_stop_whose_exception_python_dropped_is_raised_again(monkeypatch):
+    """SIGTERM handled where Python drops exceptions ("Exception ignored in"): the work
+    ran on without the processes the stop ended and failed on them ("cannot write ...:
+    None", exit 2, in CI); now the failure that follows is the stop, and so is the end
+    of :func:`stops.stopped_by_signals` where nothing failed."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers are the main thread's")
+    dropped = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda what: dropped.append(what.exc_type))
+    for fails in (True, False):
+        with pytest.raises(stops.Stopped) as stop, stops.stopped_by_signals():
+            _Dropper()  # made and dropped at once
+            reached = True
+            try:
+                if fails:
+                    raise OSError("a pipe to a process the stop ended")
+            except OSError:
+                stops.raise_if_stopped()
+        assert reached and stop.value.code == 143
+    assert dropped == [stops.Stopped, stops.Stopped]
+    with stops.stopped_by_signals():
+        pass  # a stop is the run's own: the next run starts with none
+    stops.raise_if_stopped()
+
+
 def _finish(path: Path, task: int) -> int:
     time.sleep(0.3)
     with open(path, "a") as done:
