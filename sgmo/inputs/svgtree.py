@@ -23,6 +23,8 @@ import re
 from collections import Counter
 from xml.etree import ElementTree
 
+import svgelements as se
+
 __all__ = ["as_browsers_draw", "tag_name"]
 
 #: Elements whose content is drawn only where something refers to it.
@@ -71,30 +73,26 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
     return _sized(root) or restyled or bool(changed) or bool(moved), changed
 
 
-_LENGTH = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([A-Za-z]*)\s*")
-
-
 def _sized(root: ElementTree.Element) -> bool:
     """Give a root with a ``viewBox`` and one of ``width`` and ``height`` the other, in
-    the viewBox's proportions and the given one's unit (module docstring); whether it
-    did. A ``%`` size, or a viewBox or size that is no positive number, is left as it
-    is (svgelements reads it as before)."""
+    the viewBox's proportions and the given one's unit (module docstring), the given one
+    read as svgelements reads it; whether it did. A ``%`` size, or a viewBox or size that
+    is no positive number, is left as it is (svgelements reads it as before)."""
     width, height = root.get("width"), root.get("height")
     box = (root.get("viewBox") or "").replace(",", " ").split()
     if (width is None) == (height is None) or len(box) != 4:
         return False
-    given = _LENGTH.fullmatch(width if height is None else height)
+    given = se.Length(width if height is None else height)
     try:
         w, h = float(box[2]), float(box[3])
     except ValueError:
         return False
-    if given is None or not (w > 0 and h > 0 and float(given.group(1)) > 0):
+    if given.units == "%" or not (w > 0 and h > 0 and given.amount > 0):
         return False
-    value, unit = float(given.group(1)), given.group(2)
     if height is None:
-        root.set("height", f"{value * h / w!r}{unit}")
+        root.set("height", f"{given.amount * h / w!r}{given.units}")
     else:
-        root.set("width", f"{value * w / h!r}{unit}")
+        root.set("width", f"{given.amount * w / h!r}{given.units}")
     return True
 
 
