@@ -249,7 +249,9 @@ def signatures(placed: list[Polygon], candidates: list[Polygon], digits: int = 6
                ) -> list[tuple[float, ...]]:
     """``signature([*placed, c])`` of each candidate ``c`` (all of one vertex count: one
     part's placements), at once; the same bits as one at a time."""
-    pts = np.stack([np.vstack([*(p.vertices for p in placed), c.vertices])
-                    for c in candidates])
+    moved = np.stack([c.vertices for c in candidates])
+    # the placed parts' vertices stacked once, before each candidate's
+    fixed = np.vstack([p.vertices for p in placed]) if placed else np.zeros((0, 2))
+    pts = np.concatenate([np.broadcast_to(fixed, (len(moved), *fixed.shape)), moved], axis=1)
     d = np.sort(np.linalg.norm(pts - pts.mean(axis=1, keepdims=True), axis=2), axis=1)
     return [tuple(row) for row in np.round(d / d[:, -1:], digits).tolist()]
