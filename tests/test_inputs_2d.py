@@ -541,6 +541,9 @@ def test_unreadable_dxf_files(tmp_path, content, problem):
 def test_missing_files_and_bad_chord_error(tmp_path):
     with pytest.raises(InputError, match="cannot read the file"):
         read_dxf(tmp_path / "missing.dxf")
+    (tmp_path / "folder.dxf").mkdir()  # there, but not readable as a file
+    with pytest.raises(InputError, match="cannot read the file"):
+        read_dxf(tmp_path / "folder.dxf")
     with pytest.raises(InputError, match="cannot read the file"):
         read_svg(tmp_path / "missing.svg")
     with pytest.raises(InputError, match="chord error"):

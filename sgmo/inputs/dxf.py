@@ -101,8 +101,8 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
     check_chord_error(chord_error)
     source = str(path)
     assumed = unit_mm(units, source=source)
-    doc = _open(path)
-    code = _stated_unit(doc, declared=b"$INSUNITS" in path.read_bytes(), source=source)
+    doc, data = _open(path)
+    code = _stated_unit(doc, declared=b"$INSUNITS" in data, source=source)
     unitless = code == 0
     scale = assumed if unitless else INSUNITS_TO_MM[code]
     healed = [f"no drawing units ($INSUNITS): read as {units}"] if unitless else []
@@ -141,29 +141,28 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
                       stated=None if unitless else f"$INSUNITS = {code} ({unit_name(code)})")
 
 
-def _open(path: Path) -> ezdxf.document.Drawing:
-    """The document, or an InputError saying why the file cannot be one."""
+def _open(path: Path) -> tuple[ezdxf.document.Drawing, bytes]:
+    """The document and the file's bytes (read once: the unit's test reads them too), or
+    an InputError saying why the file cannot be one."""
     source = str(path)
     try:
-        size = path.stat().st_size
+        data = path.read_bytes()
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
-    if size == 0:
+    if not data:
         raise InputError("the file is empty", source=source)
-    with path.open("rb") as fh:
-        head = fh.read(len(_BINARY))
     try:
-        if head.startswith(_BOM):
+        if data.startswith(_BOM):
             # a UTF-8 byte-order mark (a Windows editor's save), which ezdxf refuses
-            text = io.StringIO(path.read_bytes()[len(_BOM):].decode("utf-8", "replace"))
+            text = io.StringIO(data[len(_BOM):].decode("utf-8", "replace"))
             if not ezdxf.is_dxf_stream(text):
                 raise InputError("not a DXF file", source=source)
             text.seek(0)
-            return ezdxf.read(text)
+            return ezdxf.read(text), data
         # AutoCAD's "Save As DXF, binary" (ezdxf reads it; its ASCII test says no)
-        if head != _BINARY and not ezdxf.is_dxf_file(source):
+        if not data.startswith(_BINARY) and not ezdxf.is_dxf_file(source):
             raise InputError("not a DXF file", source=source)
-        return ezdxf.readfile(source)
+        return ezdxf.readfile(source), data
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     except ezdxf.DXFError as exc:
