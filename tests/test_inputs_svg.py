@@ -215,6 +215,32 @@ def test_only_what_a_browser_draws_is_read(tmp_path, body, note):
     assert note is None or any(note in h for h in result.healed), result.healed
 
 
+@pytest.mark.parametrize(("body", "explicit"), [
+    ('<rect width="50" height="30" rx="5" ry="auto"/>', '<rect width="50" height="30" rx="5" '
+     'ry="5"/>'),
+    ('<rect width="50" height="30" rx="-3" ry="5"/>', '<rect width="50" height="30" rx="5" '
+     'ry="5"/>'),
+    ('<rect width="50" height="30" rx="" ry="4"/>', '<rect width="50" height="30" rx="4" '
+     'ry="4"/>'),
+    # a radius more than half the side is half the side, whatever the units
+    ('<rect width="50" height="30" ry="4mm"/>', '<rect width="50" height="30" rx="15.1181" '
+     'ry="15"/>'),
+    ('<rect width="50mm" height="30mm" rx="400"/>', '<rect width="50mm" height="30mm" '
+     'rx="25mm" ry="15mm"/>'),
+    ('<ellipse cx="50" cy="50" ry="5"/>', '<circle cx="50" cy="50" r="5"/>'),
+    ('<ellipse cx="50" cy="50" rx="auto" ry="5"/>', '<circle cx="50" cy="50" r="5"/>'),
+    ('<ellipse cx="50" cy="50" rx="7" ry="auto"/>', '<circle cx="50" cy="50" r="7"/>'),
+])
+def test_a_radius_auto_or_negative_is_the_other(tmp_path, body, explicit):
+    """SVG 2: a rect's or ellipse's ``rx`` or ``ry`` that is ``auto`` (or negative, or
+    empty) is the other one; svgelements drew the rect sharp and the ellipse 1 unit wide.
+    A rect's radius is at most half its side (svgelements clamped it only where radius and
+    side had one unit: ``ry="4mm"`` here crossed itself)."""
+    (auto,) = parts(svg_file(tmp_path, body))
+    (given,) = parts(svg_file(tmp_path, explicit))
+    assert shape(auto).symmetric_difference(shape(given)).area < 1e-6 * shape(given).area
+
+
 def test_a_used_symbol_outside_defs_is_drawn_once(tmp_path):
     """A <symbol> without a viewBox outside <defs> was drawn itself and at its <use>."""
     path = svg_file(tmp_path, '<symbol id="s"><rect width="30" height="20"/></symbol>'

@@ -399,7 +399,7 @@ def _pieces(shape: se.Shape, *, error_px: float, height_px: float, name: str | N
     wrong ellipse (a skewed circle crossed itself, a skewed arc was 13 % off in area), so
     then the curves are sampled where they are drawn and the points moved, at a chord
     error shrunk by the transform's largest stretch."""
-    path = se.Path(shape)
+    path = se.Path(_corners_clamped(shape))
     m = path.transform
     a, b, c, d, e, f = (float(v) for v in (m.a, m.b, m.c, m.d, m.e, m.f))
     squares = a * a + b * b + c * c + d * d
@@ -437,6 +437,16 @@ def _pieces(shape: se.Shape, *, error_px: float, height_px: float, name: str | N
             circle = (cx, height_px / PX_PER_MM - cy, r)
         pieces.append(Piece(pts, np.concatenate(flags), circle, name))
     return pieces
+
+
+def _corners_clamped(shape: se.Shape) -> se.Shape:
+    """The shape, a ``<rect>``'s corner radii made at most half its width and height, in
+    place (SVG 1.1, 9.2): svgelements clamps them only where they and the sides share a
+    unit (``ry="4mm"`` on a rect 30 units high was drawn unclamped and crossed itself)."""
+    if isinstance(shape, se.Rect) and shape.rx and shape.ry:
+        shape.rx = min(shape.rx, abs(shape.width) / 2)
+        shape.ry = min(shape.ry, abs(shape.height) / 2)
+    return shape
 
 
 def _fill_rule(shape: se.Shape) -> Literal["nonzero", "evenodd"]:

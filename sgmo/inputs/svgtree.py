@@ -12,7 +12,10 @@ svgelements draws some elements a browser never draws, and misses rules a browse
 - a root with a ``viewBox`` and only a ``width`` (or only a ``height``): a browser makes
   the other as the viewBox's proportions have it (``width="100mm" viewBox="0 0 200 100"``
   is 50 mm high), where svgelements took 100 px and fitted the viewBox into that, a part
-  read at half its size with no word.
+  read at half its size with no word;
+- a corner radius ``auto``, negative or empty on a ``<rect>`` or ``<ellipse>`` (SVG 2,
+  10.4-10.5: it is the other radius; svgelements drew a rect with ``ry="auto"`` with sharp
+  corners, and an ellipse given only ``ry`` 1 unit wide).
 
 Each change is counted, for the reader's ``healed`` notes.
 """
@@ -33,6 +36,9 @@ _NEVER_DRAWN = frozenset({"symbol", "mask", "marker", "pattern", "clipPath"})
 #: The sizes of each basic shape that must not be negative (SVG 1.1, 9.2-9.4).
 _SIZES = {"circle": ("r",), "ellipse": ("rx", "ry"), "rect": ("width", "height")}
 
+#: The shapes whose two radii stand in for each other (SVG 2, 10.4-10.5: ``auto``).
+_RADII = frozenset({"rect", "ellipse"})
+
 _IMPORTANT = re.compile(r"\s*!\s*important", re.IGNORECASE)
 
 
@@ -51,7 +57,7 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
     changed.update(f"<{tag_name(el)}> outside <defs>" for el in moved
                    if tag_name(el) != "symbol")
     parent = {child: el for el in root.iter() for child in el}
-    restyled = False
+    rewritten = False
     for element in list(root.iter()):
         name = tag_name(element)
         if name == "switch":
@@ -63,14 +69,16 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
                 _negative(element.get(size)) for size in _SIZES[name]):
             parent[element].remove(element)
             changed["shapes of negative size"] += 1
+        elif name in _RADII:
+            rewritten = _radii(element) or rewritten
         style = element.get("style")
         if style is not None and _IMPORTANT.search(style):
             element.set("style", _IMPORTANT.sub("", style))
-            restyled = True
+            rewritten = True
         if name == "style" and element.text and _IMPORTANT.search(element.text):
             element.text = _IMPORTANT.sub("", element.text)
-            restyled = True
-    return _sized(root) or restyled or bool(changed) or bool(moved), changed
+            rewritten = True
+    return _sized(root) or rewritten or bool(changed) or bool(moved), changed
 
 
 def _sized(root: ElementTree.Element) -> bool:
@@ -96,6 +104,24 @@ def _sized(root: ElementTree.Element) -> bool:
     return True
 
 
+def _radii(element: ElementTree.Element) -> bool:
+    """Put a ``<rect>``'s or ``<ellipse>``'s ``rx`` and ``ry`` as SVG 2 has them (module
+    docstring): one that is ``auto``, empty, negative or no length is the other; whether
+    anything changed. A rect with neither is sharp (svgelements reads it so); an ellipse
+    with neither has no size, and keeps the attributes svgelements refuses it by."""
+    given = {name: element.get(name) for name in ("rx", "ry")}
+    valid = {name: raw for name, raw in given.items() if raw is not None and _length(raw)}
+    if len(valid) == 2 or (not valid and tag_name(element) == "ellipse"):
+        return False
+    for name, raw in given.items():
+        if raw is not None and name not in valid:
+            del element.attrib[name]
+    if tag_name(element) == "ellipse":
+        (name, raw), = valid.items()
+        element.set("ry" if name == "rx" else "rx", raw)
+    return given != {name: element.get(name) for name in ("rx", "ry")}
+
+
 def _move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]
                   ) -> list[ElementTree.Element]:
     """Move those of ``elements`` not inside a ``<defs>`` into a new one at the end of
@@ -116,6 +142,12 @@ def _move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]
         defs.append(element)
         moved.append(element)
     return moved
+
+
+def _length(raw: str) -> bool:
+    """Whether ``raw`` is a length of zero or more (a number and a unit, or ``%``)."""
+    return re.fullmatch(r"\s*\+?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[a-zA-Z%]*\s*", raw) \
+        is not None
 
 
 def _negative(value: str | None) -> bool:
