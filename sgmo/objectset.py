@@ -156,12 +156,14 @@ def load_object_set(path: str | Path) -> ObjectSet:
 
 
 def read_json(path: Path) -> Any:
-    """The decoded JSON of ``path`` (NaN and infinities refused).
+    """The decoded JSON of ``path`` (NaN and infinities refused, and a key given twice in
+    one object: JSON readers keep the last silently, and which was meant is the user's to
+    say).
 
     Raises
     ------
     InputError
-        Missing or unreadable file, or broken JSON.
+        Missing or unreadable file, broken JSON, or a key given twice.
     """
     try:
         # utf-8-sig: Windows editors (Notepad, Excel's exports) open the file with a
@@ -178,13 +180,24 @@ def read_json(path: Path) -> Any:
         raise InputError(f"cannot read the file ({err.__class__.__name__})",
                          source=str(path)) from None
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant,
+                          object_pairs_hook=_once_each)
     except json.JSONDecodeError as err:
         raise InputError(f"broken JSON: {err.msg} at line {err.lineno} column {err.colno}",
                          source=str(path)) from None
     except ValueError as err:
         raise InputError(str(err), source=str(path)) from None
     return data
+
+
+def _once_each(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A decoded JSON object whose keys each come once, else ValueError naming the key."""
+    seen: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in seen:
+            raise ValueError(f"key {key!r} is given twice in one object; keep the one meant")
+        seen[key] = value
+    return seen
 
 
 def _reject_constant(name: str) -> float:

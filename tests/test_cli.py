@@ -375,6 +375,10 @@ BAD = {
     "zero-area": (json.dumps({"objects": [_obj("flat", ((0, 0), (10, 0), (20, 0)))]}),
                   "'flat'"),
     "duplicate-ids": (json.dumps({"objects": [_obj(), _obj()]}), "duplicate id"),
+    # JSON readers keep the last of two equal keys: a part read with no word of the other
+    "duplicate-key": ('{"objects": [{"id": "a", "vertices": [[0, 0], [30, 0], [15, 26]], '
+                      '"vertices": [[0, 0], [9, 0], [0, 9]]}]}',
+                      "key 'vertices' is given twice in one object"),
     # the 3MF's XML holds no NUL (it was exit 1 there); a tab breaks a one-line name
     "nul-in-id": (json.dumps({"objects": [_obj("a\u0000b")]}),
                   "object 'a\\x00b': id has a control character (U+0000)"),
