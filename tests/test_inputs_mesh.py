@@ -402,6 +402,44 @@ def test_3mf_that_builds_nothing_says_so(tmp_path):
     assert read_mesh(source).outlines  # the file it came from reads
 
 
+def typed_3mf(path: Path, types: dict[str, str]) -> Path:
+    """A 3MF of one 30 x 20 x 10 box per name of ``types``, side by side, each object of
+    the 3MF type given (``model``, ``support``, ``other``...)."""
+    scene = trimesh.Scene()
+    for k, name in enumerate(types):
+        scene.add_geometry(box().apply_translation((50.0 * k, 0.0, 0.0)), geom_name=name)
+    scene.export(path)
+    with zipfile.ZipFile(path) as package:
+        items = {name: package.read(name) for name in package.namelist()}
+    for name, kind in types.items():
+        model = items["3D/3dmodel.model"]
+        assert model.count(f'name="{name}"'.encode()) == 1
+        items["3D/3dmodel.model"] = re.sub(rf'name="{name}"( type="\w+")?'.encode(),
+                                           f'name="{name}" type="{kind}"'.encode(), model)
+    with zipfile.ZipFile(path, "w") as package:
+        for name, data in items.items():
+            package.writestr(name, data)
+    return path
+
+
+def test_3mf_objects_that_are_no_part_are_left_out(tmp_path):
+    """3MF core 4.1: ``support`` and ``solidsupport`` objects are removed after printing
+    and ``other`` ones are not printed: no part to hold (trimesh placed them as parts)."""
+    path = typed_3mf(tmp_path / "typed.3mf", {"arm": "model", "tower": "support",
+                                              "raft": "solidsupport", "ref": "other",
+                                              "foot": "model"})
+    result = read_mesh(path)
+    assert [o.name for o in result.outlines] == ["arm", "foot"]
+    assert result.healed == ("left out 1 object of 3MF type 'other' (no part)",
+                             "left out 1 object of 3MF type 'solidsupport' (no part)",
+                             "left out 1 object of 3MF type 'support' (no part)")
+    assert area_and_perimeter(result.outlines[1].exterior)[0] == pytest.approx(600.0)
+    only = typed_3mf(tmp_path / "only.3mf", {"tower": "support"})
+    with pytest.raises(InputError, match=r"only\.3mf: builds no part: every object its "
+                                         r"<build> lists is of type support"):
+        read_mesh(only)
+
+
 def test_obj_objects_are_parts_named_in_file_order(tmp_path):
     """An OBJ's ``o`` objects are its parts: trimesh merged objects of one material into
     one mesh named after the first ('a-1', 'a-2', 'a-3'), and gives them last first."""

@@ -2,11 +2,13 @@
 
 Contract
 --------
-Every body of the file is one part. A body is a connected shell with the voids it encloses:
-a closed shell inside another and wound the other way (a hollow solid's void faces point into
-the void: negative volume inside positive) is a void of the innermost shell around it, kept
-in ``solid`` and unseen from above; a shell in a void, a shell beside another or one wound
-the same way is a body of its own. Closed bodies of one mesh whose solids overlap are one
+Every body of the file is one part (of a 3MF, every body its build makes of objects of type
+``model``: support structures and ``other`` objects are none, :mod:`.threemf`). A body is
+a connected shell with the voids it encloses: a closed shell inside another and wound the
+other way (a hollow solid's void faces point into the void: negative volume inside
+positive) is a void of the innermost shell around it, kept in ``solid`` and unseen from
+above; a shell in a void, a shell beside another or one wound the same way is a body of
+its own. Closed bodies of one mesh whose solids overlap are one
 part, their union, as a slicer prints them (Tinkercad and SketchUp export a part built of
 overlapping shapes so); bodies that only touch stay apart. A part is laid on its largest
 resting face: coplanar faces are grouped by plane, and of the planes that support the convex
@@ -48,7 +50,6 @@ from __future__ import annotations
 import itertools
 import math
 import struct
-import zipfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -56,7 +57,6 @@ import networkx as nx
 import numpy as np
 import shapely
 import trimesh
-from lxml import etree
 from manifold3d import Error, Manifold, ManifoldError, Mesh, OpType
 from shapely.geometry import MultiPolygon
 from shapely.geometry import Polygon as ShapelyPolygon
@@ -66,6 +66,7 @@ from ..errors import InputError
 from ..geometry import atan2, cross2, dot2, matvec
 from ..objectset import unit_mm
 from .outline import Outline, ReadResult
+from .threemf import READ_ERRORS, parts_package
 
 __all__ = [
     "CHORD_LENGTH_RATIO",
@@ -135,11 +136,7 @@ _UP_ROTATIONS = {
 }
 
 #: What the mesh libraries raise on a malformed file (trimesh lets its parsers' errors out).
-_READ_ERRORS = (ValueError, LookupError, OSError, struct.error, zipfile.BadZipFile,
-                etree.LxmlError)
-
-#: A parser for the XML parts of a package: no entities expanded, nothing fetched.
-_SAFE_XML = etree.XMLParser(resolve_entities=False, no_network=True)
+_READ_ERRORS = (*READ_ERRORS, struct.error)
 
 
 def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01,
@@ -175,15 +172,15 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01,
         raise InputError(f"chord error must be a positive length, not {chord_error!r}",
                          source=source)
 
+    healed: list[str] = []
     if suffix in (".step", ".stp"):
         from .step import tessellate_step  # imports OpenCASCADE only when STEP is read
 
         geometries, stated = tessellate_step(path, chord_error=chord_error), True
     else:
-        geometries, stated = _load_meshes(path, units=units)
-
-    healed: list[str] = [] if stated or units == "mm" else [
-        f"no units in the file: read as {units}"]
+        geometries, stated = _load_meshes(path, units=units, healed=healed)
+    if not stated and units != "mm":
+        healed.insert(0, f"no units in the file: read as {units}")
     outlines: list[Outline] = []
     flat_bodies = 0
     for name, mesh in geometries:
@@ -204,28 +201,32 @@ def read_mesh(path: Path, *, up: str | None = None, chord_error: float = 0.01,
     return ReadResult(outlines=tuple(outlines), healed=tuple(healed), unitless=not stated)
 
 
-def _load_meshes(path: Path, *, units: str
+def _load_meshes(path: Path, *, units: str, healed: list[str]
                  ) -> tuple[list[tuple[str | None, trimesh.Trimesh]], bool]:
     """Every triangle mesh of the file placed in the file's frame, mm, unprocessed, and
-    whether the file states its unit (else it is ``units``)."""
+    whether the file states its unit (else it is ``units``); a 3MF's objects that are no
+    part (:mod:`.threemf`) are left out, and ``healed`` says so."""
     source = str(path)
+    suffix = path.suffix.lower()
+    package, left_out = parts_package(path) if suffix == ".3mf" else (None, {})
+    healed.extend(f"left out {count} object{'s' * (count > 1)} of 3MF type {kind!r} (no "
+                  "part)" for kind, count in sorted(left_out.items()))
     try:
         # an OBJ's `o` objects are parts of their own (trimesh merges them by material),
         # each whole whatever its materials (trimesh splits it by them: a box with red
         # sides was "Plate_red" and a flat "Plate_grey", or raised)
         options = ({"split_objects": True, "group_material": False}
-                   if path.suffix.lower() == ".obj" else {})
-        scene = trimesh.load(path, force="scene", process=False, **options)
+                   if suffix == ".obj" else {})
+        if package is not None:  # a file object: trimesh needs its type
+            options["file_type"] = "3mf"
+        scene = trimesh.load(path if package is None else package, force="scene",
+                             process=False, **options)
         # 3MF states its unit; STL, OBJ and PLY state none and are read in ``units``
         scale = unit_mm(units, source=source) if scene.units is None else \
             trimesh.units.unit_conversion(scene.units, "mm")
     except _READ_ERRORS as exc:
-        if path.suffix.lower() == ".3mf" and _places_nothing(path):
-            # trimesh fails on it with KeyError('world'), which names nothing of the file
-            raise InputError("places no object: its <build> lists no <item> (a 3MF prints "
-                             "only what its build lists)", source=source) from exc
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        kind = path.suffix.lstrip(".").upper()
+        kind = suffix.lstrip(".").upper()
         raise InputError(f"is not a readable {kind} file ({detail})", source=source) from exc
     meshes = []
     for node in scene.graph.nodes_geometry:
@@ -270,20 +271,6 @@ def _in_file_order(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
         names = [line[2:].strip() for line in text if line.startswith("o ")]
     first = {name: k for k, name in reversed(list(enumerate(names)))}
     return sorted(meshes, key=lambda named: first.get(named[0], len(names)))
-
-
-def _places_nothing(path: Path) -> bool:
-    """Whether the 3MF package at ``path`` is readable and no model part of it has a
-    build item (3MF core specification, 3.4: the build says which objects are made)."""
-    try:
-        with zipfile.ZipFile(path) as package:
-            models = [etree.fromstring(package.read(name), _SAFE_XML)
-                      for name in package.namelist()
-                      if name.lower().endswith(".model")]
-    except _READ_ERRORS:
-        return False
-    return bool(models) and not any(
-        model.xpath("./*[local-name()='build']/*[local-name()='item']") for model in models)
 
 
 def _why_no_triangles(path: Path) -> str:
