@@ -69,15 +69,18 @@ _MOVING = 1e-3
 _LOOSE = 25
 
 
-def _bed(text: str) -> tuple[float, float]:
+def _bed(text: str) -> tuple[float, ...]:
+    """``WxH`` or ``WxHxZ`` (Z: the build height), mm."""
     try:
-        w, h = (float(v) for v in text.lower().split("x"))
+        sides = tuple(float(v) for v in text.lower().split("x"))
     except ValueError:
+        sides = ()
+    if len(sides) not in (2, 3):
         raise argparse.ArgumentTypeError(
-            f"--bed takes WxH in mm, e.g. 250x210, not {text!r}") from None
-    if not (0 < w < 10_000 and 0 < h < 10_000):
+            f"--bed takes WxH or WxHxZ in mm, e.g. 250x210x210, not {text!r}")
+    if not all(0 < v < 10_000 for v in sides):
         raise argparse.ArgumentTypeError(f"--bed {text!r} is not a printer bed")
-    return w, h
+    return sides
 
 
 def _number(text: str) -> float:
@@ -220,9 +223,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "ISO 4762 M6 from the top in counterbores (parts may lie over "
                         "them), a 6 mm dowel from below, a hub under the plate; placed "
                         "clear of every pin (the report lists the screws)")
-    p.add_argument("--bed", type=_bed, default=(250.0, 210.0), metavar="WxH",
-                   help="printer bed in mm; a plate that does not fit is refused "
-                        "(default: 250x210)")
+    p.add_argument("--bed", type=_bed, default=(250.0, 210.0, 210.0), metavar="WxH[xZ]",
+                   help="printer bed in mm, and the height it builds (Z); a plate that "
+                        "does not fit, or stands higher, is refused; Z unchecked where "
+                        "not given (default: 250x210x210)")
     p.add_argument("--no-engrave", action="store_true",
                    help="do not engrave part outlines and ids into the plate")
     p.add_argument("--simulate", action="store_true",
@@ -328,8 +332,11 @@ def fixture_options(args: argparse.Namespace) -> FixtureOptions:
     """
     from fixtures.options import FixtureOptions
 
+    width, depth, *height = args.bed
     return FixtureOptions(plate_thickness=args.plate_thickness, margin=args.margin,
-                          mount=args.mount, bed=args.bed, engrave=not args.no_engrave)
+                          mount=args.mount, bed=(width, depth),
+                          build_height=height[0] if height else math.inf,
+                          engrave=not args.no_engrave)
 
 
 def _check_room(objects: ObjectSet, args: argparse.Namespace) -> None:
@@ -739,11 +746,13 @@ def _run(args: argparse.Namespace, say: Callable[[str], None]) -> int:
     out = args.out
     try:
         try:
-            fixture_options(args)  # refuses an option the plate cannot meet before planning
+            # refuses an option the plate cannot meet before planning
+            fixtures = fixture_options(args)
             if args.simulate and importlib.util.find_spec("mujoco") is None:
                 raise FixtureError(NO_MUJOCO)  # not after the plan, as the simulation would
             objects = load_input(args.input, args)
             _check_room(objects, args)
+            fixtures.check_build_height({p.id: p.height for p in objects.parts})
             # a set's name is a name, not a path: "../../x" must not write outside out/
             out = args.out if args.out is not None else Path("out") / file_name(
                 objects.name, empty="set")

@@ -558,6 +558,33 @@ def test_plate_that_does_not_fit_the_bed_leaves_out_untouched(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "plan.json"]
 
 
+@pytest.mark.parametrize(("argv", "said"), [
+    (["--height", "300"], "the plate stands 304 mm high (4 mm of plate, and pins as tall as "
+     "part 'triangle-1', 300 mm), above the 210 mm the printer builds (--bed 250x210x210); "
+     "give the printer's --bed WxHxZ"),
+    (["--height", "150", "--bed", "250x210x150"], "the plate stands 154 mm high"),
+    (["--plate-thickness", "30", "--height", "200"], "stands 230 mm high (30 mm of plate,"),
+    # the mount's hub thickens the plate below: 205 mm parts fit the plate, not the hub
+    (["--height", "205", "--mount", "iso9409-50"], "mm of plate and hub, and pins"),
+])
+def test_a_plate_taller_than_the_printer_builds_is_refused_before_planning(
+        argv, said, tmp_path, capsys, no_planning):
+    """The pins rise as high as the parts: 300 mm parts make a plate no 210 mm printer
+    builds (it was written, for the slicer to refuse)."""
+    code = main(["2-triangles", "--out", str(tmp_path / "out"), *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_USAGE and len(err) == 1 and said in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_bed_given_without_its_height_is_not_checked_for_it(tmp_path, no_planning):
+    """``--bed WxH``: the printer's height is not known, so tall parts go on to planning;
+    ``--height 205`` alone fits the default 210 mm."""
+    for argv in (["--height", "300", "--bed", "250x210"], ["--height", "205"]):
+        with pytest.raises(AssertionError, match="planned before the refusal"):
+            main(["2-triangles", "--out", str(tmp_path / "out"), *argv])
+
+
 def test_simulate_without_mujoco_is_refused_before_planning(tmp_path, capsys, monkeypatch,
                                                              no_planning):
     """``--simulate`` where MuJoCo is not installed: one line saying how to install it,

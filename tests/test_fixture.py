@@ -191,6 +191,20 @@ def test_plate_larger_than_bed_is_refused_naming_the_largest_part(default_plan):
     assert sizes[named] == max(sizes.values())
 
 
+def test_a_plate_taller_than_the_printer_builds_is_refused(default_plan, default_fixture):
+    """The plate and its pins stand ``plate_thickness`` + the tallest part high: refused
+    on a printer that builds less, built on one that builds exactly as much."""
+    tallest = max(o.height for o in default_plan.objects)
+    z = default_fixture.plate.vertices[:, 2]
+    assert (z.min(), z.max()) == pytest.approx((0.0, 4.0 + tallest))  # what is checked
+    with pytest.raises(FixtureError, match=rf"stands {4.0 + tallest:g} mm high .* above the "
+                                           rf"{tallest:g} mm the printer builds"):
+        build_fixture(default_plan, options=FixtureOptions(build_height=tallest))
+    assert build_fixture(default_plan, options=FixtureOptions(build_height=4.0 + tallest))
+    with pytest.raises(FixtureError, match="build height must be above 0 mm"):
+        FixtureOptions(build_height=0.0)
+
+
 def test_a_plate_a_little_too_big_is_not_said_to_be_the_size_of_the_bed(default_plan,
                                                                         default_fixture):
     """The plate's size to 0.1 mm: a 97.4 x 80.9 mm plate on a 97 x 81 mm bed was "97 x
