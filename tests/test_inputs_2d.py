@@ -222,6 +222,21 @@ def test_ellipse(tmp_path):
     assert part.smooth.all() and part.circle is None
 
 
+@pytest.mark.parametrize(("start", "end"), [(-math.pi, math.pi), (math.pi / 2, 2.5 * math.pi)])
+def test_a_full_ellipse_whose_parameters_do_not_start_at_0(tmp_path, start, end):
+    """A full ELLIPSE written from -pi to pi (or any start, once round): ezdxf samples no
+    point of it, which failed (exit 1); it is the whole ellipse, here with a round hole."""
+    def draw(msp):
+        msp.add_ellipse((1, 2), major_axis=(8, 0), ratio=0.5, start_param=start, end_param=end)
+        msp.add_ellipse((1, 2), major_axis=(0, 2), ratio=1.0, start_param=start, end_param=end)
+
+    (part,) = read_dxf(dxf_file(tmp_path, draw), chord_error=FINE).outlines
+    h = (4 / 12) ** 2
+    check_outline(part, area_mm2=math.pi * (8 * 4 - 2 * 2),
+                  perimeter_mm=math.pi * 12 * (1 + 3 * h / (10 + math.sqrt(4 - 3 * h))))
+    assert len(part.holes) == 1
+
+
 @pytest.mark.parametrize("degree", [2, 3])
 def test_spline_closed_by_a_line(tmp_path, degree):
     """A clamped quadratic B-spline on 3 points is the parabola y = 2x - x^2/10, 0 <= x <=

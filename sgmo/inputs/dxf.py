@@ -408,8 +408,13 @@ def _arc(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
 
 
 def _ellipse(entity: DXFGraphic, *, chord_error: float) -> Piece:
-    """An ELLIPSE (WCS); a round one carries its circle."""
+    """An ELLIPSE (WCS); a round one carries its circle. A full one is sampled from
+    parameter 0 to 2 pi, wherever its parameters start."""
     tool = entity.construction_tool()
+    if math.isclose(tool.param_span, math.tau):
+        # ezdxf's flattening gives no point for a full ellipse whose end parameter is not
+        # 2 pi (-pi to pi, pi/2 to 5 pi/2), and the piece of none failed (exit 1)
+        tool.start_param, tool.end_param = 0.0, math.tau
     pts = _xy(tool.flattening(chord_error))
     circle = None
     if math.isclose(abs(entity.dxf.ratio), 1.0) and abs(abs(tool.extrusion.z) - 1) <= PLANAR_TOL:
