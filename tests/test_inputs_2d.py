@@ -10,6 +10,7 @@ import ezdxf
 import numpy as np
 import pytest
 import shapely
+from ezdxf.math import Vec3
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon as ShapelyPolygon
@@ -484,6 +485,12 @@ def _open_polylines(msp):
     msp.add_lwpolyline([(0, 10), (0, 1)])
 
 
+def _bare(entity, name, value):
+    """``entity`` with attribute ``name`` set to ``value``, which ezdxf's setters refuse
+    (files hold such values all the same)."""
+    entity.dxf.unprotected_set(name, value)
+
+
 @pytest.mark.parametrize(("draw", "units", "problem"), [
     (_bowtie, 4, "crosses itself"),
     (_open_polylines, 4, "4 open ends remain"),
@@ -499,6 +506,11 @@ def _open_polylines(msp):
     (lambda msp: msp.add_circle((0, 0), math.nan), 4, "a CIRCLE (handle"),
     (lambda msp: msp.add_circle((0, 0), 0.0), 4, "has radius 0, which no CAD program draws"),
     (lambda msp: msp.add_arc((0, 0), -3.0, 0, 90), 4, "an ARC (handle"),
+    # ellipses ezdxf samples no curve of, which failed inside it or on no points (exit 1)
+    (lambda msp: _bare(msp.add_ellipse((0, 0), (8, 0), 0.5), "major_axis", Vec3()), 4,
+     "has a major axis 0 long and axis ratio 0.5, which no CAD program draws"),
+    (lambda msp: msp.add_ellipse((0, 0), (8, 0), 0.5, start_param=1, end_param=1), 4,
+     "starts and ends at parameter 1, so it draws no curve"),
 ])
 def test_bad_dxf_drawings(tmp_path, draw, units, problem):
     path = dxf_file(tmp_path, draw, units=units)
@@ -506,6 +518,19 @@ def test_bad_dxf_drawings(tmp_path, draw, units, problem):
         read_dxf(path)
     assert problem in info.value.problem and info.value.source == str(path)
     assert "\n" not in str(info.value)
+
+
+def test_an_ellipse_of_axis_ratio_0_is_named(tmp_path):
+    """Axis ratio 0 (ezdxf writes none, but reads it): the flat ellipse failed inside
+    ezdxf's sampling (exit 1)."""
+    path = dxf_file(tmp_path, lambda msp: msp.add_ellipse((0, 0), (8, 0), 0.5))
+    text = path.read_text()
+    assert text.count("\n 40\n0.5\n") == 1
+    path.write_text(text.replace("\n 40\n0.5\n", "\n 40\n0.0\n"))
+    with pytest.raises(InputError) as info:
+        read_dxf(path)
+    assert "has a major axis 8 long and axis ratio 0, which no CAD program draws" in \
+        info.value.problem
 
 
 @pytest.mark.parametrize("beside", [False, True])

@@ -18,10 +18,10 @@ POINT, meshes, ...) are ignored and counted in ``healed``.
 ASCII and binary DXF are read, an ASCII one with a UTF-8 byte-order mark too.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
-unsupported units, an entity with a NaN or infinite number or an arc or circle of no
-positive radius (named by its handle), arcs outside planes parallel to XY, open chains,
-outlines without area or crossing themselves or each other, and loops that coincide so that
-no part is left.
+unsupported units, an entity with a NaN or infinite number, an arc or circle of no
+positive radius or an ellipse of no size or no sweep (named by its handle), arcs outside
+planes parallel to XY, open chains, outlines without area or crossing themselves or each
+other, and loops that coincide so that no part is left.
 """
 
 from __future__ import annotations
@@ -257,7 +257,7 @@ def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | No
     if kind in ("ARC", "CIRCLE"):
         return _arc(entity, chord_error=chord_error, source=source)
     if kind == "ELLIPSE":
-        return _ellipse(entity, chord_error=chord_error)
+        return _ellipse(entity, chord_error=chord_error, source=source)
     if kind == "SPLINE":
         pts = _xy(_spline_points(_spline(entity, source=source), chord_error))
         return Piece(pts, np.ones(len(pts) - 1, dtype=bool))
@@ -407,10 +407,27 @@ def _arc(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
     return Piece(pts, np.ones(len(pts) - 1, dtype=bool), circle=(c.x, c.y, radius))
 
 
-def _ellipse(entity: DXFGraphic, *, chord_error: float) -> Piece:
+def _ellipse(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
     """An ELLIPSE (WCS); a round one carries its circle. A full one is sampled from
-    parameter 0 to 2 pi, wherever its parameters start."""
+    parameter 0 to 2 pi, wherever its parameters start.
+
+    Raises
+    ------
+    InputError
+        Naming the ellipse: a major axis of no length or an axis ratio of 0 (no size), or
+        equal start and end parameters (no sweep), which ezdxf samples no curve of (they
+        failed inside it, or in numpy on the piece of no points: exit 1).
+    """
+    major, ratio = Vec3(entity.dxf.major_axis), float(entity.dxf.ratio)
+    if major.is_null or ratio == 0:
+        raise InputError(f"{_named(entity)} has a major axis {major.magnitude:g} long and "
+                         f"axis ratio {ratio:g}, which no CAD program draws: give it a "
+                         "size or delete it", source=source)
     tool = entity.construction_tool()
+    if tool.param_span == 0:
+        raise InputError(f"{_named(entity)} starts and ends at parameter "
+                         f"{entity.dxf.start_param:g}, so it draws no curve: a full ellipse "
+                         "runs from 0 to 2 pi; delete it or give it its end", source=source)
     if math.isclose(tool.param_span, math.tau):
         # ezdxf's flattening gives no point for a full ellipse whose end parameter is not
         # 2 pi (-pi to pi, pi/2 to 5 pi/2), and the piece of none failed (exit 1)
