@@ -511,6 +511,9 @@ def _bare(entity, name, value):
      "has a major axis 0 long and axis ratio 0.5, which no CAD program draws"),
     (lambda msp: msp.add_ellipse((0, 0), (8, 0), 0.5, start_param=1, end_param=1), 4,
      "starts and ends at parameter 1, so it draws no curve"),
+    # ezdxf's DXFStructureError came out of the reader (exit 1)
+    (lambda msp: msp.add_blockref("GONE", (0, 0)), 4,
+     "places block 'GONE', which the file does not define"),
 ])
 def test_bad_dxf_drawings(tmp_path, draw, units, problem):
     path = dxf_file(tmp_path, draw, units=units)

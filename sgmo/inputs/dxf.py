@@ -19,9 +19,10 @@ ASCII and binary DXF are read, an ASCII one with a UTF-8 byte-order mark too.
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-DXF file,
 unsupported units, an entity with a NaN or infinite number, an arc or circle of no
-positive radius or an ellipse of no size or no sweep (named by its handle), arcs outside
-planes parallel to XY, open chains, outlines without area or crossing themselves or each
-other, and loops that coincide so that no part is left.
+positive radius, an ellipse of no size or no sweep or an INSERT of a block the file does
+not define (named by its handle), arcs outside planes parallel to XY, open chains, outlines
+without area or crossing themselves or each other, and loops that coincide so that no part
+is left.
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
     ignored: Counter[str] = Counter()
     hidden = _Hidden(doc)
     hatches: list[DXFGraphic] = []
-    for entity in _flatten(doc.modelspace(), hidden):
+    for entity in _flatten(doc.modelspace(), hidden, source=source):
         if hidden(entity):
             continue
         _check_numbers(entity, source=source)
@@ -202,12 +203,19 @@ class _Hidden:
         return hidden
 
 
-def _flatten(entities: Iterable[DXFGraphic], hidden: _Hidden) -> Iterator[DXFGraphic]:
+def _flatten(entities: Iterable[DXFGraphic], hidden: _Hidden, *, source: str
+             ) -> Iterator[DXFGraphic]:
     """The entities with block references (INSERT, MINSERT) replaced by their content,
     but for references that are ``hidden`` (their content with them).
 
     Only INSERT is exploded: a DIMENSION or LEADER also has virtual LINEs, which are
     annotation, not outline.
+
+    Raises
+    ------
+    InputError
+        Naming the INSERT of a block the file does not define (ezdxf's DXFStructureError
+        came out of the reader: exit 1).
     """
     for entity in entities:
         if entity.dxftype() != "INSERT":
@@ -215,9 +223,12 @@ def _flatten(entities: Iterable[DXFGraphic], hidden: _Hidden) -> Iterator[DXFGra
             continue
         if hidden(entity):
             continue
+        if entity.block() is None:
+            raise InputError(f"{_named(entity)} places block {entity.dxf.name!r}, which the "
+                             "file does not define", source=source)
         inserts = entity.multi_insert() if entity.mcount > 1 else [entity]
         for insert in inserts:
-            yield from _flatten(insert.virtual_entities(), hidden)
+            yield from _flatten(insert.virtual_entities(), hidden, source=source)
 
 
 def _check_numbers(entity: DXFGraphic, *, source: str) -> None:
