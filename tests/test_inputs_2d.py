@@ -451,6 +451,23 @@ def test_block_references_are_exploded(tmp_path):
     assert sorted(area(o) for o in result.outlines) == pytest.approx([50, 200])
 
 
+def test_a_block_entity_is_named_by_its_handle_in_the_block(tmp_path):
+    """An entity a block reference places is ezdxf's copy, with no handle: named by the
+    block's own entity and the block ("an ARC (handle None)" named nothing to find), as
+    deep as references nest."""
+    def draw(msp):
+        msp.doc.blocks.new("HOLE").add_arc((0, 0), 0.0, 0, 90)
+        msp.doc.blocks.new("PLATE").add_blockref("HOLE", (5, 5))
+        msp.add_blockref("PLATE", (0, 0))
+
+    path = dxf_file(tmp_path, draw)
+    arc = ezdxf.readfile(path).blocks.get("HOLE")[0]
+    with pytest.raises(InputError) as info:
+        read_dxf(path)
+    assert info.value.problem.startswith(f"an ARC (handle {arc.dxf.handle} in block 'HOLE') "
+                                         "has radius 0")
+
+
 def test_mirrored_arc_keeps_its_place(tmp_path):
     # Extrusion (0, 0, -1) mirrors x: the OCS centre (-5, 0) is (5, 0) in the world.
     def draw(msp):

@@ -254,9 +254,16 @@ def _check_numbers(entity: DXFGraphic, *, source: str) -> None:
 
 
 def _named(entity: DXFGraphic) -> str:
-    """``an ARC (handle 3A)``: the entity as a CAD program's list names it."""
+    """``an ARC (handle 3A)``: the entity as a CAD program's list names it; one a block
+    reference places, by the block's entity it copies: ``an ARC (handle 32 in block
+    'BOLT')`` (ezdxf's copies have no handle: it said "handle None")."""
     kind = entity.dxftype()
-    return f"{'an' if kind[0] in 'AEIOU' else 'a'} {kind} (handle {entity.dxf.handle})"
+    article = "an" if kind[0] in "AEIOU" else "a"
+    original, reference = entity.source_of_copy, entity.source_block_reference
+    if entity.dxf.handle is None and original is not None and reference is not None:
+        return (f"{article} {kind} (handle {original.dxf.handle} in block "
+                f"{reference.dxf.name!r})")
+    return f"{article} {kind} (handle {entity.dxf.handle})"
 
 
 def _piece(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece | None:
