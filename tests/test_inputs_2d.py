@@ -267,6 +267,41 @@ def test_a_closed_spline_through_fit_points_closes_through_the_first(tmp_path):
     assert max(ring.distance(shapely.Point(p)) for p in fit) < FINE
 
 
+def test_a_fit_point_repeated_in_a_row_is_one(tmp_path):
+    """Fit points (10, 0) twice in a row: ezdxf's fit failed on them (a singular matrix)
+    and the SPLINE was called no curve; it is the curve through each point once."""
+    def drawn(fit):
+        def draw(msp):
+            msp.add_spline(fit)
+            msp.add_line(fit[-1], fit[0])
+        return draw
+
+    once = [(0, 0), (10, 0), (10, 10), (0, 10)]
+    (twice,) = read_dxf(write_dxf(tmp_path / "twice.dxf", drawn([*once[:2], *once[1:]])),
+                        chord_error=FINE).outlines
+    (part,) = read_dxf(write_dxf(tmp_path / "once.dxf", drawn(once)),
+                       chord_error=FINE).outlines
+    assert np.array_equal(twice.exterior, part.exterior)
+
+
+@pytest.mark.parametrize(("fit", "closed", "problem"), [
+    # an IndexError inside ezdxf (exit 1)
+    ([(5, 5)] * 3, False, "a SPLINE with 0 control points and 3 fit points (1 distinct) "
+     "is no curve"),
+    # a seam tangent of no length (ZeroDivisionError, exit 1)
+    ([(0, 0), (10, 0)], True, "is closed through 2 fit points only, which enclose no area"),
+])
+def test_a_spline_through_too_few_distinct_fit_points_is_named(tmp_path, fit, closed,
+                                                               problem):
+    def draw(msp):
+        msp.add_spline(fit).closed = closed
+        msp.add_circle((50, 0), 5)
+
+    with pytest.raises(InputError) as info:
+        read_dxf(dxf_file(tmp_path, draw))
+    assert problem in info.value.problem
+
+
 def test_a_spline_of_one_control_point_is_no_curve(tmp_path):
     def draw(msp):
         msp.add_open_spline([(0, 0)], degree=3)

@@ -307,32 +307,50 @@ def _old_polyline(entity: DXFGraphic, *, chord_error: float, source: str) -> Pie
 
 
 def _spline(entity: DXFGraphic, *, source: str) -> BSpline:
-    """The SPLINE's curve, as CAD programs draw it. A closed one given by fit points
-    closes through its first fit point; a closed one whose knots do not fit its control
-    points is the closed uniform spline on them. One with fewer control points than its
-    degree needs (3 for a cubic, which some exporters write for a short arc) is read at
-    the highest degree its control points allow; with fewer than two it is no curve.
+    """The SPLINE's curve, as CAD programs draw it. One given by fit points passes
+    through each once (one repeated in a row is one point) with the end tangents it
+    gives (a tangent of no length is none); a closed one closes through its first fit
+    point; a closed one whose knots do not fit its control points is the closed uniform
+    spline on them. One with fewer control points than its degree needs (3 for a cubic,
+    which some exporters write for a short arc) is read at the highest degree its
+    control points allow; with fewer than two it is no curve.
 
     Raises
     ------
     InputError
-        A SPLINE with neither two control points nor enough fit points.
+        A SPLINE with neither two control points nor two distinct fit points, or closed
+        through two fit points only (it encloses no area).
     """
+    # ezdxf's fit through a point repeated in a row, or through one point only, or with
+    # a tangent of no length, failed inside it (a singular matrix, an IndexError, a
+    # ZeroDivisionError: exit 1)
     fit = [Vec3(p) for p in entity.fit_points]
-    if entity.closed and fit and not len(entity.control_points) and not fit[0].isclose(fit[-1]):
-        # a closed spline through fit points runs back to its first, smoothly, where
-        # ezdxf would end it at the last: through them all and the first again, with one
-        # tangent at the seam (that of its two neighbours' chord)
-        seam = (fit[1] - fit[-1]).normalize()
-        return fit_points_to_cad_cv([*fit, fit[0]], tangents=[seam, seam])
+    fit = [p for k, p in enumerate(fit) if k == 0 or not p.isclose(fit[k - 1])]
+    if not len(entity.control_points) and len(fit) >= 2:
+        if entity.closed and not fit[0].isclose(fit[-1]):
+            if len(fit) < 3:
+                raise InputError(f"{_named(entity)} is closed through 2 fit points only, "
+                                 "which enclose no area", source=source)
+            # a closed spline through fit points runs back to its first, smoothly, where
+            # ezdxf would end it at the last: through them all and the first again, with
+            # one tangent at the seam (that of its two neighbours' chord)
+            seam = (fit[1] - fit[-1]).normalize()
+            return fit_points_to_cad_cv([*fit, fit[0]], tangents=[seam, seam])
+        ends = [Vec3(entity.dxf.get(name, (0, 0, 0))) for name in ("start_tangent",
+                                                                    "end_tangent")]
+        return fit_points_to_cad_cv(fit, tangents=None if any(t.is_null for t in ends)
+                                    else ends)
     try:
         return entity.construction_tool()
-    except ValueError:  # ezdxf's DXFValueError too: too few control points, or knots
+    except (ValueError, IndexError):
+        # ezdxf's DXFValueError too: too few control points, or knots; an IndexError for
+        # fit points that are all one
         points = list(entity.control_points)
         if len(points) < 2:
-            raise InputError(f"a SPLINE with {len(points)} control points and "
-                             f"{len(entity.fit_points)} fit points is no curve",
-                             source=source) from None
+            given = len(entity.fit_points)
+            distinct = "" if len(fit) == given else f" ({len(fit)} distinct)"
+            raise InputError(f"a SPLINE with {len(points)} control points and {given} fit "
+                             f"points{distinct} is no curve", source=source) from None
         order = min(entity.dxf.degree + 1, len(points))
         if entity.closed and len(points) > order:
             # knots that do not fit the control points (a periodic spline's, written one
