@@ -420,6 +420,21 @@ def test_a_drawing_of_filled_regions_only_is_read_from_their_boundaries(tmp_path
     assert any("boundaries of 2 HATCH" in note for note in result.healed)
 
 
+def test_a_hatch_boundary_flagged_open_is_closed_by_an_edge(tmp_path):
+    """A HATCH's polyline boundary whose flag says open still bounds the region filled:
+    its last vertex was moved onto its first, and the 40 x 20 rectangle read as a
+    triangle of half its area with no word, the three-vertex triangle as nothing."""
+    def draw(msp):
+        msp.add_hatch().paths.add_polyline_path([(0, 0), (40, 0), (40, 20), (0, 20)],
+                                                is_closed=False)
+        msp.add_hatch().paths.add_polyline_path([(50, 0), (60, 0), (55, 8)], is_closed=False)
+
+    rectangle, triangle = sorted(read_dxf(dxf_file(tmp_path, draw)).outlines,
+                                 key=lambda o: o.exterior[:, 0].min())
+    assert area(rectangle) == pytest.approx(800.0) and len(rectangle.exterior) == 4
+    assert area(triangle) == pytest.approx(40.0)
+
+
 def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     def draw(msp):
         msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)

@@ -397,12 +397,21 @@ def _refined(curve: BSpline, t0: float, t1: float, p0: Vec3, p1: Vec3, chord_err
 
 
 def _hatch_pieces(hatch: DXFGraphic, *, chord_error: float) -> list[Piece]:
-    """A HATCH's boundary paths as closed pieces (WCS, sampled to ``chord_error``)."""
+    """A HATCH's boundary paths as closed pieces (WCS, sampled to ``chord_error``). A
+    boundary bounds the region filled whether or not its flag says it is closed: one
+    that ends elsewhere than its start is closed by a straight edge back to it."""
     out = []
     for boundary in ezdxf.path.from_hatch(hatch):
         pts = _xy(boundary.flattening(chord_error, segments=SPLINE_MIN_SEGMENTS))
+        if len(pts) < 3:
+            continue
+        if math.hypot(*(pts[-1] - pts[0])) <= chord_error:
+            pts[-1] = pts[0]  # closed to within the sampling's own error
+        else:
+            # a polyline path flagged open: its last vertex was moved onto its first,
+            # and a 40 x 20 rectangle read as a triangle of half its area, silently
+            pts = np.vstack([pts, pts[:1]])
         if len(pts) > 3:
-            pts[-1] = pts[0]
             out.append(Piece(pts, np.zeros(len(pts) - 1, dtype=bool)))
     return out
 
