@@ -215,6 +215,19 @@ def test_only_what_a_browser_draws_is_read(tmp_path, body, note):
     assert note is None or any(note in h for h in result.healed), result.healed
 
 
+def test_a_switch_draws_its_first_child_of_no_required_extension(tmp_path):
+    """Adobe Illustrator's export ("Preserve Illustrator Editing Capabilities"): a
+    <switch> of its own data, which names an extension no browser has, then the drawing,
+    which a browser draws; it was dropped ('no shape to read as a part')."""
+    path = svg_file(tmp_path, '<switch><foreignObject requiredExtensions="http://ns.adobe.'
+                              'com/AdobeIllustrator/10.0/" width="1" height="1"/><g><rect '
+                              'id="r" x="10" y="10" width="30" height="20"/></g><rect x="50" '
+                              'y="50" width="9" height="9"/></switch>')
+    (part,) = parts(path)
+    assert part.id == "r" and shape(part).area == pytest.approx(600, rel=REL)
+    assert "ignored 2 <switch> alternatives" in read_svg(path).healed
+
+
 @pytest.mark.parametrize(("body", "explicit"), [
     ('<rect width="50" height="30" rx="5" ry="auto"/>', '<rect width="50" height="30" rx="5" '
      'ry="5"/>'),

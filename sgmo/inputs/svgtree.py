@@ -5,7 +5,9 @@ svgelements draws some elements a browser never draws, and misses rules a browse
 - the content of ``<symbol>``, ``<mask>``, ``<marker>``, ``<pattern>`` and ``<clipPath>``
   outside a ``<defs>`` (a mask's white rectangle became a part, and the real part its hole);
   they move into a ``<defs>``, where a ``<use>`` still finds a symbol;
-- every child of a ``<switch>`` (a browser draws the first it can render: here the first);
+- every child of a ``<switch>`` (a browser draws the first it can render: here the first
+  that names no ``requiredExtensions``, an extension no browser has: Adobe Illustrator
+  writes its own data so, first, and the drawing after it, which was dropped);
 - ``!important`` in a style (``display: none !important`` was drawn);
 - a ``<circle>``, ``<ellipse>`` or ``<rect>`` of negative size, an error that a browser
   does not render (svgelements drew it at the size's magnitude);
@@ -61,10 +63,13 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
     for element in list(root.iter()):
         name = tag_name(element)
         if name == "switch":
-            later = [child for child in element if isinstance(child.tag, str)][1:]
-            for child in later:
-                element.remove(child)
-            changed["<switch> alternatives"] += len(later)
+            children = [child for child in element if isinstance(child.tag, str)]
+            drawn = next((child for child in children
+                          if child.get("requiredExtensions") is None), None)
+            for child in children:
+                if child is not drawn:
+                    element.remove(child)
+            changed["<switch> alternatives"] += len(children) - (drawn is not None)
         elif name in _SIZES and element in parent and any(
                 _negative(element.get(size)) for size in _SIZES[name]):
             parent[element].remove(element)
