@@ -204,11 +204,16 @@ def symbol(body: str = '<rect width="10" height="10"/>', attrs: str = "") -> str
     ('<rect style="display:none !important" x="50" y="50" width="30" height="20"/>', None),
     ('<circle cx="70" cy="70" r="-5"/>', "1 shapes of negative size"),
     ('<rect x="50" y="50" width="-30" height="20"/>', "1 shapes of negative size"),
+    # no size: 0 to a browser; svgelements drew radius 1, or the root's height
+    ('<circle cx="70" cy="70"/>', "1 shapes of no size"),
+    ('<ellipse cx="70" cy="70" style="fill: black"/>', "1 shapes of no size"),
+    ('<rect x="50" y="50" width="30"/>', "1 shapes of no size"),
+    ('<circle cx="70" cy="70" style="r: 5px"/><circle cx="70" cy="70"/>', None),
 ])
 def test_only_what_a_browser_draws_is_read(tmp_path, body, note):
     """Beside one 30 x 20 rect ``r``: what a browser does not draw is no part."""
     path = svg_file(tmp_path, body + '<rect id="r" x="10" y="10" width="30" height="20"/>')
-    kept = 1 + ("<switch>" in body)
+    kept = 1 + ("<switch>" in body) + ("r: 5px" in body)
     result = read_svg(path)
     assert len(result.outlines) == kept and result.outlines[-1].name == "r"
     assert ShapelyPolygon(result.outlines[-1].exterior).area == pytest.approx(600, rel=REL)

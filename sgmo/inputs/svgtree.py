@@ -10,7 +10,11 @@ svgelements draws some elements a browser never draws, and misses rules a browse
   writes its own data so, first, and the drawing after it, which was dropped);
 - ``!important`` in a style (``display: none !important`` was drawn);
 - a ``<circle>``, ``<ellipse>`` or ``<rect>`` of negative size, an error that a browser
-  does not render (svgelements drew it at the size's magnitude);
+  does not render (svgelements drew it at the size's magnitude), or given no size (a
+  ``<circle>`` without ``r``, a ``<rect>`` without ``width`` or ``height``, an ``<ellipse>``
+  with neither radius: not as an attribute, nor in a style), which a browser takes as 0
+  and does not render either (svgelements drew a circle of radius 1, and a rect as wide
+  or high as the root's ``width`` or ``height``);
 - a root with a ``viewBox`` and only a ``width`` (or only a ``height``): a browser makes
   the other as the viewBox's proportions have it (``width="100mm" viewBox="0 0 200 100"``
   is 50 mm high), where svgelements took 100 px and fitted the viewBox into that, a part
@@ -59,6 +63,7 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
     changed.update(f"<{tag_name(el)}> outside <defs>" for el in moved
                    if tag_name(el) != "symbol")
     parent = {child: el for el in root.iter() for child in el}
+    sheets = " ".join(el.text or "" for el in root.iter() if tag_name(el) == "style")
     rewritten = False
     for element in list(root.iter()):
         name = tag_name(element)
@@ -74,6 +79,9 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
                 _negative(element.get(size)) for size in _SIZES[name]):
             parent[element].remove(element)
             changed["shapes of negative size"] += 1
+        elif name in _SIZES and element in parent and _unsized(element, sheets):
+            parent[element].remove(element)
+            changed["shapes of no size"] += 1
         elif name in _RADII:
             rewritten = _radii(element) or rewritten
         style = element.get("style")
@@ -153,6 +161,22 @@ def _length(raw: str) -> bool:
     """Whether ``raw`` is a length of zero or more (a number and a unit, or ``%``)."""
     return re.fullmatch(r"\s*\+?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[a-zA-Z%]*\s*", raw) \
         is not None
+
+
+def _unsized(element: ElementTree.Element, sheets: str) -> bool:
+    """Whether a basic shape is given no size it needs (module docstring): an
+    ``<ellipse>`` neither of its radii (one stands for the other), another shape not one
+    of its sizes. A size is given as an attribute or in the element's ``style``; any size a
+    style sheet of the file (``sheets``, their text) names may be given there (SVG 2), and
+    is taken as given."""
+    given = [element.get(size) is not None or _declares(element.get("style", ""), size)
+             or _declares(sheets, size) for size in _SIZES[tag_name(element)]]
+    return not any(given) if tag_name(element) == "ellipse" else not all(given)
+
+
+def _declares(css: str, name: str) -> bool:
+    """Whether CSS text declares the property ``name`` (``r: 5px``, not ``stroke-width``)."""
+    return re.search(rf"(?:^|[;{{\s]){re.escape(name)}\s*:", css) is not None
 
 
 def _negative(value: str | None) -> bool:
