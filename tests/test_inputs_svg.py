@@ -209,6 +209,8 @@ def symbol(body: str = '<rect width="10" height="10"/>', attrs: str = "") -> str
     ('<ellipse cx="70" cy="70" style="fill: black"/>', "1 shapes of no size"),
     ('<rect x="50" y="50" width="30"/>', "1 shapes of no size"),
     ('<circle cx="70" cy="70" style="r: 5px"/><circle cx="70" cy="70"/>', None),
+    # svgelements failed on it (TypeError, exit 1)
+    ('<path id="empty"/>', "1 paths without d"),
 ])
 def test_only_what_a_browser_draws_is_read(tmp_path, body, note):
     """Beside one 30 x 20 rect ``r``: what a browser does not draw is no part."""

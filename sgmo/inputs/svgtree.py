@@ -14,7 +14,8 @@ svgelements draws some elements a browser never draws, and misses rules a browse
   ``<circle>`` without ``r``, a ``<rect>`` without ``width`` or ``height``, an ``<ellipse>``
   with neither radius: not as an attribute, nor in a style), which a browser takes as 0
   and does not render either (svgelements drew a circle of radius 1, and a rect as wide
-  or high as the root's ``width`` or ``height``);
+  or high as the root's ``width`` or ``height``); a ``<path>`` given no ``d`` draws
+  nothing either (svgelements failed on it: a TypeError, exit 1);
 - a root with a ``viewBox`` and only a ``width`` (or only a ``height``): a browser makes
   the other as the viewBox's proportions have it (``width="100mm" viewBox="0 0 200 100"``
   is 50 mm high), where svgelements took 100 px and fitted the viewBox into that, a part
@@ -82,6 +83,9 @@ def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
         elif name in _SIZES and element in parent and _unsized(element, sheets):
             parent[element].remove(element)
             changed["shapes of no size"] += 1
+        elif name == "path" and element in parent and not _given(element, "d", sheets):
+            parent[element].remove(element)
+            changed["paths without d"] += 1
         elif name in _RADII:
             rewritten = _radii(element) or rewritten
         style = element.get("style")
@@ -166,12 +170,18 @@ def _length(raw: str) -> bool:
 def _unsized(element: ElementTree.Element, sheets: str) -> bool:
     """Whether a basic shape is given no size it needs (module docstring): an
     ``<ellipse>`` neither of its radii (one stands for the other), another shape not one
-    of its sizes. A size is given as an attribute or in the element's ``style``; any size a
-    style sheet of the file (``sheets``, their text) names may be given there (SVG 2), and
-    is taken as given."""
-    given = [element.get(size) is not None or _declares(element.get("style", ""), size)
-             or _declares(sheets, size) for size in _SIZES[tag_name(element)]]
+    of its sizes (:func:`_given`)."""
+    given = [_given(element, size, sheets) for size in _SIZES[tag_name(element)]]
     return not any(given) if tag_name(element) == "ellipse" else not all(given)
+
+
+def _given(element: ElementTree.Element, name: str, sheets: str) -> bool:
+    """Whether ``element`` may be given the property ``name``: as an attribute, in its
+    ``style``, or by a style sheet of the file (``sheets``, their text) that declares it
+    (SVG 2 lets a style give a shape's geometry; which rules match is not worked out:
+    one that names the property is taken to give it)."""
+    return element.get(name) is not None or _declares(element.get("style", ""), name) \
+        or _declares(sheets, name)
 
 
 def _declares(css: str, name: str) -> bool:
