@@ -63,8 +63,9 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     arrangement does not fit the extent (a plate no bed takes prints nothing), every lane
     gets the whole budget after it: four 110 x 90 mm plates, laid by the greedy 200 x 220
     mm, were refused for a 250 x 210 mm bed, where a lane lays them 220 x 180 mm.
-    ``jobs`` decides only where the lanes run, and :data:`sgmo.lanes.POOL_VERTICES`
-    whether a pool is worth its start.
+    Where lane 0 lays no candidate in its whole stream, each part is laid apart
+    (:func:`sgmo.groups.grouped` of 1). ``jobs`` decides only where the lanes run, and
+    :data:`sgmo.lanes.POOL_VERTICES` whether a pool is worth its start.
     """
     start = time.monotonic()
     vertices = sum(len(p) for p in parts)
@@ -74,6 +75,14 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
             _Again(options, clock, jobs=jobs) as again:
         first.run(progress=progress, until_scored=True, jobs=jobs, posed=again.start)
         shared = first.result()
+        if shared.best is None:
+            # no candidate could be laid in contact (stars of forty spikes meet nowhere:
+            # no edge of theirs lies on their hull, sgmo.arrangement.arrange): each part
+            # is laid apart, as the last resort of the fallbacks below
+            best = ahead.grouped(1)
+            return best, SearchStats(shared.generated, 1, options.budget, shared.spent,
+                                     time.monotonic() - start, shared.exhausted, best.label,
+                                     clock.hit)
         ahead.greedy_scored(shared.best)
         # the greedy's cost is the lanes' own where its arrangement fits, else spent on top
         budget = options.budget + (0 if shared.best.fits else shared.spent)
@@ -159,9 +168,10 @@ class _Lane:
         self.exhausted = True
 
     def stopped(self) -> bool:
-        """The lane has spent its budget, or the clock has run out."""
-        return self.best is not None and (self.spent >= self.budget
-                                          or self.clock.expired())
+        """The lane has spent its budget, or the clock has run out: with a best or not
+        (candidates that cannot be laid cost their work, and stars that meet nowhere
+        tried 400 of them for 3 minutes, past the clock)."""
+        return self.spent >= self.budget or self.clock.expired()
 
     def run(self, *, progress: Callable[[int, float, int, int], None] | None = None,
             until_scored: bool = False, jobs: int = 1,
@@ -170,7 +180,8 @@ class _Lane:
         """Go on to the end of the budget (or of the stream, :data:`_MAX_CANDIDATES`), or
         until one candidate is scored; a later candidate replaces the best only with a
         better key, so equal counts keep the earlier one. A candidate whose parts cannot
-        all be laid (round-off left no place) costs its work and is passed over.
+        all be laid (round-off, or shapes that meet nowhere, left no place) costs its work
+        and is passed over; a lane that lays none has no best (``None``).
         ``jobs``: processes each evaluation's tightening may use (1 in a lane's worker);
         ``posed``: :func:`~sgmo.evaluation.evaluate`'s, for each candidate scored."""
         parts = self.parts
@@ -209,8 +220,6 @@ class _Lane:
                 progress(self.evaluated, self.best.fingers, self.spent, self.budget)
             if until_scored:
                 break
-        if self.best is None:
-            raise SearchLimitError("no arrangement of the parts could be laid")
         return self.result()
 
     def score(self, poses: list[Pose], label: str, cap: int | None, *, jobs: int,

@@ -55,6 +55,17 @@ def _holds_to_first_order(problem: FingerProblem, options: PlanOptions) -> bool:
     return True
 
 
+def _no_stretch(poly: Polygon, options: PlanOptions) -> str:
+    """Why a part has no stretch a pin fits on: its edges are too short for the pin, or
+    where one is long enough, its own outline comes within the pin's reach (a star's
+    spikes 4 mm apart at the tips take no 5 mm pin between them, along 15 mm edges)."""
+    pin = f"{2 * options.finger_radius:g} mm pin ({options.end_margin:g} mm from each corner)"
+    if np.max(poly.edge_lengths) <= 2 * options.end_margin:
+        return f"no edge is long enough for a {pin}"
+    return (f"no {pin} fits against an edge: beside each edge long enough for one, the "
+            "outline comes back within the pin's reach (spikes or slots narrower than it)")
+
+
 def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, tol: Tolerances,
                    options: PlanOptions, clock: SafetyClock) -> dict[str, str]:
     """Why each part of ``object_set`` that no choice of pins holds on its own cannot be
@@ -82,8 +93,7 @@ def unheld_reasons(object_set: ObjectSet, parts: list[Polygon], holes: Holes, to
             continue
         stretches = len(alone.problem.segments)
         if stretches == 0:
-            out[part.id] = (f"no edge is long enough for a {2 * options.finger_radius:g} mm "
-                            f"pin ({options.end_margin:g} mm from each corner)")
+            out[part.id] = _no_stretch(poly, options)
         elif off is not None:
             out[part.id] = (f"its outline is a circle only within {off:.2g} mm, more than "
                             f"the fit tolerance ({options.fit:g} mm), and its short edges "

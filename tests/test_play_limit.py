@@ -173,6 +173,49 @@ def test_the_parts_pins_can_hold_are_held_beside_one_no_pin_holds():
     assert alone.held and alone.tight and len(plan.fingers) == len(alone.fingers)
 
 
+def star(spikes: int = 40, tip: float = 25.0, root: float = 10.0) -> np.ndarray:
+    """A star of ``spikes`` spikes, tips ``tip`` mm and roots ``root`` mm from its centre:
+    at 40, tips 3.9 mm apart along 15 mm edges, no 5 mm pin between them."""
+    a = np.arange(2 * spikes) * math.pi / spikes
+    r = np.where(np.arange(2 * spikes) % 2 == 0, tip, root)
+    return np.column_stack([r * np.cos(a), r * np.sin(a)])
+
+
+def test_parts_that_meet_nowhere_are_laid_apart_and_named(tmp_path):
+    """Two stars of 40 spikes: no edge of theirs is on their hull, so no candidate lays
+    one against the other (the search tried 400 for 3 minutes, past the clock, and exited
+    1: "no arrangement of the parts could be laid"). Within the budget they are laid
+    apart, and each is named: its edges are long, but no pin fits against them. A square
+    beside a star is held."""
+    two = plan_object_set(ObjectSet.from_vertices("stars", {"a": star(), "b": star()}))
+    assert two.search.best.startswith("apart") and two.search.spent < 2 * two.search.budget
+    assert not two.search.time_capped and sorted(two.unheld) == ["a", "b"]
+    assert all(why.startswith("no 5 mm pin (1 mm from each corner) fits against an edge")
+               for why in two.unheld.values())
+    mixed = plan_object_set(ObjectSet.from_vertices(
+        "star and square", {"star": star(), "sq": square(20.0).vertices}))
+    assert list(mixed.unheld) == ["star"] and mixed.immobilized is False
+    assert {c.object for f in mixed.fingers for c in f.contacts} == {"sq"}
+    tiny = plan_object_set(ObjectSet.from_vertices("tiny", {"t": square(2.0).vertices}))
+    assert tiny.unheld == {"t": "no edge is long enough for a 5 mm pin (1 mm from each "
+                                "corner)"}
+
+
+def test_a_set_no_candidate_lays_is_held_apart(monkeypatch):
+    """Whatever keeps every candidate from being laid, the plan is the parts apart, each
+    held on its own, verified: not an internal error."""
+    import sgmo.search
+    from sgmo.errors import InfeasibleError
+
+    def nowhere(*args, **kwargs):
+        raise InfeasibleError("found no place for part 1")
+
+    monkeypatch.setattr(sgmo.search, "arrange", nowhere)
+    plan = plan_object_set(builtin_set("3-squares"), options=PlanOptions(max_play=math.inf))
+    assert plan.held and plan.search.best == "apart (each part held on its own)"
+    assert plan.search.evaluated == 1 and plan.search.candidates >= 1
+
+
 def test_a_sliver_no_pin_keeps_in_place_is_named_and_exits_3(tmp_path, capsys):
     """A 1.6 mm thin triangle alone (met in a random set, where other parts then held it
     from the side): pins on its edges hold it to first order, but within the play some
