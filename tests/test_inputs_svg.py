@@ -261,6 +261,41 @@ def test_a_radius_auto_or_negative_is_the_other(tmp_path, body, explicit):
     assert shape(auto).symmetric_difference(shape(given)).area < 1e-6 * shape(given).area
 
 
+@pytest.mark.parametrize("body", [
+    '<defs><g id="a"><use href="#b"/></g><g id="b"><use href="#a"/></g></defs><use href="#a"/>',
+    '<g id="g1"><use href="#g1"/></g>',
+    '<g id="g2"><g><use xlink:href="#g2"/></g></g>',
+])
+def test_a_use_that_draws_itself_is_not_drawn(tmp_path, body):
+    """A circular reference (SVG 2, 5.6), which a browser does not draw: svgelements
+    recursed to Python's limit (RecursionError, exit 1). The 30 x 20 rect ``r`` beside
+    it is read, and the note counts what was dropped."""
+    result = read_svg(svg_file(tmp_path, body + '<rect id="r" x="10" y="10" width="30" '
+                                              'height="20"/>'))
+    assert [o.name for o in result.outlines] == ["r"]
+    assert any("<use> drawing itself" in h for h in result.healed), result.healed
+
+
+def test_a_symbol_that_uses_itself_is_drawn_without_that_use(tmp_path):
+    """The use inside the symbol is circular and not drawn; the symbol's square, placed
+    by the use outside it at 20 x 20, is (it was refused: "uses itself")."""
+    result = read_svg(svg_file(tmp_path, symbol('<rect width="10" height="10"/><use href="#sq" '
+                                                'width="5" height="5"/>')
+                               + '<use href="#sq" width="20" height="20"/>'))
+    (square,) = result.outlines
+    assert ShapelyPolygon(square.exterior).area == pytest.approx(400.0, rel=REL)
+    assert any("<use> drawing itself" in h for h in result.healed), result.healed
+
+
+def test_a_shape_sized_in_em_is_one_line(tmp_path):
+    """``em`` and ``ex`` are lengths of a font, which this reader does not follow:
+    svgelements failed on them deep in its arithmetic (ValueError, exit 1)."""
+    path = svg_file(tmp_path, '<rect id="box" x="1em" y="0" width="20" height="10"/>')
+    with pytest.raises(InputError, match=r"<rect id='box'> has x='1em', a length of a font "
+                                         r"this reader does not follow: give it in mm"):
+        read_svg(path)
+
+
 def test_a_used_symbol_outside_defs_is_drawn_once(tmp_path):
     """A <symbol> without a viewBox outside <defs> was drawn itself and at its <use>."""
     path = svg_file(tmp_path, '<symbol id="s"><rect width="30" height="20"/></symbol>'
@@ -368,8 +403,6 @@ def test_shared_symbols_file():
      r"<symbol id='sq'>.*preserveAspectRatio 'middle'"),
     ('<defs><symbol id="sq" viewBox="0 0 10"><rect width="10" height="10"/></symbol></defs>'
      '<use href="#sq" width="20" height="20"/>', r"<symbol id='sq'>.*viewBox '0 0 10'"),
-    (symbol('<use href="#sq" width="5" height="5"/>')
-     + '<use href="#sq" width="20" height="20"/>', r"<symbol id='sq'>.*itself"),
 ])
 def test_symbols_that_cannot_be_placed_are_refused(tmp_path, body, problem):
     with pytest.raises(InputError, match=problem) as info:

@@ -30,9 +30,10 @@ for a circle, or an ellipse whose radii the transforms leave equal, under no she
 
 Raises :class:`~sgmo.errors.InputError` (one line) for an unreadable, empty or non-SVG file,
 a file without a closed outline, outlines without area or crossing themselves or each
-other or coinciding so that no part is left, and a symbol that cannot be placed so (no
-size, a size in ``%`` or font units, a ``slice`` that would crop it, a malformed
-``viewBox`` or ``preserveAspectRatio``, a symbol that uses itself).
+other or coinciding so that no part is left, a shape placed or sized in font units, and a
+symbol that cannot be placed so (no size, a size in ``%`` or font units, a ``slice`` that
+would crop it, a malformed ``viewBox`` or ``preserveAspectRatio``). A ``<use>`` that draws
+itself is not drawn (:mod:`.svgtree`).
 """
 from __future__ import annotations
 
@@ -62,7 +63,7 @@ from .rings import (
     ignored_note,
     sample_curve,
 )
-from .svgtree import as_browsers_draw, tag_name
+from .svgtree import as_browsers_draw, href, tag_name
 
 __all__ = ["read_svg"]
 
@@ -195,7 +196,7 @@ def _parse(path: Path) -> tuple[se.SVG, Counter[str]]:
         if tag_name(tree.getroot()) != "svg":
             raise InputError(f"not an SVG file (its root element is <{tree.getroot().tag}>)",
                              source=source)
-        changed, undrawn = as_browsers_draw(tree.getroot())
+        changed, undrawn = as_browsers_draw(tree.getroot(), source=source)
         if _inline_symbols(tree, source=source) or changed:
             rewritten = io.BytesIO(ElementTree.tostring(tree.getroot()))
             return se.SVG.parse(rewritten, reify=False, ppi=se.DEFAULT_PPI), undrawn
@@ -205,15 +206,6 @@ def _parse(path: Path) -> tuple[se.SVG, Counter[str]]:
         raise InputError(f"cannot read the file ({exc.strerror})", source=source) from None
     except ElementTree.ParseError as exc:
         raise InputError(f"not an SVG file (XML error: {exc})", source=source) from None
-
-
-def _href(element: ElementTree.Element) -> str:
-    """The id a ``<use>`` refers to in this file (``href`` before ``xlink:href``, as in
-    SVG 2), or ``""``."""
-    ref = element.get("href")
-    if ref is None:
-        ref = next((v for k, v in element.attrib.items() if k.rpartition("}")[2] == "href"), "")
-    return ref.strip().removeprefix("#")
 
 
 def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
@@ -233,26 +225,24 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
     Raises
     ------
     InputError
-        Naming the symbol: one that cannot be placed (:func:`_symbol_transform`), one that
-        uses itself, or more than :data:`MAX_SYMBOL_INSTANCES` instances.
+        Naming the symbol: one that cannot be placed (:func:`_symbol_transform`), or more
+        than :data:`MAX_SYMBOL_INSTANCES` instances. (A symbol that uses itself is no
+        more: :func:`~sgmo.inputs.svgtree.as_browsers_draw` took out the use.)
     """
     root = tree.getroot()
     boxed = {el.get("id"): el for el in root.iter()
              if tag_name(el) == "symbol" and el.get("viewBox") is not None and el.get("id")}
     placed: set[str] = set()
     instances = 0
-    # (element, symbols being placed around it): a stack, not recursion, for deep trees
-    stack: list[tuple[ElementTree.Element, tuple[str, ...]]] = [(root, ())]
+    # a stack, not recursion, for deep trees
+    stack = [root]
     while stack:
-        element, chain = stack.pop()
+        element = stack.pop()
         for index, child in enumerate(list(element)):
-            ref = _href(child) if tag_name(child) == "use" else ""
+            ref = href(child) if tag_name(child) == "use" else ""
             if ref not in boxed:
-                stack.append((child, chain))
+                stack.append(child)
                 continue
-            if ref in chain:
-                raise InputError(f"<symbol id={ref!r}> uses itself "
-                                 f"({' > '.join((*chain, ref))})", source=source)
             placed.add(ref)
             instances += 1
             if instances > MAX_SYMBOL_INSTANCES:
@@ -260,7 +250,7 @@ def _inline_symbols(tree: ElementTree.ElementTree, *, source: str) -> bool:
                                  f"last of <symbol id={ref!r}>", source=source)
             group = _instance(child, boxed[ref], ref=ref, source=source)
             element[index] = group
-            stack.append((group, (*chain, ref)))
+            stack.append(group)
     return bool(placed)
 
 

@@ -16,6 +16,8 @@ svgelements draws some elements a browser never draws, and misses rules a browse
   and does not render either (svgelements drew a circle of radius 1, and a rect as wide
   or high as the root's ``width`` or ``height``); a ``<path>`` given no ``d`` draws
   nothing either (svgelements failed on it: a TypeError, exit 1);
+- a ``<use>`` that draws itself, through what it refers to (SVG 2, 5.6: a circular
+  reference, which a browser does not draw; svgelements recursed to Python's limit);
 - a root with a ``viewBox`` and only a ``width`` (or only a ``height``): a browser makes
   the other as the viewBox's proportions have it (``width="100mm" viewBox="0 0 200 100"``
   is 50 mm high), where svgelements took 100 px and fitted the viewBox into that, a part
@@ -35,7 +37,9 @@ from xml.etree import ElementTree
 
 import svgelements as se
 
-__all__ = ["as_browsers_draw", "tag_name"]
+from ..errors import InputError
+
+__all__ = ["as_browsers_draw", "href", "tag_name"]
 
 #: Elements whose content is drawn only where something refers to it.
 _NEVER_DRAWN = frozenset({"symbol", "mask", "marker", "pattern", "clipPath"})
@@ -54,11 +58,31 @@ def tag_name(element: ElementTree.Element) -> str:
     return element.tag.rpartition("}")[2]
 
 
-def as_browsers_draw(root: ElementTree.Element) -> tuple[bool, Counter[str]]:
+def href(element: ElementTree.Element) -> str:
+    """The id a ``<use>`` refers to in this file (``href`` before ``xlink:href``, as in
+    SVG 2), or ``""``."""
+    ref = element.get("href")
+    if ref is None:
+        ref = next((v for k, v in element.attrib.items() if k.rpartition("}")[2] == "href"), "")
+    return ref.strip().removeprefix("#")
+
+
+def as_browsers_draw(root: ElementTree.Element, *, source: str
+                     ) -> tuple[bool, Counter[str]]:
     """Change the tree under ``root`` in place as the module docstring says; returns
     whether anything changed, and what is now not drawn, ``{kind: count}`` (a reader's
-    "ignored" note)."""
+    "ignored" note).
+
+    Raises
+    ------
+    InputError
+        A shape's position or size given in ``em`` or ``ex``, lengths of a font that this
+        reader does not follow (svgelements failed on them: exit 1)."""
+    _refuse_font_lengths(root, source=source)
     changed: Counter[str] = Counter()
+    for use, up in _cyclic_uses(root):
+        up.remove(use)
+        changed["<use> drawing itself"] += 1
     moved = _move_to_defs(root, [el for el in root.iter() if tag_name(el) in _NEVER_DRAWN])
     # a symbol is a template, drawn where a <use> places it: moving it drops nothing
     changed.update(f"<{tag_name(el)}> outside <defs>" for el in moved
@@ -165,6 +189,54 @@ def _length(raw: str) -> bool:
     """Whether ``raw`` is a length of zero or more (a number and a unit, or ``%``)."""
     return re.fullmatch(r"\s*\+?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[a-zA-Z%]*\s*", raw) \
         is not None
+
+
+#: The attributes that place or size a basic shape (SVG 2, 10.2-10.7).
+_GEOMETRY = ("x", "y", "width", "height", "r", "rx", "ry", "cx", "cy", "x1", "y1", "x2", "y2")
+
+_FONT_LENGTH = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*(em|ex)\s*$")
+
+
+def _refuse_font_lengths(root: ElementTree.Element, *, source: str) -> None:
+    """Raise InputError, naming the element and attribute, at the first shape placed or
+    sized in ``em`` or ``ex`` (:func:`as_browsers_draw`)."""
+    for element in root.iter():
+        if not isinstance(element.tag, str):
+            continue
+        for name in _GEOMETRY:
+            raw = element.get(name)
+            if raw is not None and _FONT_LENGTH.match(raw):
+                where = f" id={element.get('id')!r}" if element.get("id") else ""
+                raise InputError(f"<{tag_name(element)}{where}> has {name}={raw!r}, a length "
+                                 "of a font this reader does not follow: give it in mm or "
+                                 "user units", source=source)
+
+
+def _cyclic_uses(root: ElementTree.Element
+                 ) -> list[tuple[ElementTree.Element, ElementTree.Element]]:
+    """The ``<use>`` elements that draw themselves, through the element they refer to or
+    through further uses in it, with their parents: SVG 2 (5.6) calls such a reference
+    circular, and a browser draws nothing for it (svgelements recursed until Python's
+    limit: exit 1)."""
+    ids = {el.get("id"): el for el in root.iter() if el.get("id")}
+    parent = {child: el for el in root.iter() for child in el}
+    uses = [el for el in root.iter() if isinstance(el.tag, str) and tag_name(el) == "use"]
+    # each use leads to the uses in (or being) the element it refers to
+    leads = {use: [u for u in ids[href(use)].iter() if u in parent and tag_name(u) == "use"]
+             if href(use) in ids and isinstance(ids[href(use)].tag, str) else []
+             for use in uses}
+    cyclic = []
+    for use in uses:
+        seen, todo = set(), list(leads[use])
+        while todo:
+            nxt = todo.pop()
+            if nxt is use:
+                cyclic.append((use, parent[use]))
+                break
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.extend(leads[nxt])
+    return cyclic
 
 
 def _unsized(element: ElementTree.Element, sheets: str) -> bool:
