@@ -435,6 +435,17 @@ def test_a_hatch_boundary_flagged_open_is_closed_by_an_edge(tmp_path):
     assert area(triangle) == pytest.approx(40.0)
 
 
+def test_a_hatch_with_an_elliptic_edge_of_no_size_is_named(tmp_path):
+    """ezdxf divided by the edge's axis ratio 0 (ZeroDivisionError, exit 1)."""
+    def draw(msp):
+        edges = msp.add_hatch().paths.add_edge_path()
+        edges.add_ellipse((0, 0), major_axis=(10, 0), ratio=0.0)
+
+    with pytest.raises(InputError, match=r"a HATCH \(handle \w+\) has an elliptic boundary "
+                                         r"edge of axis ratio 0"):
+        read_dxf(dxf_file(tmp_path, draw))
+
+
 def test_r12_polyline_is_read_unitless_as_mm(tmp_path):
     def draw(msp):
         msp.add_polyline2d(STADIUM_XYB, format="xyb", close=True)

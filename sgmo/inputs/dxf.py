@@ -39,6 +39,7 @@ import ezdxf
 import ezdxf.path
 import numpy as np
 from ezdxf.entities import DXFGraphic
+from ezdxf.entities.boundary_paths import EdgeType
 from ezdxf.lldxf.const import POLYLINE_SPLINE_FIT_VERTICES_ADDED, VTX_SPLINE_FRAME_CONTROL_POINT
 from ezdxf.math import (
     OCS,
@@ -126,7 +127,8 @@ def read_dxf(path: Path, *, chord_error: float = 0.01, units: str = "mm") -> Rea
         # filled regions only (a laser-cutting or a sign export): their boundaries are the
         # outlines a CAD program shows
         pieces = [_scaled(piece, scale) for hatch in hatches
-                  for piece in _hatch_pieces(hatch, chord_error=chord_error / scale)]
+                  for piece in _hatch_pieces(hatch, chord_error=chord_error / scale,
+                                             source=source)]
         del ignored["HATCH"]
         healed.append(f"read the boundaries of {len(hatches)} HATCH entities as outlines "
                       "(the drawing has no other outline entities)")
@@ -396,10 +398,24 @@ def _refined(curve: BSpline, t0: float, t1: float, p0: Vec3, p1: Vec3, chord_err
             + _refined(curve, tm, t1, pm, p1, chord_error, depth=depth + 1))
 
 
-def _hatch_pieces(hatch: DXFGraphic, *, chord_error: float) -> list[Piece]:
+def _hatch_pieces(hatch: DXFGraphic, *, chord_error: float, source: str) -> list[Piece]:
     """A HATCH's boundary paths as closed pieces (WCS, sampled to ``chord_error``). A
     boundary bounds the region filled whether or not its flag says it is closed: one
-    that ends elsewhere than its start is closed by a straight edge back to it."""
+    that ends elsewhere than its start is closed by a straight edge back to it.
+
+    Raises
+    ------
+    InputError
+        Naming the HATCH: an elliptic edge of no size (ezdxf divided by its axis ratio 0:
+        ZeroDivisionError, exit 1), as :func:`_ellipse` refuses an ELLIPSE of none."""
+    for path in hatch.paths:
+        for edge in getattr(path, "edges", ()):
+            if edge.type == EdgeType.ELLIPSE and (edge.ratio == 0
+                                                  or Vec3(edge.major_axis).is_null):
+                raise InputError(f"{_named(hatch)} has an elliptic boundary edge of axis "
+                                 f"ratio {edge.ratio:g} and a major axis "
+                                 f"{Vec3(edge.major_axis).magnitude:g} long, which no CAD "
+                                 "program draws", source=source)
     out = []
     for boundary in ezdxf.path.from_hatch(hatch):
         pts = _xy(boundary.flattening(chord_error, segments=SPLINE_MIN_SEGMENTS))
