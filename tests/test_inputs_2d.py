@@ -476,13 +476,19 @@ def test_a_unitless_drawing_is_read_in_the_units_asked_and_a_stated_unit_wins(
         read_dxf(dxf_file(tmp_path, draw, units=4), units="ft")
 
 
-@pytest.mark.parametrize(("code", "mm"), [(1, 25.4), (2, 304.8), (5, 10.0), (6, 1000.0)])
+@pytest.mark.parametrize(("code", "mm"), [
+    (1, 25.4), (2, 304.8), (5, 10.0), (6, 1000.0), (9, 0.0254), (10, 914.4), (13, 0.001),
+    (14, 100.0), (21, 1200.0 / 3.937)])
 def test_insunits_scale_to_mm(tmp_path, code, mm):
+    """A 10 x 20 mm rectangle drawn in each unit (microns, mils, decimetres and US survey
+    feet were refused as unsupported)."""
+    side = 10.0 / mm
+
     def draw(msp):
-        msp.add_lwpolyline([(0, 0), (1, 0), (1, 2), (0, 2)], close=True)
+        msp.add_lwpolyline([(0, 0), (side, 0), (side, 2 * side), (0, 2 * side)], close=True)
 
     (part,) = read_dxf(dxf_file(tmp_path, draw, units=code)).outlines
-    check_outline(part, area_mm2=2 * mm**2, perimeter_mm=6 * mm)
+    check_outline(part, area_mm2=200.0, perimeter_mm=60.0)
     assert not part.smooth.any()
 
 

@@ -3,7 +3,7 @@
 Contract: the modelspace, seen from above (+z; z is dropped), becomes one
 :class:`~sgmo.inputs.outline.Outline` per closed loop that is not inside another loop, with
 the loops directly inside it as holes (even-odd nesting: a loop inside a hole is a part
-again). Coordinates are converted to mm by ``$INSUNITS`` (inch, foot, mm, cm, m; unset,
+again). Coordinates are converted to mm by ``$INSUNITS`` (:data:`INSUNITS_TO_MM`; unset,
 0 or no HEADER is read as mm and said so in ``healed``). Curves are sampled so that the
 true curve is within the chord error (mm) of each chord.
 
@@ -66,8 +66,11 @@ from .rings import (
 
 __all__ = ["read_dxf"]
 
-#: ``$INSUNITS`` codes accepted, and the size of one drawing unit in mm.
-INSUNITS_TO_MM = {1: 25.4, 2: 304.8, 4: 1.0, 5: 10.0, 6: 1000.0}
+#: ``$INSUNITS`` codes accepted, and the size of one drawing unit in mm: inch, foot, mm,
+#: cm, m, and the units a part is drawn in too, mil, yard, micron, decimetre and US survey
+#: foot (1200/3937 m). Miles, kilometres and the astronomical ones are no part's unit.
+INSUNITS_TO_MM = {1: 25.4, 2: 304.8, 4: 1.0, 5: 10.0, 6: 1000.0, 9: 0.0254, 10: 914.4,
+                  13: 0.001, 14: 100.0, 21: 1.2e6 / 3937}
 
 #: An OCS whose normal has a z component within this of +-1 is parallel to XY. ezdxf
 #: normalises extrusion vectors, so only round-off (~1e-16) separates them from (0, 0, 1).
