@@ -63,7 +63,7 @@ def _search(parts: list[Polygon], holes: Holes, tol: Tolerances, options: PlanOp
     arrangement does not fit the extent (a plate no bed takes prints nothing), every lane
     gets the whole budget after it: four 110 x 90 mm plates, laid by the greedy 200 x 220
     mm, were refused for a 250 x 210 mm bed, where a lane lays them 220 x 180 mm.
-    Where lane 0 lays no candidate in its whole stream, each part is laid apart
+    Where lane 0 lays no candidate within its budget, each part is laid apart
     (:func:`sgmo.groups.grouped` of 1). ``jobs`` decides only where the lanes run, and
     :data:`sgmo.lanes.POOL_VERTICES` whether a pool is worth its start.
     """

@@ -3,21 +3,20 @@
 Contract
 --------
 Every body of the file is one part (of a 3MF, every body its build makes of objects of type
-``model``: support structures and ``other`` objects are none, :mod:`.threemf`). A body is
-a connected shell with the voids it encloses: a closed shell inside another and wound the
-other way (a hollow solid's void faces point into the void: negative volume inside
-positive) is a void of the innermost shell around it, kept in ``solid`` and unseen from
-above; a shell in a void, a shell beside another or one wound the same way is a body of
-its own. Closed bodies of one mesh whose solids overlap are one
-part, their union, as a slicer prints them (Tinkercad and SketchUp export a part built of
-overlapping shapes so); bodies that only touch stay apart. A part is laid on its largest
-resting face: coplanar faces are grouped by plane, and of the planes that support the convex
-hull where the part rests steadily (its centre of mass over the support, a tilt of
-:data:`TIP_ANGLE` short of toppling it) the one touched by the largest mesh area wins, ties
-(a ring's flat sides, touched along a circle only) going to the plane the file rests on;
-a part steady on no plane (a ball, a finely faceted rod) rolls to where its centre of mass
-is lowest. ``up='x'|'y'|'z'`` instead turns that axis of the file upwards. The part is then
-moved so that it rests on z = 0.
+``model``: support structures and ``other`` objects are none, :mod:`.threemf`). A body is a
+connected shell with the voids it encloses: a closed shell inside another and wound the
+other way (a hollow solid's void faces point into the void: negative volume inside positive)
+is a void of the innermost shell around it, kept in ``solid`` and unseen from above; a shell
+in a void, a shell beside another or one wound the same way is a body of its own. Closed
+bodies of one mesh whose solids overlap are one part, their union, as a slicer prints them
+(Tinkercad and SketchUp export a part built of overlapping shapes so); bodies that only
+touch stay apart. A part is laid on its largest resting face: coplanar faces are grouped by
+plane, and of the planes that support the convex hull where the part rests steadily (its
+centre of mass over the support, a tilt of :data:`TIP_ANGLE` short of toppling it) the one
+touched by the largest mesh area wins, ties (a ring's flat sides, touched along a circle
+only) going to the plane the file rests on; a part steady on no plane (a ball, a finely
+faceted rod) rolls to where its centre of mass is lowest. ``up='x'|'y'|'z'`` instead turns
+that axis of the file upwards. The part is then moved so that it rests on z = 0.
 
 Its outline is the silhouette seen from above, the union of the projected triangles, so a
 through-hole is a hole of the outline and a blind hole is not. Gaps narrower than the chord
