@@ -231,7 +231,25 @@ def test_messy_indexed_mesh_is_healed(tmp_path):
                     + "".join(f"f {3 * k + 1} {3 * k + 2} {3 * k + 3}\n" for k in range(12)))
     result = read_mesh(path)
     assert area_and_perimeter(result.outlines[0].exterior) == pytest.approx((600.0, 100.0))
-    assert any("merged" in p for p in result.healed) and any("flipped" in p for p in result.healed)
+    # 36 v lines on the 8 corners of the box
+    assert "merged 28 duplicate vertices" in result.healed
+    assert any("flipped" in p for p in result.healed)
+
+
+def test_an_obj_with_texture_coordinates_and_normals_has_no_duplicates(tmp_path):
+    """Blender's default OBJ: each face corner ``v/vt/vn``, each corner of the box a ``v``
+    once. trimesh makes one vertex of each texture coordinate and normal a corner is used
+    with, and the file was said to have 'merged 28 duplicate vertices'."""
+    mesh = box()
+    lines = [*(f"v {x} {y} {z}" for x, y, z in mesh.vertices), "vt 0 0", "vt 1 0", "vt 1 1",
+             *(f"vn {x} {y} {z}" for x, y, z in mesh.face_normals)]
+    lines += [" ".join(["f", *(f"{v + 1}/{j + 1}/{k + 1}" for j, v in enumerate(face))])
+              for k, face in enumerate(mesh.faces)]
+    path = tmp_path / "blender.obj"
+    path.write_text("\n".join(lines) + "\n")
+    result = read_mesh(path)
+    assert area_and_perimeter(result.outlines[0].exterior) == pytest.approx((600.0, 100.0))
+    assert not any("duplicate" in note for note in result.healed), result.healed
 
 
 def test_nut_matches_its_twin():

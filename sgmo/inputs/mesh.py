@@ -82,8 +82,10 @@ __all__ = [
 MESH_SUFFIXES = (".stl", ".3mf", ".obj", ".ply", ".step", ".stp")
 
 #: Formats that store shared vertices: duplicates there are a defect worth reporting. STL
-#: (a triangle soup) and a STEP tessellation (one patch per face) always repeat vertices.
-_INDEXED_SUFFIXES = (".3mf", ".obj", ".ply")
+#: (a triangle soup) and a STEP tessellation (one patch per face) always repeat vertices;
+#: an OBJ's are counted in the file (:func:`_obj_duplicates`), as trimesh makes one vertex
+#: of each texture coordinate and normal a ``v`` is used with.
+_INDEXED_SUFFIXES = (".3mf", ".ply")
 
 #: Round-off relative to the part size. STL and 3MF store float32 (2**-24 ~ 6e-8 relative);
 #: 1e-6 also covers our rotation, and stays far below any designed feature (1 µm on 1 m).
@@ -242,6 +244,9 @@ def _load_meshes(path: Path, *, units: str, healed: list[str]
         meshes.append((None if key == path.name else str(key), mesh))
     if path.suffix.lower() == ".obj":
         meshes = _in_file_order(path, meshes)
+        repeated = _obj_duplicates(path)
+        if repeated:
+            healed.append(f"merged {repeated} duplicate vertices")
     if path.suffix.lower() == ".stl":
         meshes = _stl_names(path, meshes)
     if not meshes:
@@ -270,6 +275,21 @@ def _in_file_order(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
         names = [line[2:].strip() for line in text if line.startswith("o ")]
     first = {name: k for k, name in reversed(list(enumerate(names)))}
     return sorted(meshes, key=lambda named: first.get(named[0], len(names)))
+
+
+def _obj_duplicates(path: Path) -> int:
+    """How many of an OBJ's ``v`` lines repeat an earlier one's point: a Blender export
+    with texture coordinates and normals has none, though trimesh's mesh of it repeats
+    each corner of a box three times ("merged 28 duplicate vertices" of a clean file)."""
+    points = []
+    with open(path, encoding="utf-8", errors="replace") as text:
+        for line in text:
+            if line.startswith("v "):
+                try:
+                    points.append(tuple(float(v) for v in line.split()[1:4]))
+                except ValueError:
+                    continue  # trimesh reads or refuses the line; it is no duplicate
+    return len(points) - len(set(points))
 
 
 def _why_no_triangles(path: Path) -> str:
