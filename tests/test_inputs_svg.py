@@ -287,6 +287,14 @@ def test_a_symbol_that_uses_itself_is_drawn_without_that_use(tmp_path):
     assert any("<use> drawing itself" in h for h in result.healed), result.healed
 
 
+def test_only_open_strokes_say_where_they_stop(tmp_path):
+    """A path without its ``Z`` is a mark, not a part: the one line says where it stops,
+    for the drawing to be closed there (it said only 'no closed outline found')."""
+    with pytest.raises(InputError, match=r"no closed outline found \(only open strokes, loose "
+                                         r"ends at \(10, 90\) 30 mm from the next loose end"):
+        read_svg(svg_file(tmp_path, '<path d="M10 10 H40 V40 H10"/>'))
+
+
 def test_a_shape_sized_in_em_is_one_line(tmp_path):
     """``em`` and ``ex`` are lengths of a font, which this reader does not follow:
     svgelements failed on them deep in its arithmetic (ValueError, exit 1)."""

@@ -328,7 +328,9 @@ def assemble(pieces: list[Piece], *, source: str, open_chains: Literal["error", 
         healed.append(f"joined {healed_gaps.size} {ends} with gaps up to "
                       f"{healed_gaps.max():.2g} mm")
     if not chains.rings:
-        raise InputError("no closed outline found", source=source)
+        # the open strokes were all there was: say where they stop, to be closed
+        loose = f" (only open strokes, loose ends {_where(chains)})" if chains.open_ends else ""
+        raise InputError(f"no closed outline found{loose}", source=source)
     return _nest(chains.rings, source=source, extent=extent), tuple(healed)
 
 
