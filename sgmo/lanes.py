@@ -24,7 +24,7 @@ from typing import TypeVar
 from threadpoolctl import threadpool_limits
 
 from .effort import add_iterations, iterations
-from .stops import processes, worker_signals
+from .stops import forking, processes, worker_signals
 
 __all__ = ["FAIR_SHARE", "LANES", "POOL_VERTICES", "Beside", "default_jobs", "forks", "merge",
            "run_lanes"]
@@ -85,7 +85,8 @@ def run_lanes(job: Callable[[T], R], tasks: Sequence[T], *, jobs: int,
         return out
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
                              initializer=worker_signals) as pool:
-        futures: list[Future] = [pool.submit(_one_thread, job, task) for task in tasks]
+        with forking():  # the workers start at the first task
+            futures: list[Future] = [pool.submit(_one_thread, job, task) for task in tasks]
         try:
             for future in futures:
                 result, work = future.result()
@@ -134,7 +135,8 @@ class Beside:
             # beside its SVG, both beside the solids; the groups held apart beside the
             # search, with their pool); it is stopped on leaving the `with`
             self._process = fork.Process(target=_send, args=(child, call, nice))
-            self._process.start()
+            with forking():
+                self._process.start()
             child.close()
             # the first Beside of a process tree leads a process group of its own, which
             # every process it starts joins (its pools' workers, a Beside within it), so

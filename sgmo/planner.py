@@ -168,10 +168,11 @@ class _Lane:
         self.exhausted = True
 
     def stopped(self) -> bool:
-        """The lane has spent its budget, or the clock has run out: with a best or not
-        (candidates that cannot be laid cost their work, and stars that meet nowhere
-        tried 400 of them for 3 minutes, past the clock)."""
-        return self.spent >= self.budget or self.clock.expired()
+        """The lane has spent its budget, or the clock has run out, once its first
+        candidate (the greedy, for lane 0) has been tried: with a best or not (candidates
+        that cannot be laid cost their work, and stars that meet nowhere tried 400 of them
+        for 3 minutes, past the clock)."""
+        return self.generated > 0 and (self.spent >= self.budget or self.clock.expired())
 
     def run(self, *, progress: Callable[[int, float, int, int], None] | None = None,
             until_scored: bool = False, jobs: int = 1,

@@ -20,8 +20,8 @@ import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["STOPS", "Stopped", "ignore_stops", "processes", "raise_if_stopped", "signals_held",
-           "stop_descendants", "stopped_by_signals", "worker_signals"]
+__all__ = ["STOPS", "Stopped", "forking", "ignore_stops", "processes", "raise_if_stopped",
+           "signals_held", "stop_descendants", "stopped_by_signals", "worker_signals"]
 
 
 def worker_signals() -> None:
@@ -31,6 +31,24 @@ def worker_signals() -> None:
     whatever handler the fork copied from its parent (the CLI's)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # blocked where it was forked (forking): a stop sent meanwhile is delivered now
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOPS)
+
+
+@contextlib.contextmanager
+def forking() -> Iterator[None]:
+    """Around the fork of a worker (whose first step is :func:`worker_signals`): Ctrl-C and
+    SIGTERM blocked in this thread, so that a stop sent as the worker starts reaches it
+    only once its own handlers are set, never the parent's that the fork copied. A
+    process beside the search stopped the moment it started ran the CLI's handler, whose
+    exception carried it out of its work into the parent's copied stack: a second test
+    worker, and the parent waiting for it for ever. A stop this process is sent meanwhile
+    comes at the end."""
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, STOPS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
 
 
 def stop_descendants() -> None:

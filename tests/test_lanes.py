@@ -289,6 +289,30 @@ def test_beside_is_stopped_at_its_end_unasked():
     assert not process.is_alive()  # stopped, not waited for
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Beside forks on Linux only")
+def test_a_beside_stopped_as_it_starts_never_runs_its_parents_handler(monkeypatch):
+    """SIGTERM the moment a process beside starts, before it has set its own handlers
+    (widened here to 0.3 s): it is delivered once they are set, and the process ends by
+    it. It ran the parent's handler that the fork copied (the CLI's, whose exception
+    carried the process out of its work into the parent's stack: a second test worker,
+    and the parent waiting for it for ever); this one exits 7 instead."""
+    real = lanes.worker_signals
+
+    def slow_start() -> None:
+        time.sleep(0.3)
+        real()
+
+    monkeypatch.setattr(lanes, "worker_signals", slow_start)
+    before = signal.signal(signal.SIGTERM, lambda *_: os._exit(7))
+    try:
+        beside = Beside(partial(time.sleep, 60))
+        process = beside._process
+        beside.cancel()
+    finally:
+        signal.signal(signal.SIGTERM, before)
+    assert process.exitcode == -signal.SIGTERM
+
+
 def _pid_then_sleep(path: Path) -> None:
     path.write_text(str(os.getpid()))
     time.sleep(60)
