@@ -34,6 +34,7 @@ import sgmo.lanes
 from fixtures.errors import NO_MUJOCO, FixtureError
 from fixtures.names import file_name
 from fixtures.options import plate_border
+from fixtures.summary import count_of, summary
 from sgmo.errors import InputError, SgmoError
 from sgmo.inputs import DEFAULT_CHORD_MM, load_object_set
 from sgmo.lanes import LANES, Beside, default_jobs
@@ -42,6 +43,7 @@ from sgmo.options import VERTEX_WORK, PlanOptions
 from sgmo.sets import DEFAULT_SET, builtin_set, builtin_set_names
 from sgmo.stops import (
     Stopped,
+    forking,
     ignore_stops,
     raise_if_stopped,
     signals_held,
@@ -59,14 +61,6 @@ if TYPE_CHECKING:
     from fixtures import FixtureOptions
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_NOT_IMMOBILIZED, EXIT_LOOSE = 0, 1, 2, 3, 4
-
-#: Parts whose free-motion entry (of a unit twist) exceeds this are named as moving.
-_MOVING = 1e-3
-
-#: Play beyond this many clearances marks a loose grasp: a first-order proof with so much
-#: linear play is fragile (the fig5e plan with 0.2 mm gaps lets parts move 8 mm and, in the
-#: frictionless simulation, escape).
-_LOOSE = 25
 
 
 def _bed(text: str) -> tuple[float, ...]:
@@ -367,7 +361,7 @@ def _check_room(objects: ObjectSet, args: argparse.Namespace) -> None:
     area = sum(p.polygon.area for p in objects.parts)
     if area > width * depth:
         raise FixtureError(
-            f"{_count_of(len(objects.parts), 'part')} covering {area:.0f} mm2: the plate "
+            f"{count_of(len(objects.parts), 'part')} covering {area:.0f} mm2: the plate "
             f"does not fit "
             f"the {args.bed[0]:g} x {args.bed[1]:g} mm bed (--bed), which leaves "
             f"{width:.0f} x {depth:.0f} mm for parts; plan fewer parts at a time")
@@ -435,7 +429,7 @@ def _write_all(objects: ObjectSet, args: argparse.Namespace, out: Path, say) -> 
             progress.done()
         with _staged(out) as staging:
             doc, shaken_held = _run_on(worker, _outputs, plan, args, staging).result()
-    say(_summary(plan, doc["timings"], out, doc.get("simulation"), objects, args.units))
+    say(summary(plan, doc["timings"], out, doc.get("simulation"), objects, args.units))
     if not (plan.held and shaken_held):
         return EXIT_NOT_IMMOBILIZED
     return EXIT_OK if plan.tight else EXIT_LOOSE
@@ -455,7 +449,8 @@ def _output_worker() -> Iterator[ProcessPoolExecutor | None]:
     pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
                                initializer=worker_signals)
     try:
-        pool.submit(_import_outputs)
+        with forking():  # the worker starts at the first task
+            pool.submit(_import_outputs)
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -585,142 +580,6 @@ def _replace(staging: Path, out: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
     else:
         os.replace(staging, out)
-
-
-def _slip(plan) -> str:
-    if math.isnan(plan.slip_margin):
-        return "slip margins not computed"
-    if math.isinf(plan.slip_margin):
-        return "no contact has a corner to slip off"
-    if plan.slip_margin > plan.corner_allowance:
-        return f"every contact keeps {plan.slip_margin:.2f} mm or more from its corner"
-    if plan.slip_margin < 0:
-        # the margin is the room left to the corner: below 0 the contact slides off it
-        return (f"A CONTACT CAN SLIDE OFF ITS EDGE within that play ({-plan.slip_margin:.2f} "
-                "mm past its corner)")
-    return (f"A CONTACT CAN REACH A ROUNDED CORNER within that play ({plan.slip_margin:.2f} "
-            f"mm from it)")
-
-
-def _limit(plan) -> str:
-    if not math.isfinite(plan.max_play_limit):
-        return ""
-    if plan.tight:
-        return f" (limit {plan.max_play_limit:g} mm: met)"
-    # a plan not held is not "held, looser": its line above says why it is not held
-    held = "HELD, " if plan.held else ""
-    return f" ({held}LOOSER THAN --max-play: {plan.max_point:.2f} mm against " \
-           f"{plan.max_play_limit:g} mm)"
-
-
-def _paper(plan) -> str:
-    if plan.paper_fingers is None:
-        return "paper's Algorithm 3: not computed"
-    verdict = {True: "held", False: "leaves the set free", None: "verdict not computed"}
-    return f"paper's Algorithm 3: {plan.paper_fingers}, {verdict[plan.paper_immobilized]}"
-
-
-def _verdict(plan) -> str:
-    if plan.held:
-        return (f"held          yes (whole-set LP: rank {plan.rank}/{plan.dof}, "
-                f"margin {plan.margin:.3g}; every contact keeps its place)")
-    if not plan.immobilized:
-        # the free motion is scaled to a largest entry of 1: name the parts that move
-        moving = [k for k, v in (plan.free_motion or {}).items()
-                  if max(map(abs, v)) > _MOVING]
-        return (f"held          NO: the whole-set LP finds a free motion of "
-                f"{', '.join(moving) or 'the set'} ({plan.reason}; see report.pdf)")
-    return f"held          NO: {plan.reason}"
-
-
-def _summary(plan, timings: dict[str, float], out: Path, simulation: dict | None,
-             objects: ObjectSet, units: str) -> str:
-    n = len(plan.objects)
-    healed = objects.healed
-    play = plan.max_play
-    s = plan.search
-    lines = [
-        f"set           {plan.name}: {_count_of(n, 'part')}",
-        *([f"read          {'; '.join(healed)}"] if healed else []),
-        f"fingers       {len(plan.fingers)} ({plan.notch_pins} in notches; "
-        f"lower bound {plan.lower_bound}, "
-        f"{'proven minimal' if plan.proven_minimal else 'not proven minimal'}; 3N = {3 * n}; "
-        f"{_paper(plan)})",
-        _verdict(plan),
-        *([f"reinforced    {_count_of(plan.reinforced, 'pin')} added to the fewest that "
-           "hold, so that every contact keeps its place"
-           + ("" if math.isinf(plan.max_play_limit) else
-              f" and no point moves more than {plan.max_play_limit:g} mm")]
-          if plan.reinforced else []),
-        f"quality       min {plan.min_quality:.4f} (inscribed-ball radius)",
-        f"play          any point moves up to {plan.max_point:.3f} mm at {plan.clearance:g} "
-        f"mm clearance{_limit(plan)}; {_slip(plan)}"
-        if math.isfinite(play) else "play          unbounded or not computed",
-        *(["note          a loose grasp: first-order held, but small gaps allow large "
-           "motions; check it with --simulate, or search longer (--budget)"]
-          if plan.clearance > 0 and math.isfinite(play) and play > _LOOSE * plan.clearance
-          else []),
-        *_coarse_note(plan),
-        *_units_note(plan, objects.unitless, units),
-        f"fit           contacts within {plan.fit_tolerance:g} mm; the largest gap closed "
-        f"is {plan.largest_gap:.4f} mm (kept in the play)",
-        f"search        {s.evaluated} arrangement{'' if s.evaluated == 1 else 's'} scored, "
-        f"{s.spent} work units ({s.budget} a lane; the paper's greedy and groups laid "
-        f"apart are scored in full whatever the budget), {s.used_s:.2f} s; best: {s.best}"
-        + ("; STOPPED BY THE SAFETY TIME CAP (--time-cap)" if s.time_capped else ""),
-        *([f"not computed  {', '.join(plan.not_computed)} (the solver failed every way)"]
-          if plan.not_computed else []),
-        *([] if simulation is None else [_simulation_line(simulation)]),
-        "timings       " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in timings.items()),
-        f"files         {out}/ (plan.json, plate.stl, objects/*.stl, gripper.3mf, report.svg, "
-        "report.pdf, preview.png)",
-    ]
-    return "\n".join(lines)
-
-
-def _count_of(n: int, noun: str) -> str:
-    """``1 part``, ``2 parts``."""
-    return f"{n} {noun}{'' if n == 1 else 's'}"
-
-
-def _coarse_note(plan) -> list[str]:
-    """Where a plan is looser than asked or not held, the parts drawn as circles coarser
-    than the fit tolerance that the reason does not name already: they turn on their
-    chords, and at a larger --fit-tolerance they are held as circles."""
-    coarse = {pid: v for pid, v in plan.coarse.items() if pid not in plan.unheld}
-    if plan.tight or not coarse:
-        return []
-    fit = max(f for _, f in coarse.values())
-    they, turn, are = ("it", "turns", "is") if len(coarse) == 1 else ("they", "turn", "are")
-    return [f"note          {', '.join(coarse)}: round only within "
-            f"{max(o for o, _ in coarse.values()):.2g} mm, more than the fit tolerance "
-            f"({plan.fit_tolerance:g} mm), so {they} {turn} on the chords; at "
-            f"--fit-tolerance {fit:g} {they} {are} held as circles"]
-
-
-def _units_note(plan, unitless: tuple[str, ...], units: str) -> list[str]:
-    """Where parts no pin holds came with files that state no unit of length, read in
-    mm: a part drawn in inches is then 25.4 times too small for any pin (a 3 x 2 in
-    block read as 3 x 2 mm), which only the user can tell."""
-    if not plan.unheld or not unitless or units != "mm":
-        return []
-    state, was = ("states", "was") if len(unitless) == 1 else ("state", "were")
-    return [f"note          {', '.join(unitless)} {state} no unit of length and {was} read "
-            "in mm: if drawn in inches or cm, give --units in or --units cm"]
-
-
-def _simulation_line(simulation: dict) -> str:
-    parts = []
-    for name, run in simulation["runs"].items():
-        motions = run["per_object"]
-        worst = max(m["translation_mm"] for m in motions.values())
-        farthest = max(m["point_mm"] for m in motions.values())
-        beyond = [pid for pid, m in motions.items() if not m["within_play"]]
-        verdict = "held" if run["held"] else "A PART ESCAPED"
-        parts.append(f"{name}: {verdict}, up to {worst:.2f} mm, any point {farthest:.2f} mm"
-                     + (f" (BEYOND PREDICTED PLAY: {', '.join(beyond)})" if beyond
-                        else " (within play)"))
-    return "simulation    " + "; ".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:

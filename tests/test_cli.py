@@ -662,16 +662,16 @@ def test_the_play_line_of_a_plan_not_held_claims_no_hold_and_no_negative_distanc
     --max-play", and a contact that slides off its edge as "-260.93 mm from" its corner."""
     from types import SimpleNamespace
 
-    import cli
+    from fixtures import summary
 
     plan = SimpleNamespace(max_play_limit=1.0, tight=False, held=False, max_point=544.2,
                            slip_margin=-260.93, corner_allowance=0.4)
-    assert cli._limit(plan) == " (LOOSER THAN --max-play: 544.20 mm against 1 mm)"
-    assert cli._slip(plan) == ("A CONTACT CAN SLIDE OFF ITS EDGE within that play (260.93 mm "
-                               "past its corner)")
+    assert summary._limit(plan) == " (LOOSER THAN --max-play: 544.20 mm against 1 mm)"
+    assert summary._slip(plan) == ("A CONTACT CAN SLIDE OFF ITS EDGE within that play "
+                                   "(260.93 mm past its corner)")
     held = SimpleNamespace(**{**vars(plan), "held": True, "slip_margin": 0.1})
-    assert cli._limit(held).startswith(" (HELD, LOOSER THAN --max-play")
-    assert "(0.10 mm from it)" in cli._slip(held)
+    assert summary._limit(held).startswith(" (HELD, LOOSER THAN --max-play")
+    assert "(0.10 mm from it)" in summary._slip(held)
 
 
 def test_parts_the_greedy_lays_too_big_for_the_bed_are_searched_until_they_fit(tmp_path):
