@@ -83,7 +83,7 @@ MESH_SUFFIXES = (".stl", ".3mf", ".obj", ".ply", ".step", ".stp")
 
 #: Formats that store shared vertices: duplicates there are a defect worth reporting. STL
 #: (a triangle soup) and a STEP tessellation (one patch per face) always repeat vertices;
-#: an OBJ's are counted in the file (:func:`_obj_duplicates`), as trimesh makes one vertex
+#: an OBJ's are counted in the file (:func:`_obj_lines`), as trimesh makes one vertex
 #: of each texture coordinate and normal a ``v`` is used with.
 _INDEXED_SUFFIXES = (".3mf", ".ply")
 
@@ -243,8 +243,8 @@ def _load_meshes(path: Path, *, units: str, healed: list[str]
         # trimesh names a single nameless mesh after the file: that is no name the file gives
         meshes.append((None if key == path.name else str(key), mesh))
     if path.suffix.lower() == ".obj":
-        meshes = _in_file_order(path, meshes)
-        repeated = _obj_duplicates(path)
+        names, repeated = _obj_lines(path)
+        meshes = _in_file_order(names, meshes)
         if repeated:
             healed.append(f"merged {repeated} duplicate vertices")
     if path.suffix.lower() == ".stl":
@@ -267,29 +267,31 @@ def _stl_names(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
             for name, mesh in meshes]
 
 
-def _in_file_order(path: Path, meshes: list[tuple[str | None, trimesh.Trimesh]]
-                   ) -> list[tuple[str | None, trimesh.Trimesh]]:
-    """An OBJ's objects in the order of their ``o`` lines (trimesh gives them last first);
-    meshes no line names keep their order, after the others."""
-    with open(path, encoding="utf-8", errors="replace") as text:
-        names = [line[2:].strip() for line in text if line.startswith("o ")]
-    first = {name: k for k, name in reversed(list(enumerate(names)))}
-    return sorted(meshes, key=lambda named: first.get(named[0], len(names)))
-
-
-def _obj_duplicates(path: Path) -> int:
-    """How many of an OBJ's ``v`` lines repeat an earlier one's point: a Blender export
-    with texture coordinates and normals has none, though trimesh's mesh of it repeats
-    each corner of a box three times ("merged 28 duplicate vertices" of a clean file)."""
-    points = []
+def _obj_lines(path: Path) -> tuple[list[str], int]:
+    """An OBJ's ``o`` names in file order, and how many of its ``v`` lines repeat an
+    earlier one's point, from one read of the file. The count is the file's own: a
+    Blender export with texture coordinates and normals has none, though trimesh's mesh
+    of it repeats each corner of a box three times ("merged 28 duplicate vertices" of a
+    clean file)."""
+    names, points = [], []
     with open(path, encoding="utf-8", errors="replace") as text:
         for line in text:
-            if line.startswith("v "):
+            if line.startswith("o "):
+                names.append(line[2:].strip())
+            elif line.startswith("v "):
                 try:
                     points.append(tuple(float(v) for v in line.split()[1:4]))
                 except ValueError:
                     continue  # trimesh reads or refuses the line; it is no duplicate
-    return len(points) - len(set(points))
+    return names, len(points) - len(set(points))
+
+
+def _in_file_order(names: list[str], meshes: list[tuple[str | None, trimesh.Trimesh]]
+                   ) -> list[tuple[str | None, trimesh.Trimesh]]:
+    """An OBJ's objects in the order of their ``o`` lines, ``names`` (trimesh gives them
+    last first); meshes no line names keep their order, after the others."""
+    first = {name: k for k, name in reversed(list(enumerate(names)))}
+    return sorted(meshes, key=lambda named: first.get(named[0], len(names)))
 
 
 def _why_no_triangles(path: Path) -> str:
