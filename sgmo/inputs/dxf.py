@@ -413,8 +413,8 @@ def _hatch_pieces(hatch: DXFGraphic, *, chord_error: float, source: str) -> list
         ZeroDivisionError, exit 1), as :func:`_ellipse` refuses an ELLIPSE of none."""
     for path in hatch.paths:
         for edge in getattr(path, "edges", ()):
-            if edge.type == EdgeType.ELLIPSE and (edge.ratio == 0
-                                                  or Vec3(edge.major_axis).is_null):
+            if edge.type == EdgeType.ELLIPSE and _no_size(Vec3(edge.major_axis),
+                                                          edge.ratio):
                 raise InputError(f"{_named(hatch)} has an elliptic boundary edge of axis "
                                  f"ratio {edge.ratio:g} and a major axis "
                                  f"{Vec3(edge.major_axis).magnitude:g} long, which no CAD "
@@ -471,6 +471,12 @@ def _arc(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
     return Piece(pts, np.ones(len(pts) - 1, dtype=bool), circle=(c.x, c.y, radius))
 
 
+def _no_size(major_axis: Vec3, ratio: float) -> bool:
+    """Whether an ellipse (an ELLIPSE, a HATCH's elliptic edge) of this major axis and
+    axis ratio has no size: ezdxf samples no curve of it."""
+    return major_axis.is_null or ratio == 0
+
+
 def _ellipse(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
     """An ELLIPSE (WCS); a round one carries its circle. A full one is sampled from
     parameter 0 to 2 pi, wherever its parameters start.
@@ -483,7 +489,7 @@ def _ellipse(entity: DXFGraphic, *, chord_error: float, source: str) -> Piece:
         failed inside it, or in numpy on the piece of no points: exit 1).
     """
     major, ratio = Vec3(entity.dxf.major_axis), float(entity.dxf.ratio)
-    if major.is_null or ratio == 0:
+    if _no_size(major, ratio):
         raise InputError(f"{_named(entity)} has a major axis {major.magnitude:g} long and "
                          f"axis ratio {ratio:g}, which no CAD program draws: give it a "
                          "size or delete it", source=source)

@@ -185,16 +185,21 @@ def _move_to_defs(root: ElementTree.Element, elements: list[ElementTree.Element]
     return moved
 
 
+#: A number without its sign, as SVG writes one (``3``, ``2.5``, ``.5``, ``1e-3``).
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+
+_LENGTH = re.compile(rf"\s*\+?{_NUMBER}\s*[a-zA-Z%]*\s*")
+
+
 def _length(raw: str) -> bool:
     """Whether ``raw`` is a length of zero or more (a number and a unit, or ``%``)."""
-    return re.fullmatch(r"\s*\+?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[a-zA-Z%]*\s*", raw) \
-        is not None
+    return _LENGTH.fullmatch(raw) is not None
 
 
 #: The attributes that place or size a basic shape (SVG 2, 10.2-10.7).
 _GEOMETRY = ("x", "y", "width", "height", "r", "rx", "ry", "cx", "cy", "x1", "y1", "x2", "y2")
 
-_FONT_LENGTH = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*(em|ex)\s*$")
+_FONT_LENGTH = re.compile(rf"\s*[-+]?{_NUMBER}\s*(em|ex)\s*$")
 
 
 def _refuse_font_lengths(root: ElementTree.Element, *, source: str) -> None:
@@ -263,5 +268,5 @@ def _declares(css: str, name: str) -> bool:
 
 def _negative(value: str | None) -> bool:
     """Whether a length attribute is a negative number (units after it are allowed)."""
-    found = None if value is None else re.match(r"\s*(-\d*\.?\d+(?:[eE][-+]?\d+)?)", value)
+    found = None if value is None else re.match(rf"\s*(-{_NUMBER})", value)
     return found is not None and float(found[1]) < 0
