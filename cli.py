@@ -606,12 +606,12 @@ def _run(args: argparse.Namespace, say: Callable[[str], None]) -> int:
     try:
         try:
             # refuses an option the plate cannot meet before planning
-            fixtures = fixture_options(args)
+            plate_options = fixture_options(args)
             if args.simulate and importlib.util.find_spec("mujoco") is None:
                 raise FixtureError(NO_MUJOCO)  # not after the plan, as the simulation would
             objects = load_input(args.input, args)
             _check_room(objects, args)
-            fixtures.check_build_height({p.id: p.height for p in objects.parts})
+            plate_options.check_build_height({p.id: p.height for p in objects.parts})
             # a set's name is a name, not a path: "../../x" must not write outside out/
             out = args.out if args.out is not None else Path("out") / file_name(
                 objects.name, empty="set")
